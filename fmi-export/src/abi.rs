@@ -1,0 +1,513 @@
+//! The C side of the boundary: FMI 2.0 types and one generic body per `fmi2*` function.
+//!
+//! Every body is a few lines inside [`call`], which turns a NULL instance, a call in the wrong
+//! state, a refused argument or a panic into a logged status. Pointers become slices only
+//! through [`try_slice!`] and [`try_slice_mut!`], strings only through [`try_str`].
+//! [`export_fmi2!`](crate::export_fmi2) exports these bodies under their C names.
+
+use std::ffi::{CStr, c_char, c_int, c_void};
+use std::panic::{AssertUnwindSafe, catch_unwind};
+
+use crate::instance::{Failure, Instance, Outcome, Simulation};
+use crate::logger::{Category, Logger};
+use crate::machine::{Function, State};
+use crate::model::{Kind, Model};
+
+/// `fmi2Component`.
+pub type Component = *mut c_void;
+/// `fmi2FMUstate`.
+pub type FmuState = *mut c_void;
+/// `fmi2Boolean`.
+pub type Boolean = c_int;
+/// `fmi2ValueReference`.
+pub type ValueReference = u32;
+
+/// `fmi2Status`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Status {
+    Ok = 0,
+    Warning = 1,
+    Discard = 2,
+    Error = 3,
+    Fatal = 4,
+    Pending = 5,
+}
+
+/// `fmi2CallbackLogger`: C-variadic; always called with `"%s"` as the format.
+pub type LoggerFn =
+    unsafe extern "C" fn(*mut c_void, *const c_char, c_int, *const c_char, *const c_char, ...);
+
+/// `fmi2CallbackFunctions`.
+#[repr(C)]
+#[derive(Clone, Copy)]
+pub struct CallbackFunctions {
+    pub logger: Option<LoggerFn>,
+    pub allocate_memory: Option<unsafe extern "C" fn(usize, usize) -> *mut c_void>,
+    pub free_memory: Option<unsafe extern "C" fn(*mut c_void)>,
+    pub step_finished: Option<unsafe extern "C" fn(*mut c_void, c_int)>,
+    pub component_environment: *mut c_void,
+}
+
+const FMI2_CO_SIMULATION: c_int = 1;
+const DO_STEP_STATUS: c_int = 0;
+const LAST_SUCCESSFUL_TIME: c_int = 2;
+const TERMINATED: c_int = 3;
+
+/// A slice from a C pointer and length: NULL with a non-zero length is refused.
+macro_rules! try_slice {
+    ($ptr:expr, $len:expr, $what:literal) => {{
+        let (ptr, len) = ($ptr, $len);
+        if len == 0 {
+            &[][..]
+        } else if ptr.is_null() {
+            return Err(Failure::error(concat!("argument `", $what, "` is NULL")));
+        } else {
+            // SAFETY: non-NULL, and the caller promises `len` elements behind it (FMI 2.0).
+            unsafe { std::slice::from_raw_parts(ptr, len) }
+        }
+    }};
+}
+
+/// A mutable slice from a C pointer and length: NULL with a non-zero length is refused.
+macro_rules! try_slice_mut {
+    ($ptr:expr, $len:expr, $what:literal) => {{
+        let (ptr, len) = ($ptr, $len);
+        if len == 0 {
+            &mut [][..]
+        } else if ptr.is_null() {
+            return Err(Failure::error(concat!("argument `", $what, "` is NULL")));
+        } else {
+            // SAFETY: non-NULL, and the caller promises `len` writable elements (FMI 2.0).
+            unsafe { std::slice::from_raw_parts_mut(ptr, len) }
+        }
+    }};
+}
+
+/// A mutable reference to a C out-parameter, refused when NULL.
+macro_rules! try_out {
+    ($ptr:expr, $what:literal) => {{
+        let ptr = $ptr;
+        if ptr.is_null() {
+            return Err(Failure::error(concat!("argument `", $what, "` is NULL")));
+        }
+        // SAFETY: non-NULL; the caller passes a writable out-parameter (FMI 2.0).
+        unsafe { &mut *ptr }
+    }};
+}
+
+/// A C string as text; NULL and invalid UTF-8 are refused, naming the argument.
+fn try_str<'a>(ptr: *const c_char, what: &str) -> Result<&'a str, String> {
+    if ptr.is_null() {
+        return Err(format!("argument `{what}` is NULL"));
+    }
+    // SAFETY: non-NULL, and FMI 2.0 strings are NUL-terminated and outlive the call.
+    unsafe { CStr::from_ptr(ptr) }
+        .to_str()
+        .map_err(|_| format!("argument `{what}` is not valid UTF-8"))
+}
+
+fn panic_text(payload: &(dyn std::any::Any + Send)) -> &str {
+    payload
+        .downcast_ref::<&str>()
+        .copied()
+        .or_else(|| payload.downcast_ref::<String>().map(String::as_str))
+        .unwrap_or("unknown panic")
+}
+
+/// The one entry to every instance function: NULL check, calling-sequence check, panic
+/// boundary, logging of the outcome.
+fn call<M: Model>(c: Component, name: &str, function: Function, body: impl FnOnce(&mut Instance<M>) -> Outcome) -> Status {
+    // SAFETY: a non-NULL component is the pointer fmi2Instantiate returned for this model.
+    let Some(instance) = (unsafe { (c as *mut Instance<M>).as_mut() }) else {
+        return Status::Error;
+    };
+    let state = instance.sim.state;
+    if !function.allowed_in(state) {
+        instance.log.log(
+            Status::Error,
+            Category::Error,
+            &format!("{name} is not allowed in state {} (FMI 2.0 section 4.2.4)", state.name()),
+        );
+        return Status::Error;
+    }
+    match catch_unwind(AssertUnwindSafe(|| body(instance))) {
+        Ok(Ok(status)) => {
+            if instance.log.enabled(Category::Calls) {
+                instance.log.log(status, Category::Calls, &format!("{name}: {status:?}"));
+            }
+            status
+        }
+        Ok(Err(Failure { status, message })) => {
+            let category = if status == Status::Error { Category::Error } else { Category::Warning };
+            instance.log.log(status, category, &message);
+            status
+        }
+        Err(panic) => {
+            instance.sim.state = State::Error;
+            let message = format!(
+                "{name}: internal error ({}); the instance is now in the error state, call fmi2Reset or fmi2SetFMUstate",
+                panic_text(panic.as_ref())
+            );
+            instance.log.log(Status::Error, Category::Error, &message);
+            Status::Error
+        }
+    }
+}
+
+/// `fmi2GetTypesPlatform`.
+pub fn get_types_platform() -> *const c_char {
+    c"default".as_ptr()
+}
+
+/// `fmi2GetVersion`.
+pub fn get_version() -> *const c_char {
+    c"2.0".as_ptr()
+}
+
+/// `fmi2Instantiate`: NULL, with the reason logged, for a wrong type, GUID or resource location.
+///
+/// # Safety
+/// Pointers as FMI 2.0 specifies them; each is checked for NULL.
+pub unsafe fn instantiate<M: Model>(
+    instance_name: *const c_char,
+    fmu_type: c_int,
+    guid: *const c_char,
+    resource_location: *const c_char,
+    functions: *const CallbackFunctions,
+    _visible: Boolean,
+    logging_on: Boolean,
+) -> Component {
+    // SAFETY: non-NULL callbacks point to the master's struct; it is copied, not kept.
+    let Some(functions) = (unsafe { functions.as_ref() }).copied() else {
+        return std::ptr::null_mut();
+    };
+    let created = catch_unwind(AssertUnwindSafe(|| {
+        let name = try_str(instance_name, "instanceName");
+        let log = Logger::new(
+            name.as_deref().unwrap_or("?"),
+            functions.logger,
+            functions.component_environment,
+            logging_on != 0,
+        );
+        let checked = name.map(|_| ()).and_then(|()| {
+            if fmu_type != FMI2_CO_SIMULATION {
+                return Err(format!(
+                    "{} is a Co-Simulation FMU: fmuType must be fmi2CoSimulation (1), got {fmu_type}",
+                    M::DESCRIPTION.model_identifier
+                ));
+            }
+            let guid = try_str(guid, "fmuGUID")?;
+            if guid != M::DESCRIPTION.guid {
+                return Err(format!(
+                    "GUID mismatch: this binary is {} {}, the master passed {guid}; the modelDescription.xml does not belong to this binary",
+                    M::DESCRIPTION.model_identifier,
+                    M::DESCRIPTION.guid
+                ));
+            }
+            if !resource_location.is_null() {
+                let location = try_str(resource_location, "fmuResourceLocation")?;
+                if !location.starts_with("file:") {
+                    return Err(format!(
+                        "fmuResourceLocation must be a file: URI (FMI 2.0 section 2.1.5), got `{location}`"
+                    ));
+                }
+            }
+            Ok(())
+        });
+        match checked {
+            Ok(()) => Box::into_raw(Box::new(Instance::<M>::new(log))) as Component,
+            Err(message) => {
+                log.log(Status::Error, Category::Error, &format!("fmi2Instantiate: {message}"));
+                std::ptr::null_mut()
+            }
+        }
+    }));
+    created.unwrap_or(std::ptr::null_mut())
+}
+
+/// `fmi2FreeInstance`.
+///
+/// # Safety
+/// `c` is NULL or a component of this model that is not used afterwards.
+pub unsafe fn free_instance<M: Model>(c: Component) {
+    if c.is_null() {
+        return;
+    }
+    // SAFETY: the pointer came from Box::into_raw in instantiate and is freed once.
+    let instance = unsafe { Box::from_raw(c as *mut Instance<M>) };
+    let _ = catch_unwind(AssertUnwindSafe(move || drop(instance)));
+}
+
+/// `fmi2SetDebugLogging`.
+///
+/// # Safety
+/// FMI 2.0 pointers; checked for NULL.
+pub unsafe fn set_debug_logging<M: Model>(c: Component, on: Boolean, n: usize, categories: *const *const c_char) -> Status {
+    call::<M>(c, "fmi2SetDebugLogging", Function::SetDebugLogging, |inst| {
+        let pointers = try_slice!(categories, n, "categories");
+        let names = pointers
+            .iter()
+            .map(|&p| try_str(p, "categories[i]"))
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(Failure::error)?;
+        inst.log.set_debug_logging(on != 0, &names).map_err(|m| Failure::error(format!("fmi2SetDebugLogging: {m}")))?;
+        Ok(Status::Ok)
+    })
+}
+
+/// `fmi2SetupExperiment`.
+///
+/// # Safety
+/// `c` as returned by instantiate.
+pub unsafe fn setup_experiment<M: Model>(c: Component, _tol_defined: Boolean, _tol: f64, start: f64, stop_defined: Boolean, stop: f64) -> Status {
+    call::<M>(c, "fmi2SetupExperiment", Function::SetupExperiment, |inst| {
+        inst.setup_experiment(start, (stop_defined != 0).then_some(stop))
+    })
+}
+
+/// `fmi2EnterInitializationMode`.
+///
+/// # Safety
+/// `c` as returned by instantiate.
+pub unsafe fn enter_initialization_mode<M: Model>(c: Component) -> Status {
+    call::<M>(c, "fmi2EnterInitializationMode", Function::EnterInitializationMode, |i| i.enter_initialization_mode())
+}
+
+/// `fmi2ExitInitializationMode`: the parameters are checked here.
+///
+/// # Safety
+/// `c` as returned by instantiate.
+pub unsafe fn exit_initialization_mode<M: Model>(c: Component) -> Status {
+    call::<M>(c, "fmi2ExitInitializationMode", Function::ExitInitializationMode, |i| i.exit_initialization_mode())
+}
+
+/// `fmi2Terminate`.
+///
+/// # Safety
+/// `c` as returned by instantiate.
+pub unsafe fn terminate<M: Model>(c: Component) -> Status {
+    call::<M>(c, "fmi2Terminate", Function::Terminate, |i| i.terminate())
+}
+
+/// `fmi2Reset`: back to the start values.
+///
+/// # Safety
+/// `c` as returned by instantiate.
+pub unsafe fn reset<M: Model>(c: Component) -> Status {
+    call::<M>(c, "fmi2Reset", Function::Reset, |i| i.reset())
+}
+
+/// `fmi2GetReal`, `fmi2GetInteger`, `fmi2GetBoolean`.
+///
+/// # Safety
+/// `vr` and `value` point to `nvr` elements each; checked for NULL.
+pub unsafe fn get<M: Model, T>(c: Component, name: &str, kind: Kind, vr: *const ValueReference, nvr: usize, value: *mut T, convert: fn(f64) -> T) -> Status {
+    call::<M>(c, name, Function::GetValues, |inst| {
+        let vrs = try_slice!(vr, nvr, "vr");
+        let out = try_slice_mut!(value, nvr, "value");
+        inst.get(name, kind, vrs, out, convert)
+    })
+}
+
+/// `fmi2SetReal`, `fmi2SetInteger`, `fmi2SetBoolean`.
+///
+/// # Safety
+/// `vr` and `value` point to `nvr` elements each; checked for NULL.
+pub unsafe fn set<M: Model, T: Copy>(c: Component, name: &str, kind: Kind, vr: *const ValueReference, nvr: usize, value: *const T, convert: fn(T) -> f64) -> Status {
+    call::<M>(c, name, Function::SetValues, |inst| {
+        let vrs = try_slice!(vr, nvr, "vr");
+        let values: Vec<f64> = try_slice!(value, nvr, "value").iter().map(|&v| convert(v)).collect();
+        inst.set(name, kind, vrs, &values)
+    })
+}
+
+/// `fmi2GetString` and `fmi2SetString`: these FMUs have no String variables.
+///
+/// # Safety
+/// `c` as returned by instantiate.
+pub unsafe fn no_strings<M: Model>(c: Component, name: &str, function: Function, vr: *const ValueReference, nvr: usize) -> Status {
+    call::<M>(c, name, function, |_| {
+        match try_slice!(vr, nvr, "vr").first() {
+            None => Ok(Status::Ok),
+            Some(vr) => Err(Failure::error(format!("{name}: value reference {vr} is not a String variable (this FMU has none)"))),
+        }
+    })
+}
+
+/// A snapshot behind an `fmi2FMUstate`, tagged so that a state of another model is refused.
+struct Snapshot<M: Model> {
+    guid: &'static str,
+    sim: Simulation<M>,
+}
+
+fn snapshot_ref<'a, M: Model>(state: FmuState) -> Result<&'a Snapshot<M>, Failure> {
+    // SAFETY: a non-NULL FMU state comes from fmi2GetFMUstate/fmi2DeSerializeFMUstate of this model.
+    let snapshot = unsafe { (state as *const Snapshot<M>).as_ref() }.ok_or_else(|| Failure::error("argument `FMUstate` is NULL"))?;
+    if snapshot.guid != M::DESCRIPTION.guid {
+        return Err(Failure::error("the FMU state belongs to another model"));
+    }
+    Ok(snapshot)
+}
+
+/// Stores `sim` in `*out`, reusing the snapshot already there (FMI 2.0 allows either).
+fn store_snapshot<M: Model>(out: &mut FmuState, sim: Simulation<M>) {
+    let fresh = Snapshot { guid: M::DESCRIPTION.guid, sim };
+    // SAFETY: a non-NULL `*out` is a snapshot of this model that the master hands back to us.
+    match unsafe { (*out as *mut Snapshot<M>).as_mut() } {
+        Some(existing) if existing.guid == M::DESCRIPTION.guid => *existing = fresh,
+        _ => *out = Box::into_raw(Box::new(fresh)) as FmuState,
+    }
+}
+
+/// `fmi2GetFMUstate`.
+///
+/// # Safety
+/// `state` is a writable `fmi2FMUstate*`; checked for NULL.
+pub unsafe fn get_fmu_state<M: Model>(c: Component, state: *mut FmuState) -> Status {
+    call::<M>(c, "fmi2GetFMUstate", Function::GetFmuState, |inst| {
+        store_snapshot(try_out!(state, "FMUstate"), inst.sim.clone());
+        Ok(Status::Ok)
+    })
+}
+
+/// `fmi2SetFMUstate`.
+///
+/// # Safety
+/// `state` from fmi2GetFMUstate or fmi2DeSerializeFMUstate of this model.
+pub unsafe fn set_fmu_state<M: Model>(c: Component, state: FmuState) -> Status {
+    call::<M>(c, "fmi2SetFMUstate", Function::SetFmuState, |inst| {
+        inst.sim = snapshot_ref::<M>(state)?.sim.clone();
+        Ok(Status::Ok)
+    })
+}
+
+/// `fmi2FreeFMUstate`.
+///
+/// # Safety
+/// `state` is a writable `fmi2FMUstate*` holding NULL or a state of this model.
+pub unsafe fn free_fmu_state<M: Model>(c: Component, state: *mut FmuState) -> Status {
+    call::<M>(c, "fmi2FreeFMUstate", Function::FreeFmuState, |_| {
+        let state = try_out!(state, "FMUstate");
+        if !state.is_null() {
+            snapshot_ref::<M>(*state)?;
+            // SAFETY: checked above to be a snapshot of this model; freed once, then cleared.
+            drop(unsafe { Box::from_raw(*state as *mut Snapshot<M>) });
+            *state = std::ptr::null_mut();
+        }
+        Ok(Status::Ok)
+    })
+}
+
+const STATE_MAGIC: &[u8; 8] = b"TELEOPS1";
+
+fn serialize<M: Model>(sim: &Simulation<M>) -> Result<Vec<u8>, Failure> {
+    postcard::to_extend(&(M::DESCRIPTION.guid, sim), STATE_MAGIC.to_vec())
+        .map_err(|e| Failure::error(format!("cannot serialize the FMU state: {e}")))
+}
+
+/// `fmi2SerializedFMUstateSize`.
+///
+/// # Safety
+/// `state` of this model, `size` writable; checked for NULL.
+pub unsafe fn serialized_fmu_state_size<M: Model>(c: Component, state: FmuState, size: *mut usize) -> Status {
+    call::<M>(c, "fmi2SerializedFMUstateSize", Function::SerializedFmuStateSize, |_| {
+        let bytes = serialize(&snapshot_ref::<M>(state)?.sim)?;
+        *try_out!(size, "size") = bytes.len();
+        Ok(Status::Ok)
+    })
+}
+
+/// `fmi2SerializeFMUstate`.
+///
+/// # Safety
+/// `state` of this model, `out` writable for `size` bytes; checked for NULL.
+pub unsafe fn serialize_fmu_state<M: Model>(c: Component, state: FmuState, out: *mut u8, size: usize) -> Status {
+    call::<M>(c, "fmi2SerializeFMUstate", Function::SerializeFmuState, |_| {
+        let bytes = serialize(&snapshot_ref::<M>(state)?.sim)?;
+        let out = try_slice_mut!(out, size, "serializedState");
+        if out.len() < bytes.len() {
+            return Err(Failure::error(format!(
+                "fmi2SerializeFMUstate: the buffer holds {size} bytes, the state needs {} (ask fmi2SerializedFMUstateSize)",
+                bytes.len()
+            )));
+        }
+        out[..bytes.len()].copy_from_slice(&bytes);
+        Ok(Status::Ok)
+    })
+}
+
+/// `fmi2DeSerializeFMUstate`.
+///
+/// # Safety
+/// `bytes` readable for `size` bytes, `state` writable; checked for NULL.
+pub unsafe fn deserialize_fmu_state<M: Model>(c: Component, bytes: *const u8, size: usize, state: *mut FmuState) -> Status {
+    call::<M>(c, "fmi2DeSerializeFMUstate", Function::DeserializeFmuState, |_| {
+        let bytes = try_slice!(bytes, size, "serializedState");
+        let refuse = |why: &str| Failure::error(format!("fmi2DeSerializeFMUstate: {why}"));
+        let body = bytes.strip_prefix(STATE_MAGIC).ok_or_else(|| refuse("these bytes are not a serialized state of this project's FMUs"))?;
+        let (guid, sim): (String, Simulation<M>) = postcard::from_bytes(body).map_err(|e| refuse(&format!("the state is corrupt ({e})")))?;
+        if guid != M::DESCRIPTION.guid {
+            return Err(refuse(&format!("the state belongs to the FMU with GUID {guid}, not {}", M::DESCRIPTION.guid)));
+        }
+        if !sim.is_consistent() {
+            return Err(refuse("the state is corrupt (its values do not fit this model)"));
+        }
+        store_snapshot(try_out!(state, "FMUstate"), sim);
+        Ok(Status::Ok)
+    })
+}
+
+/// Functions of capabilities these FMUs do not declare: refused with a reason.
+///
+/// # Safety
+/// `c` as returned by instantiate.
+pub unsafe fn unsupported<M: Model>(c: Component, name: &str, function: Function, why: &str) -> Status {
+    call::<M>(c, name, function, |_| Err(Failure::error(format!("{name}: {why}"))))
+}
+
+/// `fmi2DoStep`.
+///
+/// # Safety
+/// `c` as returned by instantiate.
+pub unsafe fn do_step<M: Model>(c: Component, t: f64, h: f64, _no_set_prior: Boolean) -> Status {
+    call::<M>(c, "fmi2DoStep", Function::DoStep, |inst| inst.do_step(t, h))
+}
+
+/// `fmi2GetStatus`, `fmi2GetIntegerStatus`, `fmi2GetStringStatus`: steps are never
+/// asynchronous, so there is no such status to report.
+///
+/// # Safety
+/// `c` as returned by instantiate.
+pub unsafe fn no_status<M: Model>(c: Component, name: &str) -> Status {
+    call::<M>(c, name, Function::GetStatus, |_| Err(Failure::discard(format!("{name}: steps are never asynchronous, there is no such status"))))
+}
+
+/// `fmi2GetRealStatus`: `fmi2LastSuccessfulTime` is the FMU's time.
+///
+/// # Safety
+/// `value` writable; checked for NULL.
+pub unsafe fn get_real_status<M: Model>(c: Component, kind: c_int, value: *mut f64) -> Status {
+    call::<M>(c, "fmi2GetRealStatus", Function::GetStatus, |inst| {
+        if kind != LAST_SUCCESSFUL_TIME {
+            return Err(Failure::discard(format!("fmi2GetRealStatus: status kind {kind} has no Real value")));
+        }
+        *try_out!(value, "value") = inst.sim.time;
+        Ok(Status::Ok)
+    })
+}
+
+/// `fmi2GetBooleanStatus`: `fmi2Terminated` is always false (the FMU never ends a run itself).
+///
+/// # Safety
+/// `value` writable; checked for NULL.
+pub unsafe fn get_boolean_status<M: Model>(c: Component, kind: c_int, value: *mut Boolean) -> Status {
+    call::<M>(c, "fmi2GetBooleanStatus", Function::GetStatus, |_| {
+        if kind != TERMINATED {
+            let what = if kind == DO_STEP_STATUS { "fmi2DoStepStatus" } else { "this kind" };
+            return Err(Failure::discard(format!("fmi2GetBooleanStatus: {what} has no Boolean value")));
+        }
+        *try_out!(value, "value") = 0;
+        Ok(Status::Ok)
+    })
+}

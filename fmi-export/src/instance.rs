@@ -1,0 +1,263 @@
+//! One FMU instance on the safe side of the boundary: state machine, values, steps, snapshots.
+
+use serde::{Deserialize, Serialize};
+
+use crate::abi::Status;
+use crate::logger::Logger;
+use crate::machine::State;
+use crate::model::{Kind, Model, ValueReference, Values};
+
+/// A refused or failed call: the status to return and what to log.
+#[derive(Debug)]
+pub(crate) struct Failure {
+    pub(crate) status: Status,
+    pub(crate) message: String,
+}
+
+impl Failure {
+    pub(crate) fn error(message: impl Into<String>) -> Self {
+        Failure { status: Status::Error, message: message.into() }
+    }
+
+    pub(crate) fn discard(message: impl Into<String>) -> Self {
+        Failure { status: Status::Discard, message: message.into() }
+    }
+}
+
+/// What an instance call returns on success (OK, or Warning with its message logged).
+pub(crate) type Outcome = Result<Status, Failure>;
+
+/// Everything an FMU state snapshot holds: restoring it continues bit for bit.
+#[derive(Clone, Serialize, Deserialize)]
+#[serde(bound = "M: Model")]
+pub(crate) struct Simulation<M> {
+    pub(crate) state: State,
+    pub(crate) time: f64,
+    start_time: f64,
+    stop_time: Option<f64>,
+    values: Values,
+    /// Outputs in Initialization Mode must be recomputed from the inputs set since.
+    outputs_stale: bool,
+    /// Built from the parameters at fmi2ExitInitializationMode.
+    model: Option<M>,
+}
+
+impl<M: Model> Simulation<M> {
+    pub(crate) fn new() -> Self {
+        Simulation {
+            state: State::Instantiated,
+            time: 0.0,
+            start_time: 0.0,
+            stop_time: None,
+            values: Values::start(M::DESCRIPTION),
+            outputs_stale: true,
+            model: None,
+        }
+    }
+
+    /// Whether a deserialized snapshot fits this model.
+    pub(crate) fn is_consistent(&self) -> bool {
+        self.values.as_slice().len() == M::DESCRIPTION.variables.len()
+            && (self.model.is_some() || matches!(self.state, State::Instantiated | State::InitializationMode))
+    }
+}
+
+/// An instance: the master's logger and the simulation it drives.
+pub(crate) struct Instance<M: Model> {
+    pub(crate) log: Logger,
+    pub(crate) sim: Simulation<M>,
+}
+
+fn kind_name(kind: Kind) -> &'static str {
+    match kind {
+        Kind::Real => "Real",
+        Kind::Integer => "Integer",
+        Kind::Boolean => "Boolean",
+    }
+}
+
+/// The tolerance on `currentCommunicationPoint`: masters compute it as `start + n*h` or as a
+/// running sum, which differ by rounding only.
+fn time_tolerance(time: f64) -> f64 {
+    1e-9 * time.abs().max(1.0)
+}
+
+impl<M: Model> Instance<M> {
+    pub(crate) fn new(log: Logger) -> Self {
+        Instance { log, sim: Simulation::new() }
+    }
+
+    fn identify(&self, vr: ValueReference) -> String {
+        format!("`{}` (value reference {vr})", M::DESCRIPTION.name(vr))
+    }
+
+    fn check_reference(&self, vr: ValueReference, kind: Kind, function: &str) -> Result<(), Failure> {
+        let Some(variable) = M::DESCRIPTION.variable(vr) else {
+            return Err(Failure::error(format!(
+                "{function}: value reference {vr} does not exist in {} (valid: 0..={})",
+                M::DESCRIPTION.model_identifier,
+                M::DESCRIPTION.variables.len().saturating_sub(1)
+            )));
+        };
+        if variable.kind != kind {
+            return Err(Failure::error(format!(
+                "{function}: variable {} is {}, not {}; use fmi2Get{}/fmi2Set{}",
+                self.identify(vr),
+                kind_name(variable.kind),
+                kind_name(kind),
+                kind_name(variable.kind),
+                kind_name(variable.kind)
+            )));
+        }
+        Ok(())
+    }
+
+    pub(crate) fn setup_experiment(&mut self, start: f64, stop: Option<f64>) -> Outcome {
+        if !start.is_finite() {
+            return Err(Failure::error(format!("fmi2SetupExperiment: startTime {start} is not finite")));
+        }
+        if let Some(stop) = stop {
+            if !(stop.is_finite() && stop >= start) {
+                return Err(Failure::error(format!(
+                    "fmi2SetupExperiment: stopTime {stop} must be finite and >= startTime {start}"
+                )));
+            }
+        }
+        self.sim.start_time = start;
+        self.sim.time = start;
+        self.sim.stop_time = stop;
+        Ok(Status::Ok)
+    }
+
+    pub(crate) fn enter_initialization_mode(&mut self) -> Outcome {
+        self.sim.state = State::InitializationMode;
+        self.sim.time = self.sim.start_time;
+        Ok(Status::Ok)
+    }
+
+    pub(crate) fn exit_initialization_mode(&mut self) -> Outcome {
+        let model = M::new(&self.sim.values, self.sim.start_time)
+            .map_err(|e| Failure::error(format!("fmi2ExitInitializationMode: {e}; set a valid value and call again")))?;
+        let mut values = self.sim.values.clone();
+        model.outputs(&mut values);
+        check_outputs::<M>(&values, self.sim.time, "fmi2ExitInitializationMode")?;
+        self.sim.values = values;
+        self.sim.model = Some(model);
+        self.sim.outputs_stale = false;
+        self.sim.state = State::StepComplete;
+        Ok(Status::Ok)
+    }
+
+    pub(crate) fn terminate(&mut self) -> Outcome {
+        self.sim.state = State::Terminated;
+        Ok(Status::Ok)
+    }
+
+    pub(crate) fn reset(&mut self) -> Outcome {
+        self.sim = Simulation::new();
+        Ok(Status::Ok)
+    }
+
+    /// In Initialization Mode the outputs follow the parameters and inputs set there.
+    fn refresh_initial_outputs(&mut self) -> Result<(), Failure> {
+        if self.sim.state != State::InitializationMode || !self.sim.outputs_stale {
+            return Ok(());
+        }
+        let model = M::new(&self.sim.values, self.sim.start_time)
+            .map_err(|e| Failure::error(format!("cannot compute the initial outputs: {e}")))?;
+        model.outputs(&mut self.sim.values);
+        self.sim.outputs_stale = false;
+        Ok(())
+    }
+
+    pub(crate) fn get<T>(&mut self, function: &str, kind: Kind, vrs: &[ValueReference], out: &mut [T], convert: impl Fn(f64) -> T) -> Outcome {
+        for &vr in vrs {
+            self.check_reference(vr, kind, function)?;
+        }
+        self.refresh_initial_outputs()?;
+        for (slot, &vr) in out.iter_mut().zip(vrs) {
+            *slot = convert(self.sim.values.real(vr));
+        }
+        Ok(Status::Ok)
+    }
+
+    /// Sets all values or, if any is refused, none.
+    pub(crate) fn set(&mut self, function: &str, kind: Kind, vrs: &[ValueReference], values: &[f64]) -> Outcome {
+        let stepping = self.sim.state == State::StepComplete;
+        for (&vr, &value) in vrs.iter().zip(values) {
+            self.check_reference(vr, kind, function)?;
+            let variable = &M::DESCRIPTION.variables[vr as usize];
+            let settable = if stepping { variable.settable_while_stepping() } else { variable.settable_before_start() };
+            if !settable {
+                return Err(Failure::error(format!(
+                    "{function}: {} ({:?} {:?}) cannot be set in state {}",
+                    self.identify(vr),
+                    variable.causality,
+                    variable.variability,
+                    self.sim.state.name()
+                )));
+            }
+            if !value.is_finite() {
+                return Err(Failure::error(format!(
+                    "{function}: {} = {value} refused: values must be finite; nothing was set",
+                    self.identify(vr)
+                )));
+            }
+        }
+        for (&vr, &value) in vrs.iter().zip(values) {
+            self.sim.values.set_real(vr, value);
+        }
+        self.sim.outputs_stale = true;
+        Ok(Status::Ok)
+    }
+
+    pub(crate) fn do_step(&mut self, t: f64, h: f64) -> Outcome {
+        let time = self.sim.time;
+        if !(t.is_finite() && (t - time).abs() <= time_tolerance(time)) {
+            return Err(Failure::error(format!(
+                "fmi2DoStep: currentCommunicationPoint = {t} but this FMU is at t = {time}; steps must follow each other"
+            )));
+        }
+        if !(h.is_finite() && h > 0.0) {
+            return Err(Failure::error(format!("fmi2DoStep: communicationStepSize = {h} must be > 0")));
+        }
+        if let Some(stop) = self.sim.stop_time {
+            if t + h > stop + time_tolerance(stop) {
+                return Err(Failure::error(format!(
+                    "fmi2DoStep: a step from {t} by {h} passes the stop time {stop} given to fmi2SetupExperiment"
+                )));
+            }
+        }
+        let Simulation { model, values, state, .. } = &mut self.sim;
+        let Some(model) = model.as_mut() else {
+            return Err(Failure::error("fmi2DoStep: the model was never initialized"));
+        };
+        let stepped = model
+            .step(values, t, h)
+            .map_err(|e| Failure::error(format!("fmi2DoStep at t = {t}: {}", e.0)))
+            .and_then(|()| check_outputs::<M>(values, t + h, "fmi2DoStep"));
+        if let Err(failure) = stepped {
+            *state = State::Error;
+            return Err(failure);
+        }
+        self.sim.time = t + h;
+        Ok(Status::Ok)
+    }
+}
+
+/// A non-finite output is an error, never a silently wrong number.
+fn check_outputs<M: Model>(values: &Values, time: f64, function: &str) -> Result<(), Failure> {
+    let bad = M::DESCRIPTION
+        .variables
+        .iter()
+        .enumerate()
+        .find(|(vr, v)| v.kind == Kind::Real && !values.real(*vr as ValueReference).is_finite());
+    match bad {
+        None => Ok(()),
+        Some((vr, v)) => Err(Failure::error(format!(
+            "{function}: {} became {} at t = {time}: the model left its valid range (check parameters and inputs)",
+            v.name,
+            values.real(vr as ValueReference)
+        ))),
+    }
+}

@@ -1,0 +1,231 @@
+//! What a model implements: the safe side of the export layer, free of FFI.
+
+use std::fmt;
+
+use serde::de::DeserializeOwned;
+use serde::{Deserialize, Serialize};
+
+/// An FMI 2.0 value reference.
+pub type ValueReference = u32;
+
+/// The base type of a variable.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kind {
+    Real,
+    Integer,
+    Boolean,
+}
+
+/// FMI 2.0 causality.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Causality {
+    Parameter,
+    CalculatedParameter,
+    Input,
+    Output,
+    Local,
+    Independent,
+}
+
+/// FMI 2.0 variability.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Variability {
+    Constant,
+    Fixed,
+    Tunable,
+    Discrete,
+    Continuous,
+}
+
+/// One variable of the generated table; its value reference is its position in the table.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Variable {
+    /// The structured name, e.g. `q[1]`.
+    pub name: &'static str,
+    /// Real, Integer or Boolean.
+    pub kind: Kind,
+    /// Causality.
+    pub causality: Causality,
+    /// Variability.
+    pub variability: Variability,
+    /// Start value (Integer and Boolean as f64), `None` where the XML has none.
+    pub start: Option<f64>,
+}
+
+impl Variable {
+    /// Whether `fmi2Set*` may change it before initialization ends (it has a start value).
+    pub fn settable_before_start(&self) -> bool {
+        self.start.is_some()
+            && self.variability != Variability::Constant
+            && self.causality != Causality::Independent
+    }
+
+    /// Whether `fmi2Set*` may change it while stepping.
+    pub fn settable_while_stepping(&self) -> bool {
+        self.causality == Causality::Input
+            || (self.causality == Causality::Parameter && self.variability == Variability::Tunable)
+    }
+}
+
+/// The identity and variables of an FMU, generated from its `modelDescription.xml`.
+#[derive(Debug)]
+pub struct Description {
+    /// `modelIdentifier` of `<CoSimulation>`: the shared library's name.
+    pub model_identifier: &'static str,
+    /// The `guid` attribute, checked at `fmi2Instantiate`.
+    pub guid: &'static str,
+    /// The declared `LogCategories`.
+    pub log_categories: &'static [&'static str],
+    /// All variables, indexed by value reference.
+    pub variables: &'static [Variable],
+}
+
+impl Description {
+    /// The variable with value reference `vr`.
+    pub fn variable(&self, vr: ValueReference) -> Option<&'static Variable> {
+        self.variables.get(vr as usize)
+    }
+
+    /// The name of `vr`, or a placeholder for an unknown one.
+    pub fn name(&self, vr: ValueReference) -> &'static str {
+        self.variable(vr).map_or("<unknown>", |v| v.name)
+    }
+}
+
+/// The values of all variables, indexed by value reference. Integers and Booleans are stored
+/// as f64 (exact for every i32), so one vector serves every type and the FMU state is one blob.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Values(Vec<f64>);
+
+impl Values {
+    /// The start values of `description` (0 where there is none).
+    pub fn start(description: &Description) -> Self {
+        Values(description.variables.iter().map(|v| v.start.unwrap_or(0.0)).collect())
+    }
+
+    /// A Real (or any variable as f64).
+    #[inline]
+    pub fn real(&self, vr: ValueReference) -> f64 {
+        self.0[vr as usize]
+    }
+
+    /// Sets a Real.
+    #[inline]
+    pub fn set_real(&mut self, vr: ValueReference, value: f64) {
+        self.0[vr as usize] = value;
+    }
+
+    /// The Reals of an array variable, `name[1..=N]`.
+    #[inline]
+    pub fn reals<const N: usize>(&self, vrs: [ValueReference; N]) -> [f64; N] {
+        vrs.map(|vr| self.real(vr))
+    }
+
+    /// Sets the Reals of an array variable.
+    #[inline]
+    pub fn set_reals<const N: usize>(&mut self, vrs: [ValueReference; N], values: [f64; N]) {
+        for (vr, value) in vrs.into_iter().zip(values) {
+            self.set_real(vr, value);
+        }
+    }
+
+    /// An Integer.
+    #[inline]
+    pub fn integer(&self, vr: ValueReference) -> i32 {
+        self.real(vr) as i32
+    }
+
+    /// A Boolean.
+    #[inline]
+    pub fn boolean(&self, vr: ValueReference) -> bool {
+        self.real(vr) != 0.0
+    }
+
+    pub(crate) fn as_slice(&self) -> &[f64] {
+        &self.0
+    }
+}
+
+/// A parameter value the model cannot work with, found at `fmi2ExitInitializationMode`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ParameterError {
+    /// The parameter's name.
+    pub name: &'static str,
+    /// Its value.
+    pub value: f64,
+    /// What it must satisfy, e.g. "must be > 0".
+    pub requirement: String,
+}
+
+impl fmt::Display for ParameterError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "parameter {} = {} is invalid: it {}", self.name, self.value, self.requirement)
+    }
+}
+
+/// A failed step: the message says what went wrong.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepError(pub String);
+
+/// Checks on parameter values that produce a [`ParameterError`] naming the parameter.
+pub struct Check<'a> {
+    values: &'a Values,
+    description: &'static Description,
+}
+
+impl<'a> Check<'a> {
+    /// Checks against the variables of `description`.
+    pub fn new(values: &'a Values, description: &'static Description) -> Self {
+        Check { values, description }
+    }
+
+    /// The value of `vr` if `ok(value)`, else an error saying it `requirement`.
+    pub fn require(
+        &self,
+        vr: ValueReference,
+        ok: impl Fn(f64) -> bool,
+        requirement: &str,
+    ) -> Result<f64, ParameterError> {
+        let value = self.values.real(vr);
+        if ok(value) {
+            Ok(value)
+        } else {
+            Err(ParameterError { name: self.description.name(vr), value, requirement: requirement.into() })
+        }
+    }
+
+    /// A value > 0.
+    pub fn positive(&self, vr: ValueReference) -> Result<f64, ParameterError> {
+        self.require(vr, |x| x > 0.0, "must be > 0")
+    }
+
+    /// A value >= 0.
+    pub fn non_negative(&self, vr: ValueReference) -> Result<f64, ParameterError> {
+        self.require(vr, |x| x >= 0.0, "must be >= 0")
+    }
+
+    /// Any finite value (sets already refuse NaN and infinities; this documents the intent).
+    pub fn finite(&self, vr: ValueReference) -> Result<f64, ParameterError> {
+        self.require(vr, f64::is_finite, "must be finite")
+    }
+}
+
+/// An FMI 2.0 Co-Simulation model: its equations and state, nothing of FMI.
+///
+/// The export layer owns the [`Values`] of all variables, the calling-sequence state machine,
+/// logging, argument checks and FMU state handling; a model only reads its parameters and
+/// inputs from `values` and writes its outputs there.
+pub trait Model: Clone + Serialize + DeserializeOwned + Send + 'static {
+    /// The table generated from the model's `modelDescription.xml`.
+    const DESCRIPTION: &'static Description;
+
+    /// Checks the parameters and builds the state at `start_time`.
+    fn new(values: &Values, start_time: f64) -> Result<Self, ParameterError>;
+
+    /// Writes every output at the current instant from the state and the inputs in `values`.
+    fn outputs(&self, values: &mut Values);
+
+    /// Advances from `t` to `t + h` with the inputs in `values` held, and writes the outputs by
+    /// the stepping convention: input-dependent outputs at `t`, all others at `t + h`.
+    fn step(&mut self, values: &mut Values, t: f64, h: f64) -> Result<(), StepError>;
+}

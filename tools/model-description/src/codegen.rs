@@ -1,0 +1,130 @@
+//! Generates the Rust variable table of an FMU crate from its `modelDescription.xml`.
+//!
+//! The generated text names items of the `fmi_export` crate; an FMU's build script writes it to
+//! `OUT_DIR` and the crate `include!`s it, so value references can never drift from the XML.
+
+use std::collections::BTreeMap;
+use std::fmt::Write;
+
+use crate::{Causality, Error, ModelDescription, Type, Variability};
+
+fn split_structured(name: &str) -> Result<(String, Option<usize>), String> {
+    match name.split_once('[') {
+        None => Ok((name.to_string(), None)),
+        Some((base, rest)) => {
+            let index = rest
+                .strip_suffix(']')
+                .and_then(|i| i.parse::<usize>().ok())
+                .filter(|&i| i >= 1)
+                .ok_or_else(|| format!("`{name}` is not of the form base[k] with k >= 1"))?;
+            Ok((base.to_string(), Some(index)))
+        }
+    }
+}
+
+fn constant_name(base: &str) -> String {
+    base.chars()
+        .map(|c| if c.is_ascii_alphanumeric() { c.to_ascii_uppercase() } else { '_' })
+        .collect()
+}
+
+fn start_literal(kind: Type, start: Option<&str>, name: &str) -> Result<String, String> {
+    let Some(text) = start.map(str::trim) else { return Ok("None".into()) };
+    let value = match kind {
+        Type::Real => text.parse::<f64>().map_err(|e| e.to_string())?,
+        Type::Integer | Type::Enumeration => f64::from(text.parse::<i32>().map_err(|e| e.to_string())?),
+        Type::Boolean => f64::from(u8::from(matches!(text, "true" | "1"))),
+        Type::String => return Err(format!("`{name}`: String variables are not supported by fmi_export")),
+    };
+    if !value.is_finite() {
+        return Err(format!("`{name}`: start value `{text}` is not finite"));
+    }
+    Ok(format!("Some({value:?})"))
+}
+
+/// Renders the `DESCRIPTION` constant and the `vr` module of value references.
+pub fn generate_rust(md: &ModelDescription, source: &str) -> Result<String, Error> {
+    let fail = |line: usize, message: String| Error { line, message };
+    let cs = md
+        .co_simulation
+        .as_ref()
+        .ok_or_else(|| fail(0, "no <CoSimulation> element: fmi_export builds Co-Simulation FMUs".into()))?;
+    let mut out = String::new();
+    let _ = writeln!(out, "// Generated from {source} by the model-description crate; do not edit.\n");
+    let _ = writeln!(out, "/// The variables and identity of this FMU, as its modelDescription.xml declares them.");
+    let _ = writeln!(out, "pub const DESCRIPTION: ::fmi_export::Description = ::fmi_export::Description {{");
+    let _ = writeln!(out, "    model_identifier: {:?},", cs.model_identifier);
+    let _ = writeln!(out, "    guid: {:?},", md.guid);
+    let _ = writeln!(out, "    log_categories: &{:?},", md.log_categories);
+    let _ = writeln!(out, "    variables: &[");
+    let mut arrays: BTreeMap<String, Vec<(usize, u32)>> = BTreeMap::new();
+    let mut scalars: Vec<(String, u32)> = Vec::new();
+    for (position, v) in md.variables.iter().enumerate() {
+        if v.value_reference as usize != position {
+            return Err(fail(
+                v.line,
+                format!(
+                    "variable `{}` has valueReference {}, but fmi_export requires value references 0, 1, 2, ... in document order (expected {position})",
+                    v.name, v.value_reference
+                ),
+            ));
+        }
+        let kind = match v.kind {
+            Type::Real => "Real",
+            Type::Integer => "Integer",
+            Type::Boolean => "Boolean",
+            Type::String | Type::Enumeration => {
+                return Err(fail(v.line, format!("`{}`: only Real, Integer and Boolean are supported", v.name)));
+            }
+        };
+        let causality = match v.causality {
+            Causality::Parameter => "Parameter",
+            Causality::CalculatedParameter => "CalculatedParameter",
+            Causality::Input => "Input",
+            Causality::Output => "Output",
+            Causality::Local => "Local",
+            Causality::Independent => "Independent",
+        };
+        let variability = match v.variability {
+            Variability::Constant => "Constant",
+            Variability::Fixed => "Fixed",
+            Variability::Tunable => "Tunable",
+            Variability::Discrete => "Discrete",
+            Variability::Continuous => "Continuous",
+        };
+        let start = start_literal(v.kind, v.start.as_deref(), &v.name).map_err(|m| fail(v.line, m))?;
+        let _ = writeln!(
+            out,
+            "        ::fmi_export::Variable {{ name: {:?}, kind: ::fmi_export::Kind::{kind}, causality: ::fmi_export::Causality::{causality}, variability: ::fmi_export::Variability::{variability}, start: {start} }},",
+            v.name
+        );
+        let (base, index) = split_structured(&v.name).map_err(|m| fail(v.line, m))?;
+        match index {
+            Some(i) => arrays.entry(base).or_default().push((i, v.value_reference)),
+            None => scalars.push((base, v.value_reference)),
+        }
+    }
+    let _ = writeln!(out, "    ],\n}};\n");
+    let _ = writeln!(out, "/// Value references, named after the variables; `NAME[k-1]` is `name[k]`.");
+    let _ = writeln!(out, "#[allow(dead_code)]\npub mod vr {{");
+    for (base, vr) in scalars {
+        let _ = writeln!(out, "    /// `{base}`\n    pub const {}: u32 = {vr};", constant_name(&base));
+    }
+    for (base, mut elements) in arrays {
+        elements.sort();
+        if elements.iter().enumerate().any(|(k, &(i, _))| i != k + 1) {
+            return Err(fail(0, format!("the elements of `{base}` are not numbered 1..=n without gaps")));
+        }
+        let vrs: Vec<String> = elements.iter().map(|(_, vr)| vr.to_string()).collect();
+        let _ = writeln!(
+            out,
+            "    /// `{base}[1..={}]`\n    pub const {}: [u32; {}] = [{}];",
+            elements.len(),
+            constant_name(&base),
+            elements.len(),
+            vrs.join(", ")
+        );
+    }
+    let _ = writeln!(out, "}}");
+    Ok(out)
+}

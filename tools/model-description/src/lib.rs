@@ -1,0 +1,414 @@
+//! FMI 2.0 `modelDescription.xml`: a parser for importers and build scripts, and the generator of
+//! the Rust variable tables that FMU crates compile in (so that the XML is the one source of truth).
+
+mod codegen;
+mod xml;
+
+use std::fmt;
+use std::str::FromStr;
+
+pub use codegen::generate_rust;
+pub use xml::Element;
+
+/// A problem with a model description, with the line it was found on.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Error {
+    /// 1-based line in the XML text (0 when not tied to a line).
+    pub line: usize,
+    /// What was wrong and what was expected.
+    pub message: String,
+}
+
+impl Error {
+    fn at(line: usize, message: impl Into<String>) -> Self {
+        Error { line, message: message.into() }
+    }
+}
+
+impl fmt::Display for Error {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.line > 0 {
+            write!(f, "modelDescription.xml line {}: {}", self.line, self.message)
+        } else {
+            write!(f, "modelDescription.xml: {}", self.message)
+        }
+    }
+}
+
+impl std::error::Error for Error {}
+
+/// The causality of a variable (FMI 2.0 section 2.2.7).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Causality {
+    Parameter,
+    CalculatedParameter,
+    Input,
+    Output,
+    Local,
+    Independent,
+}
+
+/// The variability of a variable.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Variability {
+    Constant,
+    Fixed,
+    Tunable,
+    Discrete,
+    Continuous,
+}
+
+/// How a variable's start value is to be understood.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Initial {
+    Exact,
+    Approx,
+    Calculated,
+}
+
+/// The base type of a variable.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Type {
+    Real,
+    Integer,
+    Boolean,
+    String,
+    Enumeration,
+}
+
+macro_rules! keyword_enum {
+    ($ty:ident, $what:literal, { $($text:literal => $variant:ident),+ $(,)? }) => {
+        impl FromStr for $ty {
+            type Err = String;
+            fn from_str(s: &str) -> Result<Self, String> {
+                match s {
+                    $($text => Ok($ty::$variant),)+
+                    _ => Err(format!(
+                        concat!("`{}` is not a valid ", $what, " (expected one of: {})"),
+                        s,
+                        [$($text),+].join(", ")
+                    )),
+                }
+            }
+        }
+        impl $ty {
+            /// The keyword as written in the XML.
+            pub fn as_str(self) -> &'static str {
+                match self { $($ty::$variant => $text,)+ }
+            }
+        }
+    };
+}
+
+keyword_enum!(Causality, "causality", {
+    "parameter" => Parameter, "calculatedParameter" => CalculatedParameter, "input" => Input,
+    "output" => Output, "local" => Local, "independent" => Independent,
+});
+keyword_enum!(Variability, "variability", {
+    "constant" => Constant, "fixed" => Fixed, "tunable" => Tunable,
+    "discrete" => Discrete, "continuous" => Continuous,
+});
+keyword_enum!(Initial, "initial", { "exact" => Exact, "approx" => Approx, "calculated" => Calculated });
+
+/// One `ScalarVariable`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ScalarVariable {
+    /// Its (structured) name, e.g. `q[1]`.
+    pub name: String,
+    /// The value reference.
+    pub value_reference: u32,
+    /// Causality (default `local`).
+    pub causality: Causality,
+    /// Variability (default `continuous`).
+    pub variability: Variability,
+    /// The `initial` attribute, if written.
+    pub initial: Option<Initial>,
+    /// The base type.
+    pub kind: Type,
+    /// The start value as written, if any.
+    pub start: Option<String>,
+    /// The declared unit (Real only).
+    pub unit: Option<String>,
+    /// The description attribute.
+    pub description: Option<String>,
+    /// Line of the `ScalarVariable` element.
+    pub line: usize,
+}
+
+/// One entry of `ModelStructure` (`Outputs`, `Derivatives`, `InitialUnknowns`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Unknown {
+    /// 1-based index into `ModelVariables`.
+    pub index: usize,
+    /// The 1-based indices it depends on; `None` when the attribute is absent (depends on all).
+    pub dependencies: Option<Vec<usize>>,
+}
+
+/// The `CoSimulation` element's attributes that matter to masters.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct CoSimulation {
+    /// Name of the shared library, without extension.
+    pub model_identifier: String,
+    pub can_handle_variable_communication_step_size: bool,
+    pub can_get_and_set_fmu_state: bool,
+    pub can_serialize_fmu_state: bool,
+    pub needs_execution_tool: bool,
+}
+
+/// The `DefaultExperiment` element.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct DefaultExperiment {
+    pub start_time: Option<f64>,
+    pub stop_time: Option<f64>,
+    pub tolerance: Option<f64>,
+    pub step_size: Option<f64>,
+}
+
+/// A parsed FMI 2.0 model description.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModelDescription {
+    pub fmi_version: String,
+    pub model_name: String,
+    pub guid: String,
+    pub co_simulation: Option<CoSimulation>,
+    pub unit_names: Vec<String>,
+    pub log_categories: Vec<String>,
+    pub default_experiment: Option<DefaultExperiment>,
+    pub variables: Vec<ScalarVariable>,
+    pub outputs: Vec<Unknown>,
+    pub initial_unknowns: Vec<Unknown>,
+}
+
+impl ModelDescription {
+    /// The variable called `name`.
+    pub fn variable(&self, name: &str) -> Option<&ScalarVariable> {
+        self.variables.iter().find(|v| v.name == name)
+    }
+}
+
+impl ScalarVariable {
+    /// The effective `initial` (FMI 2.0 table of defaults when the attribute is absent).
+    pub fn effective_initial(&self) -> Option<Initial> {
+        use Causality as C;
+        use Variability as V;
+        if self.initial.is_some() {
+            return self.initial;
+        }
+        match (self.causality, self.variability) {
+            (C::Input | C::Independent, _) => None,
+            (_, V::Constant) => Some(Initial::Exact),
+            (C::Parameter, _) => Some(Initial::Exact),
+            (C::CalculatedParameter, _) => Some(Initial::Calculated),
+            (C::Output | C::Local, _) => Some(Initial::Calculated),
+        }
+    }
+}
+
+fn parse_attr<T: FromStr>(e: &Element, name: &str) -> Result<Option<T>, Error>
+where
+    T::Err: fmt::Display,
+{
+    match e.attr(name) {
+        None => Ok(None),
+        Some(text) => text.trim().parse::<T>().map(Some).map_err(|err| {
+            Error::at(e.line, format!("<{}> attribute `{name}`: {err} (got `{text}`)", e.name))
+        }),
+    }
+}
+
+fn parse_bool(e: &Element, name: &str) -> Result<bool, Error> {
+    match e.attr(name) {
+        None => Ok(false),
+        Some("true" | "1") => Ok(true),
+        Some("false" | "0") => Ok(false),
+        Some(other) => Err(Error::at(
+            e.line,
+            format!("<{}> attribute `{name}` must be true or false, got `{other}`", e.name),
+        )),
+    }
+}
+
+fn parse_variable(e: &Element) -> Result<ScalarVariable, Error> {
+    let name = e.required("name")?.to_string();
+    let value_reference = parse_attr::<u32>(e, "valueReference")?
+        .ok_or_else(|| Error::at(e.line, format!("variable `{name}` lacks valueReference")))?;
+    let causality = parse_attr(e, "causality")?.unwrap_or(Causality::Local);
+    let variability = parse_attr(e, "variability")?.unwrap_or(Variability::Continuous);
+    let initial = parse_attr(e, "initial")?;
+    let type_element = e
+        .children
+        .iter()
+        .find(|c| matches!(c.name.as_str(), "Real" | "Integer" | "Boolean" | "String" | "Enumeration"))
+        .ok_or_else(|| {
+            Error::at(
+                e.line,
+                format!("variable `{name}` has no type element (expected <Real>, <Integer>, <Boolean>, <String> or <Enumeration>)"),
+            )
+        })?;
+    let kind = match type_element.name.as_str() {
+        "Real" => Type::Real,
+        "Integer" => Type::Integer,
+        "Boolean" => Type::Boolean,
+        "String" => Type::String,
+        _ => Type::Enumeration,
+    };
+    let start = type_element.attr("start").map(str::to_string);
+    if let Some(text) = &start {
+        let ok = match kind {
+            Type::Real => text.trim().parse::<f64>().is_ok(),
+            Type::Integer | Type::Enumeration => text.trim().parse::<i32>().is_ok(),
+            Type::Boolean => matches!(text.trim(), "true" | "false" | "1" | "0"),
+            Type::String => true,
+        };
+        if !ok {
+            return Err(Error::at(
+                type_element.line,
+                format!("variable `{name}`: start value `{text}` is not a valid {kind:?}"),
+            ));
+        }
+    }
+    Ok(ScalarVariable {
+        name,
+        value_reference,
+        causality,
+        variability,
+        initial,
+        kind,
+        start,
+        unit: type_element.attr("unit").map(str::to_string),
+        description: e.attr("description").map(str::to_string),
+        line: e.line,
+    })
+}
+
+fn parse_unknowns(parent: Option<&Element>, count: usize) -> Result<Vec<Unknown>, Error> {
+    let Some(parent) = parent else { return Ok(Vec::new()) };
+    let index_in_range = |line: usize, i: usize| {
+        if i == 0 || i > count {
+            Err(Error::at(line, format!("index {i} is outside ModelVariables (1..={count})")))
+        } else {
+            Ok(i)
+        }
+    };
+    parent
+        .children_named("Unknown")
+        .map(|u| {
+            let index = parse_attr::<usize>(u, "index")?
+                .ok_or_else(|| Error::at(u.line, "<Unknown> lacks the required attribute `index`"))?;
+            let index = index_in_range(u.line, index)?;
+            let dependencies = match u.attr("dependencies") {
+                None => None,
+                Some(list) => Some(
+                    list.split_whitespace()
+                        .map(|t| {
+                            let i = t.parse::<usize>().map_err(|_| {
+                                Error::at(u.line, format!("dependency `{t}` is not an index"))
+                            })?;
+                            index_in_range(u.line, i)
+                        })
+                        .collect::<Result<Vec<_>, _>>()?,
+                ),
+            };
+            Ok(Unknown { index, dependencies })
+        })
+        .collect()
+}
+
+/// Parses the text of an FMI 2.0 `modelDescription.xml`.
+pub fn parse(text: &str) -> Result<ModelDescription, Error> {
+    let root = xml::parse(text)?;
+    if root.name != "fmiModelDescription" {
+        return Err(Error::at(
+            root.line,
+            format!("the root element is <{}>, expected <fmiModelDescription>", root.name),
+        ));
+    }
+    let fmi_version = root.required("fmiVersion")?.to_string();
+    if fmi_version != "2.0" {
+        return Err(Error::at(root.line, format!("fmiVersion is `{fmi_version}`, expected `2.0`")));
+    }
+    let co_simulation = match root.child("CoSimulation") {
+        None => None,
+        Some(cs) => Some(CoSimulation {
+            model_identifier: cs.required("modelIdentifier")?.to_string(),
+            can_handle_variable_communication_step_size: parse_bool(
+                cs,
+                "canHandleVariableCommunicationStepSize",
+            )?,
+            can_get_and_set_fmu_state: parse_bool(cs, "canGetAndSetFMUstate")?,
+            can_serialize_fmu_state: parse_bool(cs, "canSerializeFMUstate")?,
+            needs_execution_tool: parse_bool(cs, "needsExecutionTool")?,
+        }),
+    };
+    let default_experiment = match root.child("DefaultExperiment") {
+        None => None,
+        Some(d) => Some(DefaultExperiment {
+            start_time: parse_attr(d, "startTime")?,
+            stop_time: parse_attr(d, "stopTime")?,
+            tolerance: parse_attr(d, "tolerance")?,
+            step_size: parse_attr(d, "stepSize")?,
+        }),
+    };
+    let unit_names = root
+        .child("UnitDefinitions")
+        .map(|u| {
+            u.children_named("Unit")
+                .map(|unit| unit.required("name").map(str::to_string))
+                .collect::<Result<Vec<_>, _>>()
+        })
+        .transpose()?
+        .unwrap_or_default();
+    let log_categories = root
+        .child("LogCategories")
+        .map(|l| {
+            l.children_named("Category")
+                .map(|c| c.required("name").map(str::to_string))
+                .collect::<Result<Vec<_>, _>>()
+        })
+        .transpose()?
+        .unwrap_or_default();
+    let model_variables = root
+        .child("ModelVariables")
+        .ok_or_else(|| Error::at(root.line, "<ModelVariables> is missing"))?;
+    let variables = model_variables
+        .children_named("ScalarVariable")
+        .map(parse_variable)
+        .collect::<Result<Vec<_>, _>>()?;
+    let structure = root
+        .child("ModelStructure")
+        .ok_or_else(|| Error::at(root.line, "<ModelStructure> is missing"))?;
+    let outputs = parse_unknowns(structure.child("Outputs"), variables.len())?;
+    let initial_unknowns = parse_unknowns(structure.child("InitialUnknowns"), variables.len())?;
+    Ok(ModelDescription {
+        fmi_version,
+        model_name: root.required("modelName")?.to_string(),
+        guid: root.required("guid")?.to_string(),
+        co_simulation,
+        unit_names,
+        log_categories,
+        default_experiment,
+        variables,
+        outputs,
+        initial_unknowns,
+    })
+}
+
+#[cfg(test)]
+mod tests;
+
+/// For an FMU crate's `build.rs`: reads `../modelDescription/<model>.xml`, checks it, and writes
+/// the generated variable table to `$OUT_DIR/variables.rs`.
+pub fn build_script(model: &str) {
+    let manifest = std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR");
+    let path = std::path::Path::new(&manifest).join("../modelDescription").join(format!("{model}.xml"));
+    println!("cargo::rerun-if-changed={}", path.display());
+    let fail = |message: String| -> ! {
+        eprintln!("error: {}: {message}", path.display());
+        std::process::exit(1);
+    };
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| fail(format!("cannot read it: {e}")));
+    let md = parse(&text).unwrap_or_else(|e| fail(e.to_string()));
+    let code = generate_rust(&md, &format!("modelDescription/{model}.xml")).unwrap_or_else(|e| fail(e.to_string()));
+    let out = std::path::Path::new(&std::env::var("OUT_DIR").expect("cargo sets OUT_DIR")).join("variables.rs");
+    std::fs::write(&out, code).unwrap_or_else(|e| fail(format!("cannot write {}: {e}", out.display())));
+}

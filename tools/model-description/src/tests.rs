@@ -1,0 +1,59 @@
+use super::*;
+
+const MINIMAL: &str = r#"<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance" guid="{g}" fmiVersion="2.0" modelName="M">
+  <CoSimulation modelIdentifier="M" canGetAndSetFMUstate="true"/>
+  <LogCategories><Category name="logStatusError"/></LogCategories>
+  <DefaultExperiment startTime="0" stopTime="2"/>
+  <ModelVariables>
+    <ScalarVariable name="k" valueReference="0" causality="parameter" variability="fixed">
+      <Real start="2" unit="m"/>
+      <Annotations><Tool name="x"><anything/></Tool></Annotations>
+    </ScalarVariable>
+    <ScalarVariable name="y[1]" valueReference="1" causality="output" vendor:extra="1" xmlns:vendor="urn:v"><Real/></ScalarVariable>
+    <ScalarVariable name="y[2]" valueReference="2" causality="output"><Real/></ScalarVariable>
+  </ModelVariables>
+  <ModelStructure>
+    <Outputs><Unknown index="2" dependencies=""/><Unknown index="3"/></Outputs>
+  </ModelStructure>
+</fmiModelDescription>"#;
+
+#[test]
+fn parses_a_valid_description_with_annotations_and_foreign_attributes() {
+    let md = parse(MINIMAL).unwrap();
+    assert_eq!(md.guid, "{g}");
+    assert_eq!(md.variables.len(), 3);
+    assert_eq!(md.variables[0].start.as_deref(), Some("2"));
+    assert_eq!(md.variables[0].effective_initial(), Some(Initial::Exact));
+    assert_eq!(md.outputs[0].dependencies, Some(vec![]));
+    assert_eq!(md.outputs[1].dependencies, None);
+    assert!(md.co_simulation.unwrap().can_get_and_set_fmu_state);
+    assert_eq!(md.default_experiment.unwrap().stop_time, Some(2.0));
+}
+
+#[test]
+fn errors_name_the_line_and_what_was_expected() {
+    let bad = MINIMAL.replace(r#"causality="output" vendor"#, r#"causality="outptu" vendor"#);
+    let err = parse(&bad).unwrap_err();
+    assert_eq!(err.line, 10, "{err}");
+    assert!(err.message.contains("outptu") && err.message.contains("expected one of"), "{err}");
+    let err = parse(&MINIMAL.replace("</ModelVariables>", "")).unwrap_err();
+    assert!(err.message.contains("malformed XML"), "{err}");
+    let err = parse(&MINIMAL.replace(r#"index="3""#, r#"index="9""#)).unwrap_err();
+    assert!(err.message.contains("outside ModelVariables"), "{err}");
+}
+
+#[test]
+fn generated_table_names_arrays_and_scalars() {
+    let code = generate_rust(&parse(MINIMAL).unwrap(), "test").unwrap();
+    assert!(code.contains("pub const K: u32 = 0;"), "{code}");
+    assert!(code.contains("pub const Y: [u32; 2] = [1, 2];"), "{code}");
+    assert!(code.contains("start: Some(2.0)"), "{code}");
+}
+
+#[test]
+fn generation_refuses_sparse_value_references() {
+    let sparse = MINIMAL.replace(r#"name="y[2]" valueReference="2""#, r#"name="y[2]" valueReference="7""#);
+    let err = generate_rust(&parse(&sparse).unwrap(), "test").unwrap_err();
+    assert!(err.message.contains("valueReference 7"), "{err}");
+}
