@@ -42,7 +42,10 @@ impl Arm {
     pub fn gravity(&self, q: &Vector2<f64>) -> Vector2<f64> {
         let Arm { m1, m2, l1, l2, g } = *self;
         let s12 = (q[0] + q[1]).sin();
-        Vector2::new((m1 + m2) * g * l1 * q[0].sin() + m2 * g * l2 * s12, m2 * g * l2 * s12)
+        Vector2::new(
+            (m1 + m2) * g * l1 * q[0].sin() + m2 * g * l2 * s12,
+            m2 * g * l2 * s12,
+        )
     }
 
     /// End-effector Jacobian `J(q)`, eq. (3) with row 2's sign typo corrected (`J22 = +l2 c12`).

@@ -1,12 +1,21 @@
 use super::*;
 
-const ARM: Arm = Arm { m1: 1.3, m2: 0.7, l1: 1.1, l2: 0.8, g: 9.81 };
+const ARM: Arm = Arm {
+    m1: 1.3,
+    m2: 0.7,
+    l1: 1.1,
+    l2: 0.8,
+    g: 9.81,
+};
 
 /// A reproducible spread of configurations (a Weyl sequence: no RNG dependency needed).
 fn configurations() -> impl Iterator<Item = Vector2<f64>> {
     (1..200).map(|k| {
         let k = k as f64;
-        Vector2::new((k * 0.754_877_666).fract() * 8.0 - 4.0, (k * 0.569_840_291).fract() * 8.0 - 4.0)
+        Vector2::new(
+            (k * 0.754_877_666).fract() * 8.0 - 4.0,
+            (k * 0.569_840_291).fract() * 8.0 - 4.0,
+        )
     })
 }
 
@@ -29,7 +38,11 @@ fn gravity_is_the_gradient_of_the_potential_energy() {
             let mut e = Vector2::zeros();
             e[i] = step;
             let numeric = (ARM.potential_energy(&(q + e)) - ARM.potential_energy(&(q - e))) / (2.0 * step);
-            assert!((numeric - g[i]).abs() < 1e-7, "q = {q:?}, i = {i}: {numeric} vs {}", g[i]);
+            assert!(
+                (numeric - g[i]).abs() < 1e-7,
+                "q = {q:?}, i = {i}: {numeric} vs {}",
+                g[i]
+            );
         }
     }
 }
@@ -44,7 +57,10 @@ fn jacobian_is_the_derivative_of_the_forward_kinematics() {
             e[col] = step;
             let numeric = (ARM.end_effector(&(q + e)) - ARM.end_effector(&(q - e))) / (2.0 * step);
             for row in 0..2 {
-                assert!((numeric[row] - j[(row, col)]).abs() < 1e-8, "q = {q:?}: J = {j:?}, numeric column {numeric:?}");
+                assert!(
+                    (numeric[row] - j[(row, col)]).abs() < 1e-8,
+                    "q = {q:?}: J = {j:?}, numeric column {numeric:?}"
+                );
             }
         }
     }
@@ -74,6 +90,9 @@ fn coriolis_matches_the_lagrangian_equations() {
             lagrange[i] = (dm * qd)[i] - dt_dq;
         }
         let c = ARM.coriolis(&q, &qd);
-        assert!((lagrange - c).norm() < 1e-6 * (1.0 + c.norm()), "{lagrange:?} vs {c:?}");
+        assert!(
+            (lagrange - c).norm() < 1e-6 * (1.0 + c.norm()),
+            "{lagrange:?} vs {c:?}"
+        );
     }
 }

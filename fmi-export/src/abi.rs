@@ -117,7 +117,12 @@ fn panic_text(payload: &(dyn std::any::Any + Send)) -> &str {
 
 /// The one entry to every instance function: NULL check, calling-sequence check, panic
 /// boundary, logging of the outcome.
-fn call<M: Model>(c: Component, name: &str, function: Function, body: impl FnOnce(&mut Instance<M>) -> Outcome) -> Status {
+fn call<M: Model>(
+    c: Component,
+    name: &str,
+    function: Function,
+    body: impl FnOnce(&mut Instance<M>) -> Outcome,
+) -> Status {
     // SAFETY: a non-NULL component is the pointer fmi2Instantiate returned for this model.
     let Some(instance) = (unsafe { (c as *mut Instance<M>).as_mut() }) else {
         return Status::Error;
@@ -127,19 +132,28 @@ fn call<M: Model>(c: Component, name: &str, function: Function, body: impl FnOnc
         instance.log.log(
             Status::Error,
             Category::Error,
-            &format!("{name} is not allowed in state {} (FMI 2.0 section 4.2.4)", state.name()),
+            &format!(
+                "{name} is not allowed in state {} (FMI 2.0 section 4.2.4)",
+                state.name()
+            ),
         );
         return Status::Error;
     }
     match catch_unwind(AssertUnwindSafe(|| body(instance))) {
         Ok(Ok(status)) => {
             if instance.log.enabled(Category::Calls) {
-                instance.log.log(status, Category::Calls, &format!("{name}: {status:?}"));
+                instance
+                    .log
+                    .log(status, Category::Calls, &format!("{name}: {status:?}"));
             }
             status
         }
         Ok(Err(Failure { status, message })) => {
-            let category = if status == Status::Error { Category::Error } else { Category::Warning };
+            let category = if status == Status::Error {
+                Category::Error
+            } else {
+                Category::Warning
+            };
             instance.log.log(status, category, &message);
             status
         }
@@ -218,7 +232,11 @@ pub unsafe fn instantiate<M: Model>(
         match checked {
             Ok(()) => Box::into_raw(Box::new(Instance::<M>::new(log))) as Component,
             Err(message) => {
-                log.log(Status::Error, Category::Error, &format!("fmi2Instantiate: {message}"));
+                log.log(
+                    Status::Error,
+                    Category::Error,
+                    &format!("fmi2Instantiate: {message}"),
+                );
                 std::ptr::null_mut()
             }
         }
@@ -243,7 +261,12 @@ pub unsafe fn free_instance<M: Model>(c: Component) {
 ///
 /// # Safety
 /// FMI 2.0 pointers; checked for NULL.
-pub unsafe fn set_debug_logging<M: Model>(c: Component, on: Boolean, n: usize, categories: *const *const c_char) -> Status {
+pub unsafe fn set_debug_logging<M: Model>(
+    c: Component,
+    on: Boolean,
+    n: usize,
+    categories: *const *const c_char,
+) -> Status {
     call::<M>(c, "fmi2SetDebugLogging", Function::SetDebugLogging, |inst| {
         let pointers = try_slice!(categories, n, "categories");
         let names = pointers
@@ -251,7 +274,9 @@ pub unsafe fn set_debug_logging<M: Model>(c: Component, on: Boolean, n: usize, c
             .map(|&p| try_str(p, "categories[i]"))
             .collect::<Result<Vec<_>, _>>()
             .map_err(Failure::error)?;
-        inst.log.set_debug_logging(on != 0, &names).map_err(|m| Failure::error(format!("fmi2SetDebugLogging: {m}")))?;
+        inst.log
+            .set_debug_logging(on != 0, &names)
+            .map_err(|m| Failure::error(format!("fmi2SetDebugLogging: {m}")))?;
         Ok(Status::Ok)
     })
 }
@@ -260,7 +285,14 @@ pub unsafe fn set_debug_logging<M: Model>(c: Component, on: Boolean, n: usize, c
 ///
 /// # Safety
 /// `c` as returned by instantiate.
-pub unsafe fn setup_experiment<M: Model>(c: Component, _tol_defined: Boolean, _tol: f64, start: f64, stop_defined: Boolean, stop: f64) -> Status {
+pub unsafe fn setup_experiment<M: Model>(
+    c: Component,
+    _tol_defined: Boolean,
+    _tol: f64,
+    start: f64,
+    stop_defined: Boolean,
+    stop: f64,
+) -> Status {
     call::<M>(c, "fmi2SetupExperiment", Function::SetupExperiment, |inst| {
         inst.setup_experiment(start, (stop_defined != 0).then_some(stop))
     })
@@ -271,7 +303,12 @@ pub unsafe fn setup_experiment<M: Model>(c: Component, _tol_defined: Boolean, _t
 /// # Safety
 /// `c` as returned by instantiate.
 pub unsafe fn enter_initialization_mode<M: Model>(c: Component) -> Status {
-    call::<M>(c, "fmi2EnterInitializationMode", Function::EnterInitializationMode, |i| i.enter_initialization_mode())
+    call::<M>(
+        c,
+        "fmi2EnterInitializationMode",
+        Function::EnterInitializationMode,
+        |i| i.enter_initialization_mode(),
+    )
 }
 
 /// `fmi2ExitInitializationMode`: the parameters are checked here.
@@ -279,7 +316,12 @@ pub unsafe fn enter_initialization_mode<M: Model>(c: Component) -> Status {
 /// # Safety
 /// `c` as returned by instantiate.
 pub unsafe fn exit_initialization_mode<M: Model>(c: Component) -> Status {
-    call::<M>(c, "fmi2ExitInitializationMode", Function::ExitInitializationMode, |i| i.exit_initialization_mode())
+    call::<M>(
+        c,
+        "fmi2ExitInitializationMode",
+        Function::ExitInitializationMode,
+        |i| i.exit_initialization_mode(),
+    )
 }
 
 /// `fmi2Terminate`.
@@ -302,7 +344,15 @@ pub unsafe fn reset<M: Model>(c: Component) -> Status {
 ///
 /// # Safety
 /// `vr` and `value` point to `nvr` elements each; checked for NULL.
-pub unsafe fn get<M: Model, T>(c: Component, name: &str, kind: Kind, vr: *const ValueReference, nvr: usize, value: *mut T, convert: fn(f64) -> T) -> Status {
+pub unsafe fn get<M: Model, T>(
+    c: Component,
+    name: &str,
+    kind: Kind,
+    vr: *const ValueReference,
+    nvr: usize,
+    value: *mut T,
+    convert: fn(f64) -> T,
+) -> Status {
     call::<M>(c, name, Function::GetValues, |inst| {
         let vrs = try_slice!(vr, nvr, "vr");
         let out = try_slice_mut!(value, nvr, "value");
@@ -314,10 +364,21 @@ pub unsafe fn get<M: Model, T>(c: Component, name: &str, kind: Kind, vr: *const 
 ///
 /// # Safety
 /// `vr` and `value` point to `nvr` elements each; checked for NULL.
-pub unsafe fn set<M: Model, T: Copy>(c: Component, name: &str, kind: Kind, vr: *const ValueReference, nvr: usize, value: *const T, convert: fn(T) -> f64) -> Status {
+pub unsafe fn set<M: Model, T: Copy>(
+    c: Component,
+    name: &str,
+    kind: Kind,
+    vr: *const ValueReference,
+    nvr: usize,
+    value: *const T,
+    convert: fn(T) -> f64,
+) -> Status {
     call::<M>(c, name, Function::SetValues, |inst| {
         let vrs = try_slice!(vr, nvr, "vr");
-        let values: Vec<f64> = try_slice!(value, nvr, "value").iter().map(|&v| convert(v)).collect();
+        let values: Vec<f64> = try_slice!(value, nvr, "value")
+            .iter()
+            .map(|&v| convert(v))
+            .collect();
         inst.set(name, kind, vrs, &values)
     })
 }
@@ -326,12 +387,18 @@ pub unsafe fn set<M: Model, T: Copy>(c: Component, name: &str, kind: Kind, vr: *
 ///
 /// # Safety
 /// `c` as returned by instantiate.
-pub unsafe fn no_strings<M: Model>(c: Component, name: &str, function: Function, vr: *const ValueReference, nvr: usize) -> Status {
-    call::<M>(c, name, function, |_| {
-        match try_slice!(vr, nvr, "vr").first() {
-            None => Ok(Status::Ok),
-            Some(vr) => Err(Failure::error(format!("{name}: value reference {vr} is not a String variable (this FMU has none)"))),
-        }
+pub unsafe fn no_strings<M: Model>(
+    c: Component,
+    name: &str,
+    function: Function,
+    vr: *const ValueReference,
+    nvr: usize,
+) -> Status {
+    call::<M>(c, name, function, |_| match try_slice!(vr, nvr, "vr").first() {
+        None => Ok(Status::Ok),
+        Some(vr) => Err(Failure::error(format!(
+            "{name}: value reference {vr} is not a String variable (this FMU has none)"
+        ))),
     })
 }
 
@@ -343,7 +410,8 @@ struct Snapshot<M: Model> {
 
 fn snapshot_ref<'a, M: Model>(state: FmuState) -> Result<&'a Snapshot<M>, Failure> {
     // SAFETY: a non-NULL FMU state comes from fmi2GetFMUstate/fmi2DeSerializeFMUstate of this model.
-    let snapshot = unsafe { (state as *const Snapshot<M>).as_ref() }.ok_or_else(|| Failure::error("argument `FMUstate` is NULL"))?;
+    let snapshot = unsafe { (state as *const Snapshot<M>).as_ref() }
+        .ok_or_else(|| Failure::error("argument `FMUstate` is NULL"))?;
     if snapshot.guid != M::DESCRIPTION.guid {
         return Err(Failure::error("the FMU state belongs to another model"));
     }
@@ -352,7 +420,10 @@ fn snapshot_ref<'a, M: Model>(state: FmuState) -> Result<&'a Snapshot<M>, Failur
 
 /// Stores `sim` in `*out`, reusing the snapshot already there (FMI 2.0 allows either).
 fn store_snapshot<M: Model>(out: &mut FmuState, sim: Simulation<M>) {
-    let fresh = Snapshot { guid: M::DESCRIPTION.guid, sim };
+    let fresh = Snapshot {
+        guid: M::DESCRIPTION.guid,
+        sim,
+    };
     // SAFETY: a non-NULL `*out` is a snapshot of this model that the master hands back to us.
     match unsafe { (*out as *mut Snapshot<M>).as_mut() } {
         Some(existing) if existing.guid == M::DESCRIPTION.guid => *existing = fresh,
@@ -411,18 +482,28 @@ fn serialize<M: Model>(sim: &Simulation<M>) -> Result<Vec<u8>, Failure> {
 /// # Safety
 /// `state` of this model, `size` writable; checked for NULL.
 pub unsafe fn serialized_fmu_state_size<M: Model>(c: Component, state: FmuState, size: *mut usize) -> Status {
-    call::<M>(c, "fmi2SerializedFMUstateSize", Function::SerializedFmuStateSize, |_| {
-        let bytes = serialize(&snapshot_ref::<M>(state)?.sim)?;
-        *try_out!(size, "size") = bytes.len();
-        Ok(Status::Ok)
-    })
+    call::<M>(
+        c,
+        "fmi2SerializedFMUstateSize",
+        Function::SerializedFmuStateSize,
+        |_| {
+            let bytes = serialize(&snapshot_ref::<M>(state)?.sim)?;
+            *try_out!(size, "size") = bytes.len();
+            Ok(Status::Ok)
+        },
+    )
 }
 
 /// `fmi2SerializeFMUstate`.
 ///
 /// # Safety
 /// `state` of this model, `out` writable for `size` bytes; checked for NULL.
-pub unsafe fn serialize_fmu_state<M: Model>(c: Component, state: FmuState, out: *mut u8, size: usize) -> Status {
+pub unsafe fn serialize_fmu_state<M: Model>(
+    c: Component,
+    state: FmuState,
+    out: *mut u8,
+    size: usize,
+) -> Status {
     call::<M>(c, "fmi2SerializeFMUstate", Function::SerializeFmuState, |_| {
         let bytes = serialize(&snapshot_ref::<M>(state)?.sim)?;
         let out = try_slice_mut!(out, size, "serializedState");
@@ -441,21 +522,37 @@ pub unsafe fn serialize_fmu_state<M: Model>(c: Component, state: FmuState, out: 
 ///
 /// # Safety
 /// `bytes` readable for `size` bytes, `state` writable; checked for NULL.
-pub unsafe fn deserialize_fmu_state<M: Model>(c: Component, bytes: *const u8, size: usize, state: *mut FmuState) -> Status {
-    call::<M>(c, "fmi2DeSerializeFMUstate", Function::DeserializeFmuState, |_| {
-        let bytes = try_slice!(bytes, size, "serializedState");
-        let refuse = |why: &str| Failure::error(format!("fmi2DeSerializeFMUstate: {why}"));
-        let body = bytes.strip_prefix(STATE_MAGIC).ok_or_else(|| refuse("these bytes are not a serialized state of this project's FMUs"))?;
-        let (guid, sim): (String, Simulation<M>) = postcard::from_bytes(body).map_err(|e| refuse(&format!("the state is corrupt ({e})")))?;
-        if guid != M::DESCRIPTION.guid {
-            return Err(refuse(&format!("the state belongs to the FMU with GUID {guid}, not {}", M::DESCRIPTION.guid)));
-        }
-        if !sim.is_consistent() {
-            return Err(refuse("the state is corrupt (its values do not fit this model)"));
-        }
-        store_snapshot(try_out!(state, "FMUstate"), sim);
-        Ok(Status::Ok)
-    })
+pub unsafe fn deserialize_fmu_state<M: Model>(
+    c: Component,
+    bytes: *const u8,
+    size: usize,
+    state: *mut FmuState,
+) -> Status {
+    call::<M>(
+        c,
+        "fmi2DeSerializeFMUstate",
+        Function::DeserializeFmuState,
+        |_| {
+            let bytes = try_slice!(bytes, size, "serializedState");
+            let refuse = |why: &str| Failure::error(format!("fmi2DeSerializeFMUstate: {why}"));
+            let body = bytes
+                .strip_prefix(STATE_MAGIC)
+                .ok_or_else(|| refuse("these bytes are not a serialized state of this project's FMUs"))?;
+            let (guid, sim): (String, Simulation<M>) =
+                postcard::from_bytes(body).map_err(|e| refuse(&format!("the state is corrupt ({e})")))?;
+            if guid != M::DESCRIPTION.guid {
+                return Err(refuse(&format!(
+                    "the state belongs to the FMU with GUID {guid}, not {}",
+                    M::DESCRIPTION.guid
+                )));
+            }
+            if !sim.is_consistent() {
+                return Err(refuse("the state is corrupt (its values do not fit this model)"));
+            }
+            store_snapshot(try_out!(state, "FMUstate"), sim);
+            Ok(Status::Ok)
+        },
+    )
 }
 
 /// Functions of capabilities these FMUs do not declare: refused with a reason.
@@ -463,7 +560,9 @@ pub unsafe fn deserialize_fmu_state<M: Model>(c: Component, bytes: *const u8, si
 /// # Safety
 /// `c` as returned by instantiate.
 pub unsafe fn unsupported<M: Model>(c: Component, name: &str, function: Function, why: &str) -> Status {
-    call::<M>(c, name, function, |_| Err(Failure::error(format!("{name}: {why}"))))
+    call::<M>(c, name, function, |_| {
+        Err(Failure::error(format!("{name}: {why}")))
+    })
 }
 
 /// `fmi2DoStep`.
@@ -480,7 +579,11 @@ pub unsafe fn do_step<M: Model>(c: Component, t: f64, h: f64, _no_set_prior: Boo
 /// # Safety
 /// `c` as returned by instantiate.
 pub unsafe fn no_status<M: Model>(c: Component, name: &str) -> Status {
-    call::<M>(c, name, Function::GetStatus, |_| Err(Failure::discard(format!("{name}: steps are never asynchronous, there is no such status"))))
+    call::<M>(c, name, Function::GetStatus, |_| {
+        Err(Failure::discard(format!(
+            "{name}: steps are never asynchronous, there is no such status"
+        )))
+    })
 }
 
 /// `fmi2GetRealStatus`: `fmi2LastSuccessfulTime` is the FMU's time.
@@ -490,7 +593,9 @@ pub unsafe fn no_status<M: Model>(c: Component, name: &str) -> Status {
 pub unsafe fn get_real_status<M: Model>(c: Component, kind: c_int, value: *mut f64) -> Status {
     call::<M>(c, "fmi2GetRealStatus", Function::GetStatus, |inst| {
         if kind != LAST_SUCCESSFUL_TIME {
-            return Err(Failure::discard(format!("fmi2GetRealStatus: status kind {kind} has no Real value")));
+            return Err(Failure::discard(format!(
+                "fmi2GetRealStatus: status kind {kind} has no Real value"
+            )));
         }
         *try_out!(value, "value") = inst.sim.time;
         Ok(Status::Ok)
@@ -504,8 +609,14 @@ pub unsafe fn get_real_status<M: Model>(c: Component, kind: c_int, value: *mut f
 pub unsafe fn get_boolean_status<M: Model>(c: Component, kind: c_int, value: *mut Boolean) -> Status {
     call::<M>(c, "fmi2GetBooleanStatus", Function::GetStatus, |_| {
         if kind != TERMINATED {
-            let what = if kind == DO_STEP_STATUS { "fmi2DoStepStatus" } else { "this kind" };
-            return Err(Failure::discard(format!("fmi2GetBooleanStatus: {what} has no Boolean value")));
+            let what = if kind == DO_STEP_STATUS {
+                "fmi2DoStepStatus"
+            } else {
+                "this kind"
+            };
+            return Err(Failure::discard(format!(
+                "fmi2GetBooleanStatus: {what} has no Boolean value"
+            )));
         }
         *try_out!(value, "value") = 0;
         Ok(Status::Ok)

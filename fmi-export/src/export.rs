@@ -8,116 +8,309 @@ macro_rules! export_fmi2 {
         mod fmi2_exports {
             use super::*;
             use ::std::ffi::{c_char, c_int};
-            use $crate::abi::{self, Boolean, CallbackFunctions, Component, FmuState, Status, ValueReference};
+            use $crate::abi::{
+                self, Boolean, CallbackFunctions, Component, FmuState, Status, ValueReference,
+            };
             use $crate::{Function, Kind};
             type M = $model;
 
             // Every body below forwards its arguments unchanged: `abi` checks each pointer.
 
             #[unsafe(no_mangle)]
-            pub extern "C" fn fmi2GetTypesPlatform() -> *const c_char { abi::get_types_platform() }
+            pub extern "C" fn fmi2GetTypesPlatform() -> *const c_char {
+                abi::get_types_platform()
+            }
             #[unsafe(no_mangle)]
-            pub extern "C" fn fmi2GetVersion() -> *const c_char { abi::get_version() }
+            pub extern "C" fn fmi2GetVersion() -> *const c_char {
+                abi::get_version()
+            }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SetDebugLogging(c: Component, on: Boolean, n: usize, categories: *const *const c_char) -> Status {
+            pub unsafe extern "C" fn fmi2SetDebugLogging(
+                c: Component,
+                on: Boolean,
+                n: usize,
+                categories: *const *const c_char,
+            ) -> Status {
                 unsafe { abi::set_debug_logging::<M>(c, on, n, categories) }
             }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2Instantiate(name: *const c_char, fmu_type: c_int, guid: *const c_char, resources: *const c_char, functions: *const CallbackFunctions, visible: Boolean, logging_on: Boolean) -> Component {
-                unsafe { abi::instantiate::<M>(name, fmu_type, guid, resources, functions, visible, logging_on) }
+            pub unsafe extern "C" fn fmi2Instantiate(
+                name: *const c_char,
+                fmu_type: c_int,
+                guid: *const c_char,
+                resources: *const c_char,
+                functions: *const CallbackFunctions,
+                visible: Boolean,
+                logging_on: Boolean,
+            ) -> Component {
+                unsafe {
+                    abi::instantiate::<M>(
+                        name, fmu_type, guid, resources, functions, visible, logging_on,
+                    )
+                }
             }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2FreeInstance(c: Component) { unsafe { abi::free_instance::<M>(c) } }
+            pub unsafe extern "C" fn fmi2FreeInstance(c: Component) {
+                unsafe { abi::free_instance::<M>(c) }
+            }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SetupExperiment(c: Component, tol_defined: Boolean, tol: f64, start: f64, stop_defined: Boolean, stop: f64) -> Status {
+            pub unsafe extern "C" fn fmi2SetupExperiment(
+                c: Component,
+                tol_defined: Boolean,
+                tol: f64,
+                start: f64,
+                stop_defined: Boolean,
+                stop: f64,
+            ) -> Status {
                 unsafe { abi::setup_experiment::<M>(c, tol_defined, tol, start, stop_defined, stop) }
             }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2EnterInitializationMode(c: Component) -> Status { unsafe { abi::enter_initialization_mode::<M>(c) } }
+            pub unsafe extern "C" fn fmi2EnterInitializationMode(c: Component) -> Status {
+                unsafe { abi::enter_initialization_mode::<M>(c) }
+            }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2ExitInitializationMode(c: Component) -> Status { unsafe { abi::exit_initialization_mode::<M>(c) } }
+            pub unsafe extern "C" fn fmi2ExitInitializationMode(c: Component) -> Status {
+                unsafe { abi::exit_initialization_mode::<M>(c) }
+            }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2Terminate(c: Component) -> Status { unsafe { abi::terminate::<M>(c) } }
+            pub unsafe extern "C" fn fmi2Terminate(c: Component) -> Status {
+                unsafe { abi::terminate::<M>(c) }
+            }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2Reset(c: Component) -> Status { unsafe { abi::reset::<M>(c) } }
+            pub unsafe extern "C" fn fmi2Reset(c: Component) -> Status {
+                unsafe { abi::reset::<M>(c) }
+            }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetReal(c: Component, vr: *const ValueReference, n: usize, value: *mut f64) -> Status {
+            pub unsafe extern "C" fn fmi2GetReal(
+                c: Component,
+                vr: *const ValueReference,
+                n: usize,
+                value: *mut f64,
+            ) -> Status {
                 unsafe { abi::get::<M, f64>(c, "fmi2GetReal", Kind::Real, vr, n, value, |x| x) }
             }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetInteger(c: Component, vr: *const ValueReference, n: usize, value: *mut c_int) -> Status {
-                unsafe { abi::get::<M, c_int>(c, "fmi2GetInteger", Kind::Integer, vr, n, value, |x| x as c_int) }
+            pub unsafe extern "C" fn fmi2GetInteger(
+                c: Component,
+                vr: *const ValueReference,
+                n: usize,
+                value: *mut c_int,
+            ) -> Status {
+                unsafe {
+                    abi::get::<M, c_int>(c, "fmi2GetInteger", Kind::Integer, vr, n, value, |x| {
+                        x as c_int
+                    })
+                }
             }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetBoolean(c: Component, vr: *const ValueReference, n: usize, value: *mut Boolean) -> Status {
-                unsafe { abi::get::<M, Boolean>(c, "fmi2GetBoolean", Kind::Boolean, vr, n, value, |x| Boolean::from(x != 0.0)) }
+            pub unsafe extern "C" fn fmi2GetBoolean(
+                c: Component,
+                vr: *const ValueReference,
+                n: usize,
+                value: *mut Boolean,
+            ) -> Status {
+                unsafe {
+                    abi::get::<M, Boolean>(c, "fmi2GetBoolean", Kind::Boolean, vr, n, value, |x| {
+                        Boolean::from(x != 0.0)
+                    })
+                }
             }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetString(c: Component, vr: *const ValueReference, n: usize, _value: *mut *const c_char) -> Status {
+            pub unsafe extern "C" fn fmi2GetString(
+                c: Component,
+                vr: *const ValueReference,
+                n: usize,
+                _value: *mut *const c_char,
+            ) -> Status {
                 unsafe { abi::no_strings::<M>(c, "fmi2GetString", Function::GetValues, vr, n) }
             }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SetReal(c: Component, vr: *const ValueReference, n: usize, value: *const f64) -> Status {
+            pub unsafe extern "C" fn fmi2SetReal(
+                c: Component,
+                vr: *const ValueReference,
+                n: usize,
+                value: *const f64,
+            ) -> Status {
                 unsafe { abi::set::<M, f64>(c, "fmi2SetReal", Kind::Real, vr, n, value, |x| x) }
             }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SetInteger(c: Component, vr: *const ValueReference, n: usize, value: *const c_int) -> Status {
+            pub unsafe extern "C" fn fmi2SetInteger(
+                c: Component,
+                vr: *const ValueReference,
+                n: usize,
+                value: *const c_int,
+            ) -> Status {
                 unsafe { abi::set::<M, c_int>(c, "fmi2SetInteger", Kind::Integer, vr, n, value, f64::from) }
             }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SetBoolean(c: Component, vr: *const ValueReference, n: usize, value: *const Boolean) -> Status {
-                unsafe { abi::set::<M, Boolean>(c, "fmi2SetBoolean", Kind::Boolean, vr, n, value, |b| f64::from(u8::from(b != 0))) }
+            pub unsafe extern "C" fn fmi2SetBoolean(
+                c: Component,
+                vr: *const ValueReference,
+                n: usize,
+                value: *const Boolean,
+            ) -> Status {
+                unsafe {
+                    abi::set::<M, Boolean>(c, "fmi2SetBoolean", Kind::Boolean, vr, n, value, |b| {
+                        f64::from(u8::from(b != 0))
+                    })
+                }
             }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SetString(c: Component, vr: *const ValueReference, n: usize, _value: *const *const c_char) -> Status {
+            pub unsafe extern "C" fn fmi2SetString(
+                c: Component,
+                vr: *const ValueReference,
+                n: usize,
+                _value: *const *const c_char,
+            ) -> Status {
                 unsafe { abi::no_strings::<M>(c, "fmi2SetString", Function::SetValues, vr, n) }
             }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetFMUstate(c: Component, state: *mut FmuState) -> Status { unsafe { abi::get_fmu_state::<M>(c, state) } }
+            pub unsafe extern "C" fn fmi2GetFMUstate(c: Component, state: *mut FmuState) -> Status {
+                unsafe { abi::get_fmu_state::<M>(c, state) }
+            }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SetFMUstate(c: Component, state: FmuState) -> Status { unsafe { abi::set_fmu_state::<M>(c, state) } }
+            pub unsafe extern "C" fn fmi2SetFMUstate(c: Component, state: FmuState) -> Status {
+                unsafe { abi::set_fmu_state::<M>(c, state) }
+            }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2FreeFMUstate(c: Component, state: *mut FmuState) -> Status { unsafe { abi::free_fmu_state::<M>(c, state) } }
+            pub unsafe extern "C" fn fmi2FreeFMUstate(c: Component, state: *mut FmuState) -> Status {
+                unsafe { abi::free_fmu_state::<M>(c, state) }
+            }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SerializedFMUstateSize(c: Component, state: FmuState, size: *mut usize) -> Status {
+            pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
+                c: Component,
+                state: FmuState,
+                size: *mut usize,
+            ) -> Status {
                 unsafe { abi::serialized_fmu_state_size::<M>(c, state, size) }
             }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SerializeFMUstate(c: Component, state: FmuState, bytes: *mut u8, size: usize) -> Status {
+            pub unsafe extern "C" fn fmi2SerializeFMUstate(
+                c: Component,
+                state: FmuState,
+                bytes: *mut u8,
+                size: usize,
+            ) -> Status {
                 unsafe { abi::serialize_fmu_state::<M>(c, state, bytes, size) }
             }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2DeSerializeFMUstate(c: Component, bytes: *const u8, size: usize, state: *mut FmuState) -> Status {
+            pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
+                c: Component,
+                bytes: *const u8,
+                size: usize,
+                state: *mut FmuState,
+            ) -> Status {
                 unsafe { abi::deserialize_fmu_state::<M>(c, bytes, size, state) }
             }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetDirectionalDerivative(c: Component, _u: *const ValueReference, _nu: usize, _z: *const ValueReference, _nz: usize, _du: *const f64, _dz: *mut f64) -> Status {
-                unsafe { abi::unsupported::<M>(c, "fmi2GetDirectionalDerivative", Function::GetDirectionalDerivative, "providesDirectionalDerivative is false") }
+            pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
+                c: Component,
+                _u: *const ValueReference,
+                _nu: usize,
+                _z: *const ValueReference,
+                _nz: usize,
+                _du: *const f64,
+                _dz: *mut f64,
+            ) -> Status {
+                unsafe {
+                    abi::unsupported::<M>(
+                        c,
+                        "fmi2GetDirectionalDerivative",
+                        Function::GetDirectionalDerivative,
+                        "providesDirectionalDerivative is false",
+                    )
+                }
             }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SetRealInputDerivatives(c: Component, _vr: *const ValueReference, _n: usize, _order: *const c_int, _value: *const f64) -> Status {
-                unsafe { abi::unsupported::<M>(c, "fmi2SetRealInputDerivatives", Function::SetRealInputDerivatives, "canInterpolateInputs is false") }
+            pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
+                c: Component,
+                _vr: *const ValueReference,
+                _n: usize,
+                _order: *const c_int,
+                _value: *const f64,
+            ) -> Status {
+                unsafe {
+                    abi::unsupported::<M>(
+                        c,
+                        "fmi2SetRealInputDerivatives",
+                        Function::SetRealInputDerivatives,
+                        "canInterpolateInputs is false",
+                    )
+                }
             }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(c: Component, _vr: *const ValueReference, _n: usize, _order: *const c_int, _value: *mut f64) -> Status {
-                unsafe { abi::unsupported::<M>(c, "fmi2GetRealOutputDerivatives", Function::GetRealOutputDerivatives, "maxOutputDerivativeOrder is 0") }
+            pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
+                c: Component,
+                _vr: *const ValueReference,
+                _n: usize,
+                _order: *const c_int,
+                _value: *mut f64,
+            ) -> Status {
+                unsafe {
+                    abi::unsupported::<M>(
+                        c,
+                        "fmi2GetRealOutputDerivatives",
+                        Function::GetRealOutputDerivatives,
+                        "maxOutputDerivativeOrder is 0",
+                    )
+                }
             }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2DoStep(c: Component, t: f64, h: f64, no_set_prior: Boolean) -> Status { unsafe { abi::do_step::<M>(c, t, h, no_set_prior) } }
+            pub unsafe extern "C" fn fmi2DoStep(
+                c: Component,
+                t: f64,
+                h: f64,
+                no_set_prior: Boolean,
+            ) -> Status {
+                unsafe { abi::do_step::<M>(c, t, h, no_set_prior) }
+            }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2CancelStep(c: Component) -> Status {
-                unsafe { abi::unsupported::<M>(c, "fmi2CancelStep", Function::CancelStep, "steps are never asynchronous") }
+                unsafe {
+                    abi::unsupported::<M>(
+                        c,
+                        "fmi2CancelStep",
+                        Function::CancelStep,
+                        "steps are never asynchronous",
+                    )
+                }
             }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetStatus(c: Component, _kind: c_int, _value: *mut Status) -> Status { unsafe { abi::no_status::<M>(c, "fmi2GetStatus") } }
+            pub unsafe extern "C" fn fmi2GetStatus(
+                c: Component,
+                _kind: c_int,
+                _value: *mut Status,
+            ) -> Status {
+                unsafe { abi::no_status::<M>(c, "fmi2GetStatus") }
+            }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetRealStatus(c: Component, kind: c_int, value: *mut f64) -> Status { unsafe { abi::get_real_status::<M>(c, kind, value) } }
+            pub unsafe extern "C" fn fmi2GetRealStatus(c: Component, kind: c_int, value: *mut f64) -> Status {
+                unsafe { abi::get_real_status::<M>(c, kind, value) }
+            }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetIntegerStatus(c: Component, _kind: c_int, _value: *mut c_int) -> Status { unsafe { abi::no_status::<M>(c, "fmi2GetIntegerStatus") } }
+            pub unsafe extern "C" fn fmi2GetIntegerStatus(
+                c: Component,
+                _kind: c_int,
+                _value: *mut c_int,
+            ) -> Status {
+                unsafe { abi::no_status::<M>(c, "fmi2GetIntegerStatus") }
+            }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetBooleanStatus(c: Component, kind: c_int, value: *mut Boolean) -> Status { unsafe { abi::get_boolean_status::<M>(c, kind, value) } }
+            pub unsafe extern "C" fn fmi2GetBooleanStatus(
+                c: Component,
+                kind: c_int,
+                value: *mut Boolean,
+            ) -> Status {
+                unsafe { abi::get_boolean_status::<M>(c, kind, value) }
+            }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetStringStatus(c: Component, _kind: c_int, _value: *mut *const c_char) -> Status { unsafe { abi::no_status::<M>(c, "fmi2GetStringStatus") } }
+            pub unsafe extern "C" fn fmi2GetStringStatus(
+                c: Component,
+                _kind: c_int,
+                _value: *mut *const c_char,
+            ) -> Status {
+                unsafe { abi::no_status::<M>(c, "fmi2GetStringStatus") }
+            }
         }
     };
 }

@@ -16,11 +16,17 @@ pub(crate) struct Failure {
 
 impl Failure {
     pub(crate) fn error(message: impl Into<String>) -> Self {
-        Failure { status: Status::Error, message: message.into() }
+        Failure {
+            status: Status::Error,
+            message: message.into(),
+        }
     }
 
     pub(crate) fn discard(message: impl Into<String>) -> Self {
-        Failure { status: Status::Discard, message: message.into() }
+        Failure {
+            status: Status::Discard,
+            message: message.into(),
+        }
     }
 }
 
@@ -84,7 +90,10 @@ fn time_tolerance(time: f64) -> f64 {
 
 impl<M: Model> Instance<M> {
     pub(crate) fn new(log: Logger) -> Self {
-        Instance { log, sim: Simulation::new() }
+        Instance {
+            log,
+            sim: Simulation::new(),
+        }
     }
 
     fn identify(&self, vr: ValueReference) -> String {
@@ -114,14 +123,16 @@ impl<M: Model> Instance<M> {
 
     pub(crate) fn setup_experiment(&mut self, start: f64, stop: Option<f64>) -> Outcome {
         if !start.is_finite() {
-            return Err(Failure::error(format!("fmi2SetupExperiment: startTime {start} is not finite")));
+            return Err(Failure::error(format!(
+                "fmi2SetupExperiment: startTime {start} is not finite"
+            )));
         }
-        if let Some(stop) = stop {
-            if !(stop.is_finite() && stop >= start) {
-                return Err(Failure::error(format!(
-                    "fmi2SetupExperiment: stopTime {stop} must be finite and >= startTime {start}"
-                )));
-            }
+        if let Some(stop) = stop
+            && !(stop.is_finite() && stop >= start)
+        {
+            return Err(Failure::error(format!(
+                "fmi2SetupExperiment: stopTime {stop} must be finite and >= startTime {start}"
+            )));
         }
         self.sim.start_time = start;
         self.sim.time = start;
@@ -136,8 +147,11 @@ impl<M: Model> Instance<M> {
     }
 
     pub(crate) fn exit_initialization_mode(&mut self) -> Outcome {
-        let model = M::new(&self.sim.values, self.sim.start_time)
-            .map_err(|e| Failure::error(format!("fmi2ExitInitializationMode: {e}; set a valid value and call again")))?;
+        let model = M::new(&self.sim.values, self.sim.start_time).map_err(|e| {
+            Failure::error(format!(
+                "fmi2ExitInitializationMode: {e}; set a valid value and call again"
+            ))
+        })?;
         let mut values = self.sim.values.clone();
         model.outputs(&mut values);
         check_outputs::<M>(&values, self.sim.time, "fmi2ExitInitializationMode")?;
@@ -170,7 +184,14 @@ impl<M: Model> Instance<M> {
         Ok(())
     }
 
-    pub(crate) fn get<T>(&mut self, function: &str, kind: Kind, vrs: &[ValueReference], out: &mut [T], convert: impl Fn(f64) -> T) -> Outcome {
+    pub(crate) fn get<T>(
+        &mut self,
+        function: &str,
+        kind: Kind,
+        vrs: &[ValueReference],
+        out: &mut [T],
+        convert: impl Fn(f64) -> T,
+    ) -> Outcome {
         for &vr in vrs {
             self.check_reference(vr, kind, function)?;
         }
@@ -182,12 +203,22 @@ impl<M: Model> Instance<M> {
     }
 
     /// Sets all values or, if any is refused, none.
-    pub(crate) fn set(&mut self, function: &str, kind: Kind, vrs: &[ValueReference], values: &[f64]) -> Outcome {
+    pub(crate) fn set(
+        &mut self,
+        function: &str,
+        kind: Kind,
+        vrs: &[ValueReference],
+        values: &[f64],
+    ) -> Outcome {
         let stepping = self.sim.state == State::StepComplete;
         for (&vr, &value) in vrs.iter().zip(values) {
             self.check_reference(vr, kind, function)?;
             let variable = &M::DESCRIPTION.variables[vr as usize];
-            let settable = if stepping { variable.settable_while_stepping() } else { variable.settable_before_start() };
+            let settable = if stepping {
+                variable.settable_while_stepping()
+            } else {
+                variable.settable_before_start()
+            };
             if !settable {
                 return Err(Failure::error(format!(
                     "{function}: {} ({:?} {:?}) cannot be set in state {}",
@@ -219,16 +250,20 @@ impl<M: Model> Instance<M> {
             )));
         }
         if !(h.is_finite() && h > 0.0) {
-            return Err(Failure::error(format!("fmi2DoStep: communicationStepSize = {h} must be > 0")));
+            return Err(Failure::error(format!(
+                "fmi2DoStep: communicationStepSize = {h} must be > 0"
+            )));
         }
-        if let Some(stop) = self.sim.stop_time {
-            if t + h > stop + time_tolerance(stop) {
-                return Err(Failure::error(format!(
-                    "fmi2DoStep: a step from {t} by {h} passes the stop time {stop} given to fmi2SetupExperiment"
-                )));
-            }
+        if let Some(stop) = self.sim.stop_time
+            && t + h > stop + time_tolerance(stop)
+        {
+            return Err(Failure::error(format!(
+                "fmi2DoStep: a step from {t} by {h} passes the stop time {stop} given to fmi2SetupExperiment"
+            )));
         }
-        let Simulation { model, values, state, .. } = &mut self.sim;
+        let Simulation {
+            model, values, state, ..
+        } = &mut self.sim;
         let Some(model) = model.as_mut() else {
             return Err(Failure::error("fmi2DoStep: the model was never initialized"));
         };

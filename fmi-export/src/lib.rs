@@ -16,6 +16,6 @@ mod model;
 pub use logger::CATEGORIES as LOG_CATEGORIES;
 pub use machine::{Function, State};
 pub use model::{
-    Causality, Check, Description, Kind, Model, ParameterError, StepError, ValueReference, Values, Variable,
-    Variability,
+    Causality, Check, Description, Kind, Model, ParameterError, StepError, ValueReference, Values,
+    Variability, Variable,
 };

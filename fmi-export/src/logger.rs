@@ -31,8 +31,18 @@ fn c_text(text: &str) -> CString {
 }
 
 impl Logger {
-    pub(crate) fn new(instance_name: &str, callback: Option<LoggerFn>, environment: *mut c_void, on: bool) -> Self {
-        Logger { instance_name: c_text(instance_name), callback, environment, enabled: [on; CATEGORIES.len()] }
+    pub(crate) fn new(
+        instance_name: &str,
+        callback: Option<LoggerFn>,
+        environment: *mut c_void,
+        on: bool,
+    ) -> Self {
+        Logger {
+            instance_name: c_text(instance_name),
+            callback,
+            environment,
+            enabled: [on; CATEGORIES.len()],
+        }
     }
 
     /// Switches categories on or off: all of them when `names` is empty.

@@ -75,8 +75,15 @@ impl Function {
     const fn allowed_states(self) -> u8 {
         use Function::*;
         match self {
-            SetDebugLogging | FreeInstance | Reset | GetFmuState | SetFmuState | FreeFmuState
-            | SerializedFmuStateSize | SerializeFmuState | DeserializeFmuState => ALL,
+            SetDebugLogging
+            | FreeInstance
+            | Reset
+            | GetFmuState
+            | SetFmuState
+            | FreeFmuState
+            | SerializedFmuStateSize
+            | SerializeFmuState
+            | DeserializeFmuState => ALL,
             SetupExperiment | EnterInitializationMode => INSTANTIATED,
             ExitInitializationMode => INIT,
             Terminate => COMPLETE | FAILED,
@@ -104,7 +111,12 @@ mod tests {
     #[test]
     fn do_step_only_after_initialization() {
         assert!(Function::DoStep.allowed_in(State::StepComplete));
-        for s in [State::Instantiated, State::InitializationMode, State::Terminated, State::Error] {
+        for s in [
+            State::Instantiated,
+            State::InitializationMode,
+            State::Terminated,
+            State::Error,
+        ] {
             assert!(!Function::DoStep.allowed_in(s), "{s:?}");
         }
     }

@@ -100,7 +100,13 @@ pub struct Values(Vec<f64>);
 impl Values {
     /// The start values of `description` (0 where there is none).
     pub fn start(description: &Description) -> Self {
-        Values(description.variables.iter().map(|v| v.start.unwrap_or(0.0)).collect())
+        Values(
+            description
+                .variables
+                .iter()
+                .map(|v| v.start.unwrap_or(0.0))
+                .collect(),
+        )
     }
 
     /// A Real (or any variable as f64).
@@ -159,7 +165,11 @@ pub struct ParameterError {
 
 impl fmt::Display for ParameterError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "parameter {} = {} is invalid: it {}", self.name, self.value, self.requirement)
+        write!(
+            f,
+            "parameter {} = {} is invalid: it {}",
+            self.name, self.value, self.requirement
+        )
     }
 }
 
@@ -190,7 +200,11 @@ impl<'a> Check<'a> {
         if ok(value) {
             Ok(value)
         } else {
-            Err(ParameterError { name: self.description.name(vr), value, requirement: requirement.into() })
+            Err(ParameterError {
+                name: self.description.name(vr),
+                value,
+                requirement: requirement.into(),
+            })
         }
     }
 

@@ -24,17 +24,29 @@ fn split_structured(name: &str) -> Result<(String, Option<usize>), String> {
 
 fn constant_name(base: &str) -> String {
     base.chars()
-        .map(|c| if c.is_ascii_alphanumeric() { c.to_ascii_uppercase() } else { '_' })
+        .map(|c| {
+            if c.is_ascii_alphanumeric() {
+                c.to_ascii_uppercase()
+            } else {
+                '_'
+            }
+        })
         .collect()
 }
 
 fn start_literal(kind: Type, start: Option<&str>, name: &str) -> Result<String, String> {
-    let Some(text) = start.map(str::trim) else { return Ok("None".into()) };
+    let Some(text) = start.map(str::trim) else {
+        return Ok("None".into());
+    };
     let value = match kind {
         Type::Real => text.parse::<f64>().map_err(|e| e.to_string())?,
         Type::Integer | Type::Enumeration => f64::from(text.parse::<i32>().map_err(|e| e.to_string())?),
         Type::Boolean => f64::from(u8::from(matches!(text, "true" | "1"))),
-        Type::String => return Err(format!("`{name}`: String variables are not supported by fmi_export")),
+        Type::String => {
+            return Err(format!(
+                "`{name}`: String variables are not supported by fmi_export"
+            ));
+        }
     };
     if !value.is_finite() {
         return Err(format!("`{name}`: start value `{text}` is not finite"));
@@ -45,14 +57,25 @@ fn start_literal(kind: Type, start: Option<&str>, name: &str) -> Result<String, 
 /// Renders the `DESCRIPTION` constant and the `vr` module of value references.
 pub fn generate_rust(md: &ModelDescription, source: &str) -> Result<String, Error> {
     let fail = |line: usize, message: String| Error { line, message };
-    let cs = md
-        .co_simulation
-        .as_ref()
-        .ok_or_else(|| fail(0, "no <CoSimulation> element: fmi_export builds Co-Simulation FMUs".into()))?;
+    let cs = md.co_simulation.as_ref().ok_or_else(|| {
+        fail(
+            0,
+            "no <CoSimulation> element: fmi_export builds Co-Simulation FMUs".into(),
+        )
+    })?;
     let mut out = String::new();
-    let _ = writeln!(out, "// Generated from {source} by the model-description crate; do not edit.\n");
-    let _ = writeln!(out, "/// The variables and identity of this FMU, as its modelDescription.xml declares them.");
-    let _ = writeln!(out, "pub const DESCRIPTION: ::fmi_export::Description = ::fmi_export::Description {{");
+    let _ = writeln!(
+        out,
+        "// Generated from {source} by the model-description crate; do not edit.\n"
+    );
+    let _ = writeln!(
+        out,
+        "/// The variables and identity of this FMU, as its modelDescription.xml declares them."
+    );
+    let _ = writeln!(
+        out,
+        "pub const DESCRIPTION: ::fmi_export::Description = ::fmi_export::Description {{"
+    );
     let _ = writeln!(out, "    model_identifier: {:?},", cs.model_identifier);
     let _ = writeln!(out, "    guid: {:?},", md.guid);
     let _ = writeln!(out, "    log_categories: &{:?},", md.log_categories);
@@ -74,7 +97,10 @@ pub fn generate_rust(md: &ModelDescription, source: &str) -> Result<String, Erro
             Type::Integer => "Integer",
             Type::Boolean => "Boolean",
             Type::String | Type::Enumeration => {
-                return Err(fail(v.line, format!("`{}`: only Real, Integer and Boolean are supported", v.name)));
+                return Err(fail(
+                    v.line,
+                    format!("`{}`: only Real, Integer and Boolean are supported", v.name),
+                ));
             }
         };
         let causality = match v.causality {
@@ -105,15 +131,25 @@ pub fn generate_rust(md: &ModelDescription, source: &str) -> Result<String, Erro
         }
     }
     let _ = writeln!(out, "    ],\n}};\n");
-    let _ = writeln!(out, "/// Value references, named after the variables; `NAME[k-1]` is `name[k]`.");
+    let _ = writeln!(
+        out,
+        "/// Value references, named after the variables; `NAME[k-1]` is `name[k]`."
+    );
     let _ = writeln!(out, "#[allow(dead_code)]\npub mod vr {{");
     for (base, vr) in scalars {
-        let _ = writeln!(out, "    /// `{base}`\n    pub const {}: u32 = {vr};", constant_name(&base));
+        let _ = writeln!(
+            out,
+            "    /// `{base}`\n    pub const {}: u32 = {vr};",
+            constant_name(&base)
+        );
     }
     for (base, mut elements) in arrays {
         elements.sort();
         if elements.iter().enumerate().any(|(k, &(i, _))| i != k + 1) {
-            return Err(fail(0, format!("the elements of `{base}` are not numbered 1..=n without gaps")));
+            return Err(fail(
+                0,
+                format!("the elements of `{base}` are not numbered 1..=n without gaps"),
+            ));
         }
         let vrs: Vec<String> = elements.iter().map(|(_, vr)| vr.to_string()).collect();
         let _ = writeln!(

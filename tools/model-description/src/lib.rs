@@ -21,7 +21,10 @@ pub struct Error {
 
 impl Error {
     fn at(line: usize, message: impl Into<String>) -> Self {
-        Error { line, message: message.into() }
+        Error {
+            line,
+            message: message.into(),
+        }
     }
 }
 
@@ -211,7 +214,10 @@ where
     match e.attr(name) {
         None => Ok(None),
         Some(text) => text.trim().parse::<T>().map(Some).map_err(|err| {
-            Error::at(e.line, format!("<{}> attribute `{name}`: {err} (got `{text}`)", e.name))
+            Error::at(
+                e.line,
+                format!("<{}> attribute `{name}`: {err} (got `{text}`)", e.name),
+            )
         }),
     }
 }
@@ -223,7 +229,10 @@ fn parse_bool(e: &Element, name: &str) -> Result<bool, Error> {
         Some("false" | "0") => Ok(false),
         Some(other) => Err(Error::at(
             e.line,
-            format!("<{}> attribute `{name}` must be true or false, got `{other}`", e.name),
+            format!(
+                "<{}> attribute `{name}` must be true or false, got `{other}`",
+                e.name
+            ),
         )),
     }
 }
@@ -282,10 +291,15 @@ fn parse_variable(e: &Element) -> Result<ScalarVariable, Error> {
 }
 
 fn parse_unknowns(parent: Option<&Element>, count: usize) -> Result<Vec<Unknown>, Error> {
-    let Some(parent) = parent else { return Ok(Vec::new()) };
+    let Some(parent) = parent else {
+        return Ok(Vec::new());
+    };
     let index_in_range = |line: usize, i: usize| {
         if i == 0 || i > count {
-            Err(Error::at(line, format!("index {i} is outside ModelVariables (1..={count})")))
+            Err(Error::at(
+                line,
+                format!("index {i} is outside ModelVariables (1..={count})"),
+            ))
         } else {
             Ok(i)
         }
@@ -320,12 +334,18 @@ pub fn parse(text: &str) -> Result<ModelDescription, Error> {
     if root.name != "fmiModelDescription" {
         return Err(Error::at(
             root.line,
-            format!("the root element is <{}>, expected <fmiModelDescription>", root.name),
+            format!(
+                "the root element is <{}>, expected <fmiModelDescription>",
+                root.name
+            ),
         ));
     }
     let fmi_version = root.required("fmiVersion")?.to_string();
     if fmi_version != "2.0" {
-        return Err(Error::at(root.line, format!("fmiVersion is `{fmi_version}`, expected `2.0`")));
+        return Err(Error::at(
+            root.line,
+            format!("fmiVersion is `{fmi_version}`, expected `2.0`"),
+        ));
     }
     let co_simulation = match root.child("CoSimulation") {
         None => None,
@@ -400,7 +420,9 @@ mod tests;
 /// the generated variable table to `$OUT_DIR/variables.rs`.
 pub fn build_script(model: &str) {
     let manifest = std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR");
-    let path = std::path::Path::new(&manifest).join("../modelDescription").join(format!("{model}.xml"));
+    let path = std::path::Path::new(&manifest)
+        .join("../modelDescription")
+        .join(format!("{model}.xml"));
     println!("cargo::rerun-if-changed={}", path.display());
     let fail = |message: String| -> ! {
         eprintln!("error: {}: {message}", path.display());
@@ -408,7 +430,9 @@ pub fn build_script(model: &str) {
     };
     let text = std::fs::read_to_string(&path).unwrap_or_else(|e| fail(format!("cannot read it: {e}")));
     let md = parse(&text).unwrap_or_else(|e| fail(e.to_string()));
-    let code = generate_rust(&md, &format!("modelDescription/{model}.xml")).unwrap_or_else(|e| fail(e.to_string()));
-    let out = std::path::Path::new(&std::env::var("OUT_DIR").expect("cargo sets OUT_DIR")).join("variables.rs");
+    let code =
+        generate_rust(&md, &format!("modelDescription/{model}.xml")).unwrap_or_else(|e| fail(e.to_string()));
+    let out =
+        std::path::Path::new(&std::env::var("OUT_DIR").expect("cargo sets OUT_DIR")).join("variables.rs");
     std::fs::write(&out, code).unwrap_or_else(|e| fail(format!("cannot write {}: {e}", out.display())));
 }

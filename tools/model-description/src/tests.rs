@@ -36,7 +36,10 @@ fn errors_name_the_line_and_what_was_expected() {
     let bad = MINIMAL.replace(r#"causality="output" vendor"#, r#"causality="outptu" vendor"#);
     let err = parse(&bad).unwrap_err();
     assert_eq!(err.line, 10, "{err}");
-    assert!(err.message.contains("outptu") && err.message.contains("expected one of"), "{err}");
+    assert!(
+        err.message.contains("outptu") && err.message.contains("expected one of"),
+        "{err}"
+    );
     let err = parse(&MINIMAL.replace("</ModelVariables>", "")).unwrap_err();
     assert!(err.message.contains("malformed XML"), "{err}");
     let err = parse(&MINIMAL.replace(r#"index="3""#, r#"index="9""#)).unwrap_err();
@@ -53,7 +56,10 @@ fn generated_table_names_arrays_and_scalars() {
 
 #[test]
 fn generation_refuses_sparse_value_references() {
-    let sparse = MINIMAL.replace(r#"name="y[2]" valueReference="2""#, r#"name="y[2]" valueReference="7""#);
+    let sparse = MINIMAL.replace(
+        r#"name="y[2]" valueReference="2""#,
+        r#"name="y[2]" valueReference="7""#,
+    );
     let err = generate_rust(&parse(&sparse).unwrap(), "test").unwrap_err();
     assert!(err.message.contains("valueReference 7"), "{err}");
 }

@@ -91,9 +91,12 @@ pub fn parse(text: &str) -> Result<Element, Error> {
     let mut root: Option<Element> = None;
     loop {
         let offset = reader.buffer_position();
-        let event = reader
-            .read_event()
-            .map_err(|e| Error::at(line_of(text, reader.error_position()), format!("malformed XML: {e}")))?;
+        let event = reader.read_event().map_err(|e| {
+            Error::at(
+                line_of(text, reader.error_position()),
+                format!("malformed XML: {e}"),
+            )
+        })?;
         match event {
             Event::Start(start) => stack.push(element(text, &start, offset)?),
             Event::Empty(start) => {

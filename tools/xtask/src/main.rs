@@ -1,1 +1,77 @@
-fn main() {}
+//! `cargo xtask <command>`: packaging, the demo and the full test suite, in one place.
+
+mod package;
+mod python;
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, ExitCode};
+
+const HELP: &str = "\
+usage: cargo xtask <command>
+
+commands:
+  package   build the release FMUs and write them to target/fmu/
+  demo      package, then simulate a free swing of TwoLinkArm in FMPy (writes out/)
+  test      run every Rust test, package, and run the pytest suite (FMPy) in target/venv
+  help      this text
+";
+
+/// The repository root (the workspace that contains this crate).
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../..")
+        .canonicalize()
+        .expect("the workspace root exists")
+}
+
+/// Runs a command in the repository root, failing with the command line if it fails.
+fn run(command: &mut Command) -> Result<(), String> {
+    let line = format!("{command:?}");
+    let status = command
+        .current_dir(root())
+        .status()
+        .map_err(|e| format!("cannot start {line}: {e}"))?;
+    if status.success() {
+        Ok(())
+    } else {
+        Err(format!("{line} failed ({status})"))
+    }
+}
+
+fn cargo() -> Command {
+    Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
+}
+
+fn test() -> Result<(), String> {
+    run(cargo().args(["test", "--workspace", "--quiet"]))?;
+    package::package_all()?;
+    let python = python::venv()?;
+    run(Command::new(python).args(["-m", "pytest", "tests", "-q", "-p", "no:cacheprovider"]))
+}
+
+fn demo() -> Result<(), String> {
+    package::package_all()?;
+    let python = python::venv()?;
+    run(Command::new(python).args(["tools/scripts/arm_demo.py", "target/fmu/TwoLinkArm.fmu", "out"]))
+}
+
+fn main() -> ExitCode {
+    let command = std::env::args().nth(1).unwrap_or_else(|| "help".into());
+    let result = match command.as_str() {
+        "package" => package::package_all(),
+        "demo" => demo(),
+        "test" => test(),
+        "help" | "--help" | "-h" => {
+            print!("{HELP}");
+            Ok(())
+        }
+        other => Err(format!("unknown command `{other}`\n\n{HELP}")),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(message) => {
+            eprintln!("error: {message}");
+            ExitCode::FAILURE
+        }
+    }
+}

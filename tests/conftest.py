@@ -1,0 +1,106 @@
+"""Shared fixtures: the packaged FMUs and an FMPy slave whose log lines the test can read."""
+
+import ctypes
+import pathlib
+
+import pytest
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+from fmpy.fmi2 import fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE
+from fmpy.logging import addLoggerProxy
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+FMU_DIR = ROOT / "target" / "fmu"
+
+_libc = ctypes.CDLL(None)
+_libc.calloc.restype = ctypes.c_void_p
+_libc.calloc.argtypes = [ctypes.c_size_t, ctypes.c_size_t]
+_libc.free.argtypes = [ctypes.c_void_p]
+
+
+def fmu_path(model):
+    path = FMU_DIR / f"{model}.fmu"
+    if not path.exists():
+        pytest.fail(f"{path} is missing: run `cargo xtask package` first")
+    return path
+
+
+class Slave:
+    """An FMPy FMU2Slave of one FMU, with every log line collected in `logs`."""
+
+    def __init__(self, unpacked, name="instance", logging_on=False, guid=None):
+        self.description = read_model_description(unpacked)
+        self.vr = {v.name: v.valueReference for v in self.description.modelVariables}
+        self.types = {v.name: v.type for v in self.description.modelVariables}
+        self.logs = []
+
+        def log(env, instance, status, category, message):
+            self.logs.append((status, category.decode(), message.decode()))
+
+        # Kept on self: ctypes callbacks must outlive the instance.
+        self._callbacks = fmi2CallbackFunctions()
+        self._callbacks.logger = fmi2CallbackLoggerTYPE(log)
+        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(_libc.calloc)
+        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(_libc.free)
+        addLoggerProxy(ctypes.byref(self._callbacks))
+        self.fmu = FMU2Slave(
+            guid=guid or self.description.guid,
+            unzipDirectory=unpacked,
+            modelIdentifier=self.description.coSimulation.modelIdentifier,
+            instanceName=name,
+        )
+        self.fmu.instantiate(callbacks=self._callbacks, loggingOn=logging_on)
+
+    def set(self, **values):
+        """Sets variables by name, each with the setter of its type; `q0_1=...` stands for `q0[1]`."""
+        for key, value in values.items():
+            name = self.name(key)
+            setter = {"Real": self.fmu.setReal, "Integer": self.fmu.setInteger,
+                      "Boolean": self.fmu.setBoolean}[self.types[name]]
+            setter([self.vr[name]], [value])
+
+    @staticmethod
+    def name(key):
+        if "_" in key and key.rsplit("_", 1)[1].isdigit():
+            base, index = key.rsplit("_", 1)
+            return f"{base}[{index}]"
+        return key
+
+    def get(self, *names):
+        return self.fmu.getReal([self.vr[n] for n in names])
+
+    def start(self, start_time=0.0, **values):
+        self.fmu.setupExperiment(startTime=start_time)
+        self.set(**values)
+        self.fmu.enterInitializationMode()
+        self.fmu.exitInitializationMode()
+
+    def errors(self):
+        return [m for (status, _, m) in self.logs if status >= 3]
+
+    def close(self):
+        self.fmu.freeInstance()
+
+
+@pytest.fixture(scope="session")
+def arm_fmu():
+    return fmu_path("TwoLinkArm")
+
+
+@pytest.fixture(scope="session")
+def arm_unpacked(arm_fmu, tmp_path_factory):
+    return extract(arm_fmu, unzipdir=tmp_path_factory.mktemp("arm"))
+
+
+@pytest.fixture
+def arm(arm_unpacked):
+    slaves = []
+
+    def make(**kwargs):
+        slave = Slave(arm_unpacked, **kwargs)
+        slaves.append(slave)
+        return slave
+
+    yield make
+    for slave in slaves:
+        slave.close()
