@@ -10,7 +10,12 @@ use zip::{CompressionMethod, DateTime, ZipWriter};
 use crate::{cargo, root, run};
 
 /// Each FMU: its crate and its model identifier (the name of the XML and of the binary).
-pub const FMUS: &[(&str, &str)] = &[("fmu-plant", "TwoLinkArm")];
+pub const FMUS: &[(&str, &str)] = &[
+    ("fmu-plant", "TwoLinkArm"),
+    ("fmu-controller", "AdaptiveSmc"),
+    ("fmu-delay", "TransportDelay"),
+    ("fmu-operator", "OperatorForce"),
+];
 
 /// Builds every FMU crate in release mode and writes `target/fmu/<model>.fmu`.
 pub fn package_all() -> Result<(), String> {

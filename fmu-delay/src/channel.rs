@@ -1,0 +1,174 @@
+//! A transport delay on six channels: `y(t) = u(t - delay)` from the samples taken at every
+//! communication point, linearly interpolated between them.
+
+use std::collections::VecDeque;
+
+use fmi_export::{Check, Description, Model, ParameterError, StepError, Values};
+use serde::{Deserialize, Serialize};
+
+use crate::variables::{DESCRIPTION, vr};
+
+const CHANNELS: usize = 6;
+
+/// The inputs as sampled at one communication point.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+struct Sample {
+    t: f64,
+    u: [f64; CHANNELS],
+}
+
+/// The channel: the delay and the samples still needed, oldest first.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct TransportDelay {
+    delay: f64,
+    /// The oldest sample is at or before every time still to be looked up, so the buffer holds
+    /// at most `delay / step + 2` samples for any run length.
+    samples: VecDeque<Sample>,
+}
+
+/// Times closer than this are the same communication point (masters' grids differ by rounding).
+fn same_instant(a: f64, b: f64) -> bool {
+    (a - b).abs() <= 1e-9 * a.abs().max(1.0)
+}
+
+impl TransportDelay {
+    /// `u(target)`: the start value before the first sample, exact at a sample instant,
+    /// linear between two samples.
+    fn look_up(&self, target: f64) -> [f64; CHANNELS] {
+        let Some(first) = self.samples.front() else { return [0.0; CHANNELS] };
+        if target <= first.t || same_instant(target, first.t) {
+            return first.u;
+        }
+        for (older, newer) in self.samples.iter().zip(self.samples.iter().skip(1)) {
+            if same_instant(target, newer.t) {
+                return newer.u;
+            }
+            if newer.t > target {
+                let w = (target - older.t) / (newer.t - older.t);
+                return std::array::from_fn(|k| older.u[k] + w * (newer.u[k] - older.u[k]));
+            }
+        }
+        self.samples.back().map_or(first.u, |s| s.u)
+    }
+
+    /// Drops the samples that no look-up at or after `target` can need.
+    fn forget_before(&mut self, target: f64) {
+        while self.samples.len() >= 2 && (self.samples[1].t <= target || same_instant(self.samples[1].t, target)) {
+            self.samples.pop_front();
+        }
+    }
+
+    /// How many samples the channel holds now.
+    pub fn samples_held(&self) -> usize {
+        self.samples.len()
+    }
+}
+
+impl Model for TransportDelay {
+    const DESCRIPTION: &'static Description = &DESCRIPTION;
+
+    fn new(values: &Values, _start_time: f64) -> Result<Self, ParameterError> {
+        let delay = Check::new(values, &DESCRIPTION).non_negative(vr::DELAY)?;
+        Ok(TransportDelay { delay, samples: VecDeque::new() })
+    }
+
+    /// At the start time `y` is the input's start value: `t - delay` is before the start.
+    fn outputs(&self, values: &mut Values) {
+        values.set_reals(vr::Y, values.reals(vr::U));
+    }
+
+    fn step(&mut self, values: &mut Values, t: f64, h: f64) -> Result<(), StepError> {
+        let u = values.reals(vr::U);
+        self.samples.push_back(Sample { t, u });
+        let target = t + h - self.delay;
+        // A delay shorter than the step acts as one step: y(t + h) = u(t).
+        let y = if self.delay < h { u } else { self.look_up(target) };
+        self.forget_before(target);
+        values.set_reals(vr::Y, y);
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn channel(delay: f64) -> (TransportDelay, Values) {
+        let mut values = Values::start(&DESCRIPTION);
+        values.set_real(vr::DELAY, delay);
+        (TransportDelay::new(&values, 0.0).unwrap(), values)
+    }
+
+    fn signal(t: f64) -> f64 {
+        (3.0 * t).sin() + t
+    }
+
+    /// Steps the channel through `steps`; returns, per step, the input sent and the output after.
+    fn run(delay: f64, steps: &[f64]) -> Vec<(f64, f64)> {
+        let (mut d, mut values) = channel(delay);
+        let mut t = 0.0;
+        let mut out = Vec::new();
+        for &h in steps {
+            values.set_real(vr::U[0], signal(t));
+            d.step(&mut values, t, h).unwrap();
+            t += h;
+            out.push((values.real(vr::U[0]), values.real(vr::Y[0])));
+        }
+        out
+    }
+
+    #[test]
+    fn exact_at_communication_points_for_a_multiple_of_the_step() {
+        let rows = run(0.25, &[1e-3; 1000]);
+        for (k, &(_, y)) in rows.iter().enumerate() {
+            // After step k the time is (k + 1) h; the sample from 250 steps before was sent at step k - 249.
+            let expected = if k < 250 { rows[0].0 } else { rows[k - 249].0 };
+            assert_eq!(y, expected, "step {k}");
+        }
+    }
+
+    #[test]
+    fn interpolates_between_samples_with_variable_steps() {
+        let steps: Vec<f64> = (0..400).map(|k| if k % 3 == 0 { 2e-3 } else { 1e-3 }).collect();
+        let samples: Vec<(f64, f64)> = std::iter::once(0.0)
+            .chain(steps.iter().scan(0.0, |t, h| {
+                *t += h;
+                Some(*t)
+            }))
+            .map(|t| (t, signal(t)))
+            .collect();
+        let times = samples.iter().skip(1).map(|&(t, _)| t);
+        for (t, (_, y)) in times.zip(run(0.1234, &steps)) {
+            let target = t - 0.1234;
+            let expected = if target <= 0.0 {
+                signal(0.0)
+            } else {
+                let i = samples.iter().position(|&(ti, _)| ti > target).unwrap();
+                let ((t0, u0), (t1, u1)) = (samples[i - 1], samples[i]);
+                u0 + (target - t0) / (t1 - t0) * (u1 - u0)
+            };
+            assert!((y - expected).abs() < 1e-12, "t = {t}: {y} vs {expected}");
+        }
+    }
+
+    #[test]
+    fn a_delay_shorter_than_the_step_acts_as_one_step() {
+        for (u, y) in run(0.0, &[0.01; 10]) {
+            assert_eq!(y, u);
+        }
+    }
+
+    #[test]
+    fn memory_is_bounded_by_delay_over_step() {
+        let (mut d, mut values) = channel(2.5);
+        let h = 1e-3;
+        let mut most = 0;
+        for k in 0..60_000 {
+            values.set_real(vr::U[0], k as f64);
+            d.step(&mut values, k as f64 * h, h).unwrap();
+            most = most.max(d.samples_held());
+        }
+        assert!(most <= 2502, "{most}");
+        assert_eq!(values.real(vr::Y[0]), (60_000 - 2500) as f64);
+    }
+}
