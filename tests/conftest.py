@@ -5,6 +5,7 @@ import pathlib
 
 import pytest
 from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 from fmpy.fmi2 import fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE
 from fmpy.logging import addLoggerProxy
@@ -82,25 +83,56 @@ class Slave:
         self.fmu.freeInstance()
 
 
+MODELS = ["TwoLinkArm", "AdaptiveSmc", "TransportDelay", "OperatorForce"]
+
+
+@pytest.fixture(scope="session")
+def unpacked(tmp_path_factory):
+    """The unpacked directory of a model's FMU, extracted once per session."""
+    cache = {}
+
+    def get(model):
+        if model not in cache:
+            cache[model] = extract(fmu_path(model), unzipdir=tmp_path_factory.mktemp(model))
+        return cache[model]
+
+    return get
+
+
+@pytest.fixture
+def slave_of(unpacked):
+    """Makes Slaves of any model; all are freed after the test."""
+    made = []
+
+    def make(model, **kwargs):
+        made.append(Slave(unpacked(model), **kwargs))
+        return made[-1]
+
+    yield make
+    for slave in made:
+        slave.close()
+
+
 @pytest.fixture(scope="session")
 def arm_fmu():
     return fmu_path("TwoLinkArm")
 
 
 @pytest.fixture(scope="session")
-def arm_unpacked(arm_fmu, tmp_path_factory):
-    return extract(arm_fmu, unzipdir=tmp_path_factory.mktemp("arm"))
+def arm_unpacked(unpacked):
+    return unpacked("TwoLinkArm")
 
 
 @pytest.fixture
-def arm(arm_unpacked):
-    slaves = []
+def arm(slave_of):
+    return lambda **kwargs: slave_of("TwoLinkArm", **kwargs)
 
-    def make(**kwargs):
-        slave = Slave(arm_unpacked, **kwargs)
-        slaves.append(slave)
-        return slave
 
-    yield make
-    for slave in slaves:
-        slave.close()
+def expect_failure(slave, call, *words):
+    """`call` raises FMPy's call exception and the FMU logged an error containing every word."""
+    with pytest.raises(FMICallException):
+        call()
+    text = " ".join(slave.errors())
+    for word in words:
+        assert word in text, f"{word!r} not in the log: {slave.logs}"
+    slave.logs.clear()

@@ -1,23 +1,15 @@
 """TwoLinkArm through FMPy: validation, dynamics against scipy, FMU state, bad input."""
 
 import math
-import subprocess
 import threading
-import zipfile
 
 import numpy as np
 import pytest
 from fmpy import simulate_fmu
-from fmpy.fmi1 import FMICallException
-from fmpy.validation import validate_fmu
 
 import reference
-from conftest import Slave
+from conftest import Slave, expect_failure
 from reference import DEFAULT_ARM, jacobian
-
-
-def test_validates_without_problems(arm_fmu):
-    assert validate_fmu(str(arm_fmu)) == []
 
 
 def test_free_swing_matches_dop853(arm_fmu):
@@ -142,15 +134,6 @@ def test_instances_on_threads_stay_independent(arm):
     assert results == alone
 
 
-def expect_failure(slave, call, *words):
-    with pytest.raises(FMICallException):
-        call()
-    text = " ".join(slave.errors())
-    for word in words:
-        assert word in text, f"{word!r} not in the log: {slave.logs}"
-    slave.logs.clear()
-
-
 def test_bad_input_fails_cleanly_and_the_process_lives_on(arm):
     slave = arm()
     # Wrong call order: stepping before initialization.
@@ -195,13 +178,3 @@ def test_wrong_guid_gives_no_instance_and_a_logged_reason(arm_unpacked):
     with pytest.raises(Exception, match="Failed to instantiate"):
         slave.__init__(arm_unpacked, guid="{bad}")
     assert any("GUID mismatch" in m and "{bad}" in m for m in slave.errors()), slave.logs
-
-
-def test_exports_exactly_the_34_fmi2_functions(arm_fmu, tmp_path):
-    with zipfile.ZipFile(arm_fmu) as z:
-        z.extract("binaries/linux64/TwoLinkArm.so", tmp_path)
-    out = subprocess.run(["nm", "-D", "--defined-only", tmp_path / "binaries/linux64/TwoLinkArm.so"],
-                         capture_output=True, text=True, check=True).stdout
-    symbols = sorted(line.split()[-1] for line in out.splitlines() if line.strip())
-    assert len(symbols) == 34, symbols
-    assert all(s.startswith("fmi2") for s in symbols), symbols

@@ -472,9 +472,27 @@ pub unsafe fn free_fmu_state<M: Model>(c: Component, state: *mut FmuState) -> St
 
 const STATE_MAGIC: &[u8; 8] = b"TELEOPS1";
 
+/// `STATE_MAGIC`, the postcard encoding of (GUID, simulation), and a CRC-32 of both.
 fn serialize<M: Model>(sim: &Simulation<M>) -> Result<Vec<u8>, Failure> {
-    postcard::to_extend(&(M::DESCRIPTION.guid, sim), STATE_MAGIC.to_vec())
-        .map_err(|e| Failure::error(format!("cannot serialize the FMU state: {e}")))
+    let mut bytes = postcard::to_extend(&(M::DESCRIPTION.guid, sim), STATE_MAGIC.to_vec())
+        .map_err(|e| Failure::error(format!("cannot serialize the FMU state: {e}")))?;
+    let checksum = crc32fast::hash(&bytes);
+    bytes.extend_from_slice(&checksum.to_le_bytes());
+    Ok(bytes)
+}
+
+/// The payload of serialized bytes, if magic and checksum are intact.
+fn verified_payload(bytes: &[u8]) -> Result<&[u8], &'static str> {
+    let (content, checksum) = bytes
+        .split_last_chunk::<4>()
+        .ok_or("the serialized state is truncated")?;
+    let payload = content
+        .strip_prefix(STATE_MAGIC)
+        .ok_or("these bytes are not a serialized state of this project's FMUs")?;
+    if crc32fast::hash(content) != u32::from_le_bytes(*checksum) {
+        return Err("the serialized state is corrupt (checksum mismatch)");
+    }
+    Ok(payload)
 }
 
 /// `fmi2SerializedFMUstateSize`.
@@ -535,9 +553,7 @@ pub unsafe fn deserialize_fmu_state<M: Model>(
         |_| {
             let bytes = try_slice!(bytes, size, "serializedState");
             let refuse = |why: &str| Failure::error(format!("fmi2DeSerializeFMUstate: {why}"));
-            let body = bytes
-                .strip_prefix(STATE_MAGIC)
-                .ok_or_else(|| refuse("these bytes are not a serialized state of this project's FMUs"))?;
+            let body = verified_payload(bytes).map_err(refuse)?;
             let (guid, sim): (String, Simulation<M>) =
                 postcard::from_bytes(body).map_err(|e| refuse(&format!("the state is corrupt ({e})")))?;
             if guid != M::DESCRIPTION.guid {

@@ -35,7 +35,9 @@ impl TransportDelay {
     /// `u(target)`: the start value before the first sample, exact at a sample instant,
     /// linear between two samples.
     fn look_up(&self, target: f64) -> [f64; CHANNELS] {
-        let Some(first) = self.samples.front() else { return [0.0; CHANNELS] };
+        let Some(first) = self.samples.front() else {
+            return [0.0; CHANNELS];
+        };
         if target <= first.t || same_instant(target, first.t) {
             return first.u;
         }
@@ -53,7 +55,9 @@ impl TransportDelay {
 
     /// Drops the samples that no look-up at or after `target` can need.
     fn forget_before(&mut self, target: f64) {
-        while self.samples.len() >= 2 && (self.samples[1].t <= target || same_instant(self.samples[1].t, target)) {
+        while self.samples.len() >= 2
+            && (self.samples[1].t <= target || same_instant(self.samples[1].t, target))
+        {
             self.samples.pop_front();
         }
     }
@@ -69,7 +73,10 @@ impl Model for TransportDelay {
 
     fn new(values: &Values, _start_time: f64) -> Result<Self, ParameterError> {
         let delay = Check::new(values, &DESCRIPTION).non_negative(vr::DELAY)?;
-        Ok(TransportDelay { delay, samples: VecDeque::new() })
+        Ok(TransportDelay {
+            delay,
+            samples: VecDeque::new(),
+        })
     }
 
     /// At the start time `y` is the input's start value: `t - delay` is before the start.

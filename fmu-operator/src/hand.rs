@@ -31,7 +31,11 @@ pub struct OperatorForce {
 
 /// `rc(t; t0, T) = (1 - cos(2 pi (t - t0) / T)) / 2` on `[t0, t0 + T]`, 0 elsewhere.
 fn raised_cosine(t: f64, t0: f64, period: f64) -> f64 {
-    if (t0..=t0 + period).contains(&t) { (1.0 - (2.0 * PI * (t - t0) / period).cos()) / 2.0 } else { 0.0 }
+    if (t0..=t0 + period).contains(&t) {
+        (1.0 - (2.0 * PI * (t - t0) / period).cos()) / 2.0
+    } else {
+        0.0
+    }
 }
 
 impl OperatorForce {
@@ -74,7 +78,11 @@ impl Model for OperatorForce {
             3 => Profile::Step,
             _ => {
                 return Err(check
-                    .require(vr::PROFILE, |_| false, "must be 0 (zero), 1 (pulses), 2 (sine) or 3 (step)")
+                    .require(
+                        vr::PROFILE,
+                        |_| false,
+                        "must be 0 (zero), 1 (pulses), 2 (sine) or 3 (step)",
+                    )
                     .unwrap_err());
             }
         };

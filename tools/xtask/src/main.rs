@@ -2,6 +2,7 @@
 
 mod package;
 mod python;
+mod teleoperation;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
@@ -10,7 +11,7 @@ const HELP: &str = "\
 usage: cargo xtask <command>
 
 commands:
-  package   build the release FMUs and write them to target/fmu/
+  package   build the release FMUs, write them and Teleoperation.ssp to target/fmu/
   demo      package, then simulate a free swing of TwoLinkArm in FMPy (writes out/)
   test      run every Rust test, package, and run the pytest suite (FMPy) in target/venv
   help      this text

@@ -7,6 +7,7 @@ use std::path::Path;
 use zip::write::SimpleFileOptions;
 use zip::{CompressionMethod, DateTime, ZipWriter};
 
+use crate::teleoperation;
 use crate::{cargo, root, run};
 
 /// Each FMU: its crate and its model identifier (the name of the XML and of the binary).
@@ -37,6 +38,30 @@ pub fn package_all() -> Result<(), String> {
         write_fmu(&fmu, model, &description, &library)?;
         println!("wrote {}", fmu.display());
     }
+    write_ssp(&out)
+}
+
+/// `Teleoperation.ssp`: the SSD, the four FMUs and the parameter sets, beside the FMUs.
+fn write_ssp(out: &Path) -> Result<(), String> {
+    let mut entries = vec![(
+        "SystemStructure.ssd".to_string(),
+        teleoperation::ssd().into_bytes(),
+    )];
+    for (_, model) in FMUS {
+        entries.push((
+            format!("resources/{model}.fmu"),
+            read(&out.join(format!("{model}.fmu")))?,
+        ));
+    }
+    for (name, set) in teleoperation::parameter_sets() {
+        entries.push((
+            format!("resources/{name}.ssv"),
+            teleoperation::ssv(name, &set).into_bytes(),
+        ));
+    }
+    let ssp = out.join("Teleoperation.ssp");
+    write_zip(&ssp, &entries)?;
+    println!("wrote {}", ssp.display());
     Ok(())
 }
 
