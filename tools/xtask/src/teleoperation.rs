@@ -10,6 +10,9 @@ pub enum Value {
     Integer(i32),
 }
 
+/// One parameter value: (component, variable, value).
+pub type Parameter = (&'static str, &'static str, Value);
+
 /// The seven components: instance name and FMU model identifier.
 pub const COMPONENTS: &[(&str, &str)] = &[
     ("operator", "OperatorForce"),
@@ -100,7 +103,7 @@ pub fn connections() -> Vec<(&'static str, String, &'static str, String)> {
 }
 
 /// The paper's case (section 4, as INTERFACE.md states it), with the given position noise.
-pub fn paper_case(noise: f64) -> Vec<(&'static str, &'static str, Value)> {
+pub fn paper_case(noise: f64) -> Vec<Parameter> {
     use Value::{Integer, Real};
     let mut set = vec![
         ("operator", "profile", Integer(1)),
@@ -136,7 +139,7 @@ pub fn paper_case(noise: f64) -> Vec<(&'static str, &'static str, Value)> {
 }
 
 /// The named parameter sets shipped in the archive; the first is bound by default.
-pub fn parameter_sets() -> Vec<(&'static str, Vec<(&'static str, &'static str, Value)>)> {
+pub fn parameter_sets() -> Vec<(&'static str, Vec<Parameter>)> {
     vec![("paper", paper_case(1e-4)), ("paper_noiseless", paper_case(0.0))]
 }
 
@@ -162,7 +165,7 @@ fn parameter_xml(out: &mut String, indent: &str, name: &str, value: Value) {
 const SSV_NS: &str = "xmlns:ssv=\"http://ssp-standard.org/SSP1/SystemStructureParameterValues\"";
 
 /// A stand-alone `.ssv` with system-level names `component.variable` (as FMPy's `read_ssv` expects).
-pub fn ssv(name: &str, set: &[(&str, &str, Value)]) -> String {
+pub fn ssv(name: &str, set: &[Parameter]) -> String {
     let mut out = String::from("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
     let _ = writeln!(out, "<ssv:ParameterSet {SSV_NS} version=\"1.0\" name=\"{name}\">");
     out.push_str("  <ssv:Parameters>\n");
