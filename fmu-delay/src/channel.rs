@@ -166,6 +166,19 @@ mod tests {
     }
 
     #[test]
+    fn a_sixty_second_delay_at_one_millisecond_is_exact() {
+        let (mut d, mut values) = channel(60.0);
+        let h = 1e-3;
+        for k in 0..61_000u32 {
+            values.set_real(vr::U[5], f64::from(k));
+            d.step(&mut values, f64::from(k) * h, h).unwrap();
+            let expected = (f64::from(k) - 59_999.0).max(0.0);
+            assert_eq!(values.real(vr::Y[5]), expected, "step {k}");
+        }
+        assert!(d.samples_held() <= 60_002);
+    }
+
+    #[test]
     fn memory_is_bounded_by_delay_over_step() {
         let (mut d, mut values) = channel(2.5);
         let h = 1e-3;
