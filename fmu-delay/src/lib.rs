@@ -8,4 +8,5 @@ mod variables {
 pub use channel::TransportDelay;
 pub use variables::{DESCRIPTION, vr};
 
+#[cfg(feature = "export")]
 fmi_export::export_fmi2!(TransportDelay);

@@ -2,7 +2,7 @@
 //! the Rust variable tables that FMU crates compile in (so that the XML is the one source of truth).
 
 mod codegen;
-mod xml;
+pub mod xml;
 
 use std::fmt;
 use std::str::FromStr;
@@ -328,6 +328,84 @@ fn parse_unknowns(parent: Option<&Element>, count: usize) -> Result<Vec<Unknown>
         .collect()
 }
 
+/// The FMI 2.0 rules on each variable's attributes (section 2.2.7), and unique names.
+fn check_variables(variables: &[ScalarVariable]) -> Result<(), Error> {
+    use Causality as C;
+    use Variability as V;
+    let mut seen = std::collections::HashMap::new();
+    for v in variables {
+        if let Some(first) = seen.insert(v.name.as_str(), v.line) {
+            return Err(Error::at(
+                v.line,
+                format!("variable name `{}` is used twice (first on line {first})", v.name),
+            ));
+        }
+        let legal = match v.variability {
+            V::Constant => matches!(v.causality, C::Output | C::Local),
+            V::Fixed | V::Tunable => matches!(v.causality, C::Parameter | C::CalculatedParameter | C::Local),
+            V::Discrete => matches!(v.causality, C::Input | C::Output | C::Local),
+            V::Continuous => matches!(v.causality, C::Input | C::Output | C::Local | C::Independent),
+        };
+        if !legal {
+            return Err(Error::at(
+                v.line,
+                format!(
+                    "variable `{}`: causality `{}` with variability `{}` is not allowed by FMI 2.0",
+                    v.name,
+                    v.causality.as_str(),
+                    v.variability.as_str()
+                ),
+            ));
+        }
+        if v.variability == V::Continuous && v.kind != Type::Real {
+            return Err(Error::at(
+                v.line,
+                format!("variable `{}`: only Real variables can be continuous", v.name),
+            ));
+        }
+        let initial_ok = match (v.causality, v.initial) {
+            (_, None) => true,
+            (C::Input | C::Independent, Some(_)) => false,
+            (C::Parameter, Some(i)) => i == Initial::Exact,
+            (C::CalculatedParameter, Some(i)) => i != Initial::Exact,
+            _ => v.variability != V::Constant || v.initial == Some(Initial::Exact),
+        };
+        if !initial_ok {
+            return Err(Error::at(
+                v.line,
+                format!(
+                    "variable `{}`: initial is not allowed for causality `{}` here",
+                    v.name,
+                    v.causality.as_str()
+                ),
+            ));
+        }
+        let needs_start = v.causality == C::Input
+            || matches!(v.effective_initial(), Some(Initial::Exact | Initial::Approx));
+        let forbids_start =
+            v.causality == C::Independent || v.effective_initial() == Some(Initial::Calculated);
+        if needs_start && v.start.is_none() {
+            return Err(Error::at(
+                v.line,
+                format!(
+                    "variable `{}` needs a start value (FMI 2.0 section 2.2.7)",
+                    v.name
+                ),
+            ));
+        }
+        if forbids_start && v.start.is_some() {
+            return Err(Error::at(
+                v.line,
+                format!(
+                    "variable `{}` must not have a start value (it is calculated)",
+                    v.name
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// Parses the text of an FMI 2.0 `modelDescription.xml`.
 pub fn parse(text: &str) -> Result<ModelDescription, Error> {
     let root = xml::parse(text)?;
@@ -397,7 +475,21 @@ pub fn parse(text: &str) -> Result<ModelDescription, Error> {
     let structure = root
         .child("ModelStructure")
         .ok_or_else(|| Error::at(root.line, "<ModelStructure> is missing"))?;
+    check_variables(&variables)?;
     let outputs = parse_unknowns(structure.child("Outputs"), variables.len())?;
+    if let Some(bad) = outputs
+        .iter()
+        .find(|u| variables[u.index - 1].causality != Causality::Output)
+    {
+        let v = &variables[bad.index - 1];
+        return Err(Error::at(
+            structure.line,
+            format!(
+                "ModelStructure/Outputs lists index {} (`{}`), which is not an output",
+                bad.index, v.name
+            ),
+        ));
+    }
     let initial_unknowns = parse_unknowns(structure.child("InitialUnknowns"), variables.len())?;
     Ok(ModelDescription {
         fmi_version,

@@ -63,3 +63,19 @@ fn generation_refuses_sparse_value_references() {
     let err = generate_rust(&parse(&sparse).unwrap(), "test").unwrap_err();
     assert!(err.message.contains("valueReference 7"), "{err}");
 }
+
+#[test]
+fn fmi_rules_on_variables_are_enforced() {
+    let err = parse(&MINIMAL.replace(r#"name="y[2]""#, r#"name="y[1]""#)).unwrap_err();
+    assert!(err.message.contains("used twice"), "{err}");
+    let err = parse(&MINIMAL.replace(
+        r#"causality="parameter" variability="fixed""#,
+        r#"causality="parameter" variability="continuous""#,
+    ))
+    .unwrap_err();
+    assert!(err.message.contains("not allowed by FMI 2.0"), "{err}");
+    let err = parse(&MINIMAL.replace(r#"<Real start="2" unit="m"/>"#, r#"<Real unit="m"/>"#)).unwrap_err();
+    assert!(err.message.contains("needs a start value"), "{err}");
+    let err = parse(&MINIMAL.replace(r#"<Unknown index="3"/>"#, r#"<Unknown index="1"/>"#)).unwrap_err();
+    assert!(err.message.contains("not an output"), "{err}");
+}

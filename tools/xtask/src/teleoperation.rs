@@ -138,7 +138,8 @@ pub fn paper_case(noise: f64) -> Vec<Parameter> {
     set
 }
 
-/// The named parameter sets shipped in the archive; the first is bound by default.
+/// The named parameter sets shipped in the archive; only the first is bound in the SSD (SSP
+/// applies every binding in order, so a second would override it).
 pub fn parameter_sets() -> Vec<(&'static str, Vec<Parameter>)> {
     vec![("paper", paper_case(1e-4)), ("paper_noiseless", paper_case(0.0))]
 }
@@ -177,8 +178,8 @@ pub fn ssv(name: &str, set: &[Parameter]) -> String {
 }
 
 /// `SystemStructure.ssd`. Only connected connectors are declared (FMPy wires an unconnected
-/// declared input to a stale source), each with its type (libcosim requires it). The parameter
-/// sets are bound twice: at system level to the `.ssv` files (the SSP way, names
+/// declared input to a stale source), each with its type (libcosim requires it). The default
+/// (first) parameter set is bound twice: at system level to its `.ssv` (the SSP way, names
 /// `component.variable`), and per component inline, which is the only binding libcosim reads.
 pub fn ssd() -> String {
     let connections = connections();
@@ -191,7 +192,7 @@ pub fn ssd() -> String {
     let _ = writeln!(out, "{SSV_NS} version=\"1.0\" name=\"Teleoperation\">");
     out.push_str("  <ssd:System name=\"Teleoperation\" description=\"Delayed bilateral teleoperation of two 2-DoF arms, Adhikary et al.\">\n");
     out.push_str("    <ssd:ParameterBindings>\n");
-    for (name, _) in &sets {
+    for (name, _) in sets.iter().take(1) {
         let _ = writeln!(
             out,
             "      <ssd:ParameterBinding source=\"resources/{name}.ssv\"/>"
@@ -227,7 +228,7 @@ pub fn ssd() -> String {
             );
         }
         out.push_str("        </ssd:Connectors>\n        <ssd:ParameterBindings>\n");
-        for (set_name, set) in &sets {
+        for (set_name, set) in sets.iter().take(1) {
             out.push_str("          <ssd:ParameterBinding>\n            <ssd:ParameterValues>\n");
             let _ = writeln!(
                 out,

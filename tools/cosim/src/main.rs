@@ -1,0 +1,311 @@
+//! `cosim`: run FMI 2.0 Co-Simulation FMUs and SSP systems, write CSV results.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand, ValueEnum};
+use cosim::csv;
+use cosim::master::{Master, Options, Run};
+use cosim::setup::{parse_param, single_fmu};
+use cosim::ssp::{self, System};
+use fmi_import::{Fmu, PythonPreload};
+use indicatif::{ProgressBar, ProgressStyle};
+
+#[derive(Parser)]
+#[command(
+    name = "cosim",
+    version,
+    about = "Co-simulation master for FMI 2.0 Co-Simulation FMUs and SSP 1.0 systems"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum Python {
+    /// Make libpython global only when an FMU fails for lack of it (pythonfmu FMUs).
+    Auto,
+    /// Always, before loading any FMU.
+    Always,
+    /// Never.
+    Never,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Show an FMU's variables and capabilities, or an SSP system's components and connections.
+    Info {
+        /// An .fmu, an .ssp, an .ssd or a folder holding SystemStructure.ssd.
+        path: PathBuf,
+    },
+    /// Simulate an SSP system (or a single FMU) and write a CSV of every output.
+    Run {
+        /// An .ssp, an .ssd, a folder holding SystemStructure.ssd, or an .fmu.
+        path: PathBuf,
+        /// Stop time in s [default: the DefaultExperiment's, else 1].
+        #[arg(long)]
+        stop: Option<f64>,
+        /// Communication step in s [default: the FMU's DefaultExperiment stepSize, else 0.001].
+        #[arg(long)]
+        step: Option<f64>,
+        /// Set a parameter, e.g. `--param fwd_delay.delay=1.5`; may be repeated, applied last.
+        #[arg(long = "param", value_name = "COMPONENT.VARIABLE=VALUE")]
+        params: Vec<String>,
+        /// Apply a parameter set (.ssv with component.variable names); a path inside the SSP
+        /// (e.g. resources/paper_noiseless.ssv) works too.
+        #[arg(long = "parameter-set", value_name = "FILE.ssv")]
+        parameter_sets: Vec<PathBuf>,
+        /// Folder for the results.
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+        /// Step like FMPy's simulate_ssp (Jacobi, connectors starting at 0, rows labelled with
+        /// the step's start and holding the values after it).
+        #[arg(long)]
+        jacobi: bool,
+        /// How to treat libpython for FMUs built with pythonfmu.
+        #[arg(long, value_enum, default_value = "auto")]
+        python: Python,
+    },
+}
+
+fn load(path: &Path) -> Result<System, String> {
+    if !path.exists() {
+        return Err(format!("{}: no such file or folder", path.display()));
+    }
+    if path.extension().is_some_and(|e| e == "fmu") {
+        Ok(single_fmu(path))
+    } else {
+        System::load(path)
+    }
+}
+
+fn info(path: &Path) -> Result<(), String> {
+    let options = fmi_import::Options::default();
+    if path.extension().is_some_and(|e| e == "fmu") {
+        let fmu = Fmu::open(path, &options).map_err(|e| e.to_string())?;
+        let md = fmu.description();
+        let cs = md.co_simulation.clone().unwrap_or_default();
+        println!("{} (FMI {}, GUID {})", md.model_name, md.fmi_version, md.guid);
+        println!(
+            "binary: {} reports FMI {} on platform {}",
+            cs.model_identifier,
+            fmu.version(),
+            fmu.types_platform()
+        );
+        println!(
+            "capabilities: variable step {}, get/set state {}, serialize state {}",
+            cs.can_handle_variable_communication_step_size,
+            cs.can_get_and_set_fmu_state,
+            cs.can_serialize_fmu_state
+        );
+        if let Some(e) = md.default_experiment {
+            println!(
+                "default experiment: start {:?}, stop {:?}, step {:?}",
+                e.start_time, e.stop_time, e.step_size
+            );
+        }
+        println!(
+            "{:<16} {:<12} {:<11} {:<8} {:<8} {:<6} depends on",
+            "variable", "causality", "variability", "type", "start", "unit"
+        );
+        for (i, v) in md.variables.iter().enumerate() {
+            let deps = md
+                .outputs
+                .iter()
+                .find(|u| u.index == i + 1)
+                .map(|u| match &u.dependencies {
+                    None => "all inputs".to_string(),
+                    Some(d) if d.is_empty() => "no input".to_string(),
+                    Some(d) => d
+                        .iter()
+                        .map(|&j| md.variables[j - 1].name.as_str())
+                        .collect::<Vec<_>>()
+                        .join(" "),
+                });
+            println!(
+                "{:<16} {:<12} {:<11} {:<8} {:<8} {:<6} {}",
+                v.name,
+                v.causality.as_str(),
+                v.variability.as_str(),
+                format!("{:?}", v.kind),
+                v.start.as_deref().unwrap_or(""),
+                v.unit.as_deref().unwrap_or(""),
+                deps.unwrap_or_default()
+            );
+        }
+        return Ok(());
+    }
+    let system = load(path)?;
+    println!(
+        "system {}: {} components, {} connections",
+        system.name,
+        system.components.len(),
+        system.connections.len()
+    );
+    for c in &system.components {
+        println!(
+            "  {:<14} {}",
+            c.name,
+            c.source.strip_prefix(&system.root).unwrap_or(&c.source).display()
+        );
+    }
+    println!("connections:");
+    for c in &system.connections {
+        println!("  {}.{} -> {}.{}", c.from.0, c.from.1, c.to.0, c.to.1);
+    }
+    println!("bound parameters: {}", system.parameters.len());
+    for p in &system.parameters {
+        println!("  {}.{} = {:?}", p.component, p.variable, p.value);
+    }
+    if let (Some(start), Some(stop)) = (system.start_time, system.stop_time) {
+        println!("default experiment: {start} to {stop} s");
+    }
+    Ok(())
+}
+
+#[allow(clippy::too_many_arguments)]
+fn run(
+    path: &Path,
+    stop: Option<f64>,
+    step: Option<f64>,
+    params: &[String],
+    sets: &[PathBuf],
+    out: &Path,
+    jacobi: bool,
+    python: Python,
+) -> Result<(), String> {
+    let system = load(path)?;
+    let mut parameters = Vec::new();
+    for set in sets {
+        let file = if set.exists() {
+            set.clone()
+        } else {
+            system.root.join(set)
+        };
+        if !file.exists() {
+            return Err(format!(
+                "--parameter-set {}: no such file (looked here and inside {})",
+                set.display(),
+                path.display()
+            ));
+        }
+        parameters.extend(ssp::read_ssv(&file)?);
+    }
+    for p in params {
+        parameters.push(parse_param(p)?);
+    }
+    for p in &parameters {
+        if !system.components.iter().any(|c| c.name == p.component) {
+            let names: Vec<&str> = system.components.iter().map(|c| c.name.as_str()).collect();
+            return Err(format!(
+                "parameter {}.{}: there is no component `{}` (components: {})",
+                p.component,
+                p.variable,
+                p.component,
+                names.join(", ")
+            ));
+        }
+    }
+    let import = fmi_import::Options {
+        python: match python {
+            Python::Auto => PythonPreload::Automatic,
+            Python::Always => PythonPreload::Always,
+            Python::Never => PythonPreload::Never,
+        },
+        ..fmi_import::Options::default()
+    };
+    let experiment = if system.components.len() == 1 && system.connections.is_empty() {
+        Fmu::open(&system.components[0].source, &import)
+            .ok()
+            .and_then(|f| f.description().default_experiment)
+    } else {
+        None
+    };
+    let start = system
+        .start_time
+        .or(experiment.and_then(|e| e.start_time))
+        .unwrap_or(0.0);
+    let stop = stop
+        .or(system.stop_time)
+        .or(experiment.and_then(|e| e.stop_time))
+        .unwrap_or(start + 1.0);
+    let step = step.or(experiment.and_then(|e| e.step_size)).unwrap_or(1e-3);
+    if !(step.is_finite() && step > 0.0) {
+        return Err(format!("--step {step}: the communication step must be > 0"));
+    }
+    if !(stop.is_finite() && stop > start) {
+        return Err(format!(
+            "--stop {stop}: the stop time must be after the start time {start}"
+        ));
+    }
+    let mut master = Master::new(
+        &system,
+        Options {
+            step,
+            start,
+            stop,
+            jacobi,
+            parameters,
+            import,
+        },
+    )?;
+    let bar = ProgressBar::new(((stop - start) / step).round() as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} steps, {eta} left")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let result: Run = master.run(|done, _| bar.set_position(done as u64));
+    bar.finish_and_clear();
+    let file = out.join(format!("{}.csv", system.name));
+    csv::write(&file, &result)?;
+    println!(
+        "wrote {} ({} rows, {} columns)",
+        file.display(),
+        result.rows.len(),
+        result.columns.len()
+    );
+    match result.stopped_by {
+        None => Ok(()),
+        Some(why) => Err(format!(
+            "the run stopped early, {why}; the rows up to then are in {}",
+            file.display()
+        )),
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    std::panic::set_hook(Box::new(|_| {}));
+    let outcome = std::panic::catch_unwind(|| match &cli.command {
+        Command::Info { path } => info(path),
+        Command::Run {
+            path,
+            stop,
+            step,
+            params,
+            parameter_sets,
+            out,
+            jacobi,
+            python,
+        } => run(path, *stop, *step, params, parameter_sets, out, *jacobi, *python),
+    });
+    match outcome {
+        Ok(Ok(())) => ExitCode::SUCCESS,
+        Ok(Err(message)) => {
+            eprintln!("error: {message}");
+            ExitCode::FAILURE
+        }
+        Err(panic) => {
+            let text = panic
+                .downcast_ref::<&str>()
+                .copied()
+                .or_else(|| panic.downcast_ref::<String>().map(String::as_str));
+            eprintln!(
+                "error: internal error ({}); please report it",
+                text.unwrap_or("unknown")
+            );
+            ExitCode::FAILURE
+        }
+    }
+}

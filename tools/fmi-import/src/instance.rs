@@ -1,0 +1,557 @@
+//! A typed, `Send` FMI 2.0 Co-Simulation instance: every call returns its status as a `Result`.
+
+use std::ffi::{CStr, CString, c_char, c_int, c_void};
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::ptr::NonNull;
+use std::sync::Arc;
+
+use crate::error::{Error, ErrorKind, Result};
+use crate::library::{CallbackFunctions, Component, Loaded};
+
+/// `fmi2Status`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Status {
+    Ok,
+    Warning,
+    Discard,
+    Error,
+    Fatal,
+    Pending,
+}
+
+impl Status {
+    fn from_c(code: c_int) -> Option<Status> {
+        Some(match code {
+            0 => Status::Ok,
+            1 => Status::Warning,
+            2 => Status::Discard,
+            3 => Status::Error,
+            4 => Status::Fatal,
+            5 => Status::Pending,
+            _ => return None,
+        })
+    }
+}
+
+/// One message from an FMU's logger.
+#[derive(Debug, Clone)]
+pub struct LogRecord {
+    /// The instance name the FMU gave (or ours, if it gave NULL).
+    pub instance: String,
+    /// The status it logged with (`None` for an illegal code).
+    pub status: Option<Status>,
+    /// The category, `""` for NULL.
+    pub category: String,
+    /// The formatted message.
+    pub message: String,
+}
+
+/// Where log records go.
+pub type LogSink = Arc<dyn Fn(&LogRecord) + Send + Sync>;
+
+/// The component environment handed to the FMU: the C logger finds the sink through it.
+#[repr(C)]
+struct LogEnv {
+    sink: unsafe extern "C" fn(*mut c_void, *const c_char, c_int, *const c_char, *const c_char),
+    data: *mut c_void,
+}
+
+struct SinkData {
+    instance: String,
+    sink: LogSink,
+}
+
+unsafe extern "C" {
+    fn fmi_import_logger(
+        env: *mut c_void,
+        instance: *const c_char,
+        status: c_int,
+        category: *const c_char,
+        format: *const c_char,
+        ...
+    );
+    fn calloc(count: usize, size: usize) -> *mut c_void;
+    fn free(pointer: *mut c_void);
+}
+
+fn text(pointer: *const c_char) -> Option<String> {
+    // SAFETY: a non-NULL string from the FMU is NUL-terminated (FMI 2.0).
+    (!pointer.is_null()).then(|| unsafe { CStr::from_ptr(pointer) }.to_string_lossy().into_owned())
+}
+
+unsafe extern "C" fn deliver(
+    data: *mut c_void,
+    instance: *const c_char,
+    status: c_int,
+    category: *const c_char,
+    message: *const c_char,
+) {
+    // A panic must not unwind into the FMU's C frames.
+    let _ = catch_unwind(AssertUnwindSafe(|| {
+        // SAFETY: `data` is the SinkData this instance owns; it outlives the instance.
+        let Some(data) = (unsafe { (data as *const SinkData).as_ref() }) else {
+            return;
+        };
+        let record = LogRecord {
+            instance: text(instance).unwrap_or_else(|| data.instance.clone()),
+            status: Status::from_c(status),
+            category: text(category).unwrap_or_default(),
+            message: text(message).unwrap_or_default(),
+        };
+        (data.sink)(&record);
+    }));
+}
+
+/// A saved FMU state; give it back to the instance that made it (`set_state`, `free_state`).
+#[derive(Debug)]
+pub struct FmuState(*mut c_void);
+
+// SAFETY: an FMU state is an opaque handle that is only used through its instance.
+unsafe impl Send for FmuState {}
+
+/// An FMI 2.0 Co-Simulation instance; freed on drop.
+pub struct Instance {
+    loaded: Arc<Loaded>,
+    component: NonNull<c_void>,
+    name: String,
+    _sink: Box<SinkData>,
+    _env: Box<LogEnv>,
+    _callbacks: Box<CallbackFunctions>,
+}
+
+// SAFETY: FMI 2.0 lets an instance be called from any thread as long as calls do not overlap,
+// which `&mut self` on every call guarantees.
+unsafe impl Send for Instance {}
+
+/// What `fmi2Instantiate` needs.
+pub(crate) struct Instantiation<'a> {
+    pub name: &'a str,
+    pub guid: &'a str,
+    pub resource_uri: &'a str,
+    pub logging_on: bool,
+    pub sink: LogSink,
+}
+
+fn c_string(text: &str, what: &str) -> Result<CString> {
+    CString::new(text)
+        .map_err(|_| Error::new(ErrorKind::Usage, format!("{what} `{text}` contains a NUL byte")))
+}
+
+fn check_lengths(vrs: usize, values: usize) -> Result<()> {
+    if vrs == values {
+        Ok(())
+    } else {
+        Err(Error::new(
+            ErrorKind::Usage,
+            format!("{vrs} value references but {values} values"),
+        ))
+    }
+}
+
+impl Instance {
+    pub(crate) fn new(loaded: Arc<Loaded>, how: Instantiation<'_>) -> Result<Instance> {
+        let name = c_string(how.name, "instance name")?;
+        let guid = c_string(how.guid, "GUID")?;
+        let resources = c_string(how.resource_uri, "resource location")?;
+        let sink = Box::new(SinkData {
+            instance: how.name.to_string(),
+            sink: how.sink,
+        });
+        let env = Box::new(LogEnv {
+            sink: deliver,
+            data: &*sink as *const SinkData as *mut c_void,
+        });
+        let callbacks = Box::new(CallbackFunctions {
+            logger: fmi_import_logger,
+            allocate_memory: calloc,
+            free_memory: free,
+            step_finished: None,
+            component_environment: &*env as *const LogEnv as *mut c_void,
+        });
+        // SAFETY: every pointer is valid for the call; the callbacks and their environment are
+        // boxed and kept by the instance for its whole life.
+        let component = unsafe {
+            (loaded.api.instantiate)(
+                name.as_ptr(),
+                1,
+                guid.as_ptr(),
+                resources.as_ptr(),
+                &*callbacks,
+                0,
+                c_int::from(how.logging_on),
+            )
+        };
+        let component = NonNull::new(component).ok_or_else(|| {
+            Error::new(
+                ErrorKind::Call(Status::Error),
+                format!(
+                    "{}: fmi2Instantiate returned NULL (see the FMU's log above)",
+                    how.name
+                ),
+            )
+        })?;
+        Ok(Instance {
+            loaded,
+            component,
+            name: how.name.to_string(),
+            _sink: sink,
+            _env: env,
+            _callbacks: callbacks,
+        })
+    }
+
+    /// The instance name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn c(&self) -> Component {
+        self.component.as_ptr()
+    }
+
+    /// Turns a returned status into `Ok(Ok | Warning)` or an error naming instance and function.
+    fn check(&self, function: &str, code: c_int) -> Result<Status> {
+        match Status::from_c(code) {
+            Some(status @ (Status::Ok | Status::Warning)) => Ok(status),
+            Some(Status::Pending) => Err(Error::new(
+                ErrorKind::Call(Status::Pending),
+                format!(
+                    "{}: {function} returned fmi2Pending, but this master never asks for asynchronous steps",
+                    self.name
+                ),
+            )),
+            Some(status) => Err(Error::new(
+                ErrorKind::Call(status),
+                format!("{}: {function} returned {status:?}", self.name),
+            )),
+            None => Err(Error::new(
+                ErrorKind::Call(Status::Error),
+                format!("{}: {function} returned the illegal status {code}", self.name),
+            )),
+        }
+    }
+
+    /// `fmi2SetDebugLogging`.
+    pub fn set_debug_logging(&mut self, on: bool, categories: &[&str]) -> Result<Status> {
+        let owned = categories
+            .iter()
+            .map(|c| c_string(c, "log category"))
+            .collect::<Result<Vec<_>>>()?;
+        let pointers: Vec<*const c_char> = owned.iter().map(|c| c.as_ptr()).collect();
+        // SAFETY: the pointers live until the call returns.
+        let code = unsafe {
+            (self.loaded.api.set_debug_logging)(self.c(), c_int::from(on), pointers.len(), pointers.as_ptr())
+        };
+        self.check("fmi2SetDebugLogging", code)
+    }
+
+    /// `fmi2SetupExperiment`.
+    pub fn setup_experiment(
+        &mut self,
+        tolerance: Option<f64>,
+        start: f64,
+        stop: Option<f64>,
+    ) -> Result<Status> {
+        // SAFETY: plain values.
+        let code = unsafe {
+            (self.loaded.api.setup_experiment)(
+                self.c(),
+                c_int::from(tolerance.is_some()),
+                tolerance.unwrap_or(0.0),
+                start,
+                c_int::from(stop.is_some()),
+                stop.unwrap_or(0.0),
+            )
+        };
+        self.check("fmi2SetupExperiment", code)
+    }
+
+    /// `fmi2EnterInitializationMode`.
+    pub fn enter_initialization_mode(&mut self) -> Result<Status> {
+        // SAFETY: the component is live.
+        let code = unsafe { (self.loaded.api.enter_initialization_mode)(self.c()) };
+        self.check("fmi2EnterInitializationMode", code)
+    }
+
+    /// `fmi2ExitInitializationMode`.
+    pub fn exit_initialization_mode(&mut self) -> Result<Status> {
+        // SAFETY: the component is live.
+        let code = unsafe { (self.loaded.api.exit_initialization_mode)(self.c()) };
+        self.check("fmi2ExitInitializationMode", code)
+    }
+
+    /// `fmi2Terminate`.
+    pub fn terminate(&mut self) -> Result<Status> {
+        // SAFETY: the component is live.
+        let code = unsafe { (self.loaded.api.terminate)(self.c()) };
+        self.check("fmi2Terminate", code)
+    }
+
+    /// `fmi2Reset`.
+    pub fn reset(&mut self) -> Result<Status> {
+        // SAFETY: the component is live.
+        let code = unsafe { (self.loaded.api.reset)(self.c()) };
+        self.check("fmi2Reset", code)
+    }
+
+    /// `fmi2GetReal`.
+    pub fn get_real(&mut self, vrs: &[u32], values: &mut [f64]) -> Result<Status> {
+        check_lengths(vrs.len(), values.len())?;
+        // SAFETY: both slices hold vrs.len() elements.
+        let code =
+            unsafe { (self.loaded.api.get_real)(self.c(), vrs.as_ptr(), vrs.len(), values.as_mut_ptr()) };
+        self.check("fmi2GetReal", code)
+    }
+
+    /// `fmi2SetReal`.
+    pub fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Result<Status> {
+        check_lengths(vrs.len(), values.len())?;
+        // SAFETY: both slices hold vrs.len() elements.
+        let code = unsafe { (self.loaded.api.set_real)(self.c(), vrs.as_ptr(), vrs.len(), values.as_ptr()) };
+        self.check("fmi2SetReal", code)
+    }
+
+    /// `fmi2GetInteger`.
+    pub fn get_integer(&mut self, vrs: &[u32], values: &mut [i32]) -> Result<Status> {
+        check_lengths(vrs.len(), values.len())?;
+        // SAFETY: both slices hold vrs.len() elements.
+        let code =
+            unsafe { (self.loaded.api.get_integer)(self.c(), vrs.as_ptr(), vrs.len(), values.as_mut_ptr()) };
+        self.check("fmi2GetInteger", code)
+    }
+
+    /// `fmi2SetInteger`.
+    pub fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> Result<Status> {
+        check_lengths(vrs.len(), values.len())?;
+        // SAFETY: both slices hold vrs.len() elements.
+        let code =
+            unsafe { (self.loaded.api.set_integer)(self.c(), vrs.as_ptr(), vrs.len(), values.as_ptr()) };
+        self.check("fmi2SetInteger", code)
+    }
+
+    /// `fmi2GetBoolean`.
+    pub fn get_boolean(&mut self, vrs: &[u32], values: &mut [bool]) -> Result<Status> {
+        check_lengths(vrs.len(), values.len())?;
+        let mut raw = vec![0 as c_int; vrs.len()];
+        // SAFETY: both buffers hold vrs.len() elements.
+        let code =
+            unsafe { (self.loaded.api.get_boolean)(self.c(), vrs.as_ptr(), vrs.len(), raw.as_mut_ptr()) };
+        let status = self.check("fmi2GetBoolean", code)?;
+        for (value, raw) in values.iter_mut().zip(raw) {
+            *value = raw != 0;
+        }
+        Ok(status)
+    }
+
+    /// `fmi2SetBoolean`.
+    pub fn set_boolean(&mut self, vrs: &[u32], values: &[bool]) -> Result<Status> {
+        check_lengths(vrs.len(), values.len())?;
+        let raw: Vec<c_int> = values.iter().map(|&b| c_int::from(b)).collect();
+        // SAFETY: both buffers hold vrs.len() elements.
+        let code = unsafe { (self.loaded.api.set_boolean)(self.c(), vrs.as_ptr(), vrs.len(), raw.as_ptr()) };
+        self.check("fmi2SetBoolean", code)
+    }
+
+    /// `fmi2GetString`: the texts are copied before the FMU may reuse its buffers.
+    pub fn get_string(&mut self, vrs: &[u32]) -> Result<Vec<String>> {
+        let mut raw = vec![std::ptr::null::<c_char>(); vrs.len()];
+        // SAFETY: both buffers hold vrs.len() elements.
+        let code =
+            unsafe { (self.loaded.api.get_string)(self.c(), vrs.as_ptr(), vrs.len(), raw.as_mut_ptr()) };
+        self.check("fmi2GetString", code)?;
+        Ok(raw.into_iter().map(|p| text(p).unwrap_or_default()).collect())
+    }
+
+    /// `fmi2SetString`.
+    pub fn set_string(&mut self, vrs: &[u32], values: &[&str]) -> Result<Status> {
+        check_lengths(vrs.len(), values.len())?;
+        let owned = values
+            .iter()
+            .map(|v| c_string(v, "string value"))
+            .collect::<Result<Vec<_>>>()?;
+        let pointers: Vec<*const c_char> = owned.iter().map(|c| c.as_ptr()).collect();
+        // SAFETY: the strings live until the call returns.
+        let code =
+            unsafe { (self.loaded.api.set_string)(self.c(), vrs.as_ptr(), vrs.len(), pointers.as_ptr()) };
+        self.check("fmi2SetString", code)
+    }
+
+    /// `fmi2DoStep`.
+    pub fn do_step(&mut self, t: f64, h: f64, no_set_prior_state: bool) -> Result<Status> {
+        // SAFETY: plain values.
+        let code = unsafe { (self.loaded.api.do_step)(self.c(), t, h, c_int::from(no_set_prior_state)) };
+        self.check("fmi2DoStep", code)
+    }
+
+    /// `fmi2CancelStep`.
+    pub fn cancel_step(&mut self) -> Result<Status> {
+        // SAFETY: the component is live.
+        let code = unsafe { (self.loaded.api.cancel_step)(self.c()) };
+        self.check("fmi2CancelStep", code)
+    }
+
+    /// `fmi2GetFMUstate`: a new state.
+    pub fn get_state(&mut self) -> Result<FmuState> {
+        let mut state = std::ptr::null_mut();
+        // SAFETY: `state` is a writable pointer, NULL so that the FMU allocates.
+        let code = unsafe { (self.loaded.api.get_fmu_state)(self.c(), &mut state) };
+        self.check("fmi2GetFMUstate", code)?;
+        Ok(FmuState(state))
+    }
+
+    /// `fmi2SetFMUstate`.
+    pub fn set_state(&mut self, state: &FmuState) -> Result<Status> {
+        // SAFETY: the state came from this instance.
+        let code = unsafe { (self.loaded.api.set_fmu_state)(self.c(), state.0) };
+        self.check("fmi2SetFMUstate", code)
+    }
+
+    /// `fmi2FreeFMUstate`.
+    pub fn free_state(&mut self, mut state: FmuState) -> Result<Status> {
+        // SAFETY: the state came from this instance and is freed once.
+        let code = unsafe { (self.loaded.api.free_fmu_state)(self.c(), &mut state.0) };
+        self.check("fmi2FreeFMUstate", code)
+    }
+
+    /// `fmi2SerializedFMUstateSize` and `fmi2SerializeFMUstate`.
+    pub fn serialize_state(&mut self, state: &FmuState) -> Result<Vec<u8>> {
+        let mut size = 0usize;
+        // SAFETY: the state came from this instance; `size` is writable.
+        let code = unsafe { (self.loaded.api.serialized_fmu_state_size)(self.c(), state.0, &mut size) };
+        self.check("fmi2SerializedFMUstateSize", code)?;
+        let mut bytes = vec![0u8; size];
+        // SAFETY: the buffer holds `size` bytes.
+        let code =
+            unsafe { (self.loaded.api.serialize_fmu_state)(self.c(), state.0, bytes.as_mut_ptr(), size) };
+        self.check("fmi2SerializeFMUstate", code)?;
+        Ok(bytes)
+    }
+
+    /// `fmi2DeSerializeFMUstate`: a new state from bytes.
+    pub fn deserialize_state(&mut self, bytes: &[u8]) -> Result<FmuState> {
+        let mut state = std::ptr::null_mut();
+        // SAFETY: the buffer holds bytes.len() bytes; `state` is writable.
+        let code = unsafe {
+            (self.loaded.api.deserialize_fmu_state)(self.c(), bytes.as_ptr(), bytes.len(), &mut state)
+        };
+        self.check("fmi2DeSerializeFMUstate", code)?;
+        Ok(FmuState(state))
+    }
+
+    /// `fmi2GetDirectionalDerivative`.
+    pub fn get_directional_derivative(
+        &mut self,
+        unknowns: &[u32],
+        knowns: &[u32],
+        seed: &[f64],
+    ) -> Result<Vec<f64>> {
+        check_lengths(knowns.len(), seed.len())?;
+        let mut out = vec![0.0; unknowns.len()];
+        // SAFETY: every buffer has the length passed with it.
+        let code = unsafe {
+            (self.loaded.api.get_directional_derivative)(
+                self.c(),
+                unknowns.as_ptr(),
+                unknowns.len(),
+                knowns.as_ptr(),
+                knowns.len(),
+                seed.as_ptr(),
+                out.as_mut_ptr(),
+            )
+        };
+        self.check("fmi2GetDirectionalDerivative", code)?;
+        Ok(out)
+    }
+
+    /// `fmi2SetRealInputDerivatives`.
+    pub fn set_real_input_derivatives(
+        &mut self,
+        vrs: &[u32],
+        orders: &[i32],
+        values: &[f64],
+    ) -> Result<Status> {
+        check_lengths(vrs.len(), orders.len())?;
+        check_lengths(vrs.len(), values.len())?;
+        // SAFETY: every buffer holds vrs.len() elements.
+        let code = unsafe {
+            (self.loaded.api.set_real_input_derivatives)(
+                self.c(),
+                vrs.as_ptr(),
+                vrs.len(),
+                orders.as_ptr(),
+                values.as_ptr(),
+            )
+        };
+        self.check("fmi2SetRealInputDerivatives", code)
+    }
+
+    /// `fmi2GetRealOutputDerivatives`.
+    pub fn get_real_output_derivatives(&mut self, vrs: &[u32], orders: &[i32]) -> Result<Vec<f64>> {
+        check_lengths(vrs.len(), orders.len())?;
+        let mut out = vec![0.0; vrs.len()];
+        // SAFETY: every buffer holds vrs.len() elements.
+        let code = unsafe {
+            (self.loaded.api.get_real_output_derivatives)(
+                self.c(),
+                vrs.as_ptr(),
+                vrs.len(),
+                orders.as_ptr(),
+                out.as_mut_ptr(),
+            )
+        };
+        self.check("fmi2GetRealOutputDerivatives", code)?;
+        Ok(out)
+    }
+
+    /// `fmi2GetStatus` for `kind` (0 doStep, 1 pending, 2 last successful time, 3 terminated).
+    pub fn get_status(&mut self, kind: i32) -> Result<Option<Status>> {
+        let mut value: c_int = 0;
+        // SAFETY: `value` is writable.
+        let code = unsafe { (self.loaded.api.get_status)(self.c(), kind, &mut value) };
+        self.check("fmi2GetStatus", code)?;
+        Ok(Status::from_c(value))
+    }
+
+    /// `fmi2GetRealStatus` (kind 2: `fmi2LastSuccessfulTime`).
+    pub fn get_real_status(&mut self, kind: i32) -> Result<f64> {
+        let mut value = 0.0;
+        // SAFETY: `value` is writable.
+        let code = unsafe { (self.loaded.api.get_real_status)(self.c(), kind, &mut value) };
+        self.check("fmi2GetRealStatus", code)?;
+        Ok(value)
+    }
+
+    /// `fmi2GetIntegerStatus`.
+    pub fn get_integer_status(&mut self, kind: i32) -> Result<i32> {
+        let mut value: c_int = 0;
+        // SAFETY: `value` is writable.
+        let code = unsafe { (self.loaded.api.get_integer_status)(self.c(), kind, &mut value) };
+        self.check("fmi2GetIntegerStatus", code)?;
+        Ok(value)
+    }
+
+    /// `fmi2GetBooleanStatus` (kind 3: `fmi2Terminated`).
+    pub fn get_boolean_status(&mut self, kind: i32) -> Result<bool> {
+        let mut value: c_int = 0;
+        // SAFETY: `value` is writable.
+        let code = unsafe { (self.loaded.api.get_boolean_status)(self.c(), kind, &mut value) };
+        self.check("fmi2GetBooleanStatus", code)?;
+        Ok(value != 0)
+    }
+
+    /// `fmi2GetStringStatus` (kind 1: `fmi2PendingStatus`).
+    pub fn get_string_status(&mut self, kind: i32) -> Result<String> {
+        let mut value = std::ptr::null();
+        // SAFETY: `value` is writable.
+        let code = unsafe { (self.loaded.api.get_string_status)(self.c(), kind, &mut value) };
+        self.check("fmi2GetStringStatus", code)?;
+        Ok(text(value).unwrap_or_default())
+    }
+}
+
+impl Drop for Instance {
+    fn drop(&mut self) {
+        // SAFETY: the component is live and freed exactly once, before its callbacks are dropped.
+        unsafe { (self.loaded.api.free_instance)(self.c()) };
+    }
+}

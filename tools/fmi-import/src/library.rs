@@ -1,0 +1,178 @@
+//! The FMU's shared library: loaded with every symbol resolved up front, all 34 functions
+//! looked up at once, libpython made global first when the FMU needs it (pythonfmu).
+
+use std::ffi::{c_char, c_int, c_void};
+use std::path::Path;
+use std::sync::OnceLock;
+
+use libloading::os::unix::{Library, RTLD_GLOBAL, RTLD_LOCAL, RTLD_NOW};
+
+use crate::error::{Error, ErrorKind, Result};
+
+pub(crate) type Component = *mut c_void;
+pub(crate) type Logger =
+    unsafe extern "C" fn(*mut c_void, *const c_char, c_int, *const c_char, *const c_char, ...);
+
+/// `fmi2CallbackFunctions`.
+#[repr(C)]
+pub(crate) struct CallbackFunctions {
+    pub logger: Logger,
+    pub allocate_memory: unsafe extern "C" fn(usize, usize) -> *mut c_void,
+    pub free_memory: unsafe extern "C" fn(*mut c_void),
+    pub step_finished: Option<unsafe extern "C" fn(*mut c_void, c_int)>,
+    pub component_environment: *mut c_void,
+}
+
+type Vrs = *const u32;
+
+macro_rules! api {
+    ($($field:ident: $symbol:literal => $ty:ty,)+) => {
+        /// The FMI 2.0 functions of one library.
+        pub(crate) struct Api { $(pub $field: $ty,)+ }
+
+        impl Api {
+            fn resolve(library: &Library) -> std::result::Result<Api, Vec<&'static str>> {
+                let mut missing = Vec::new();
+                $(
+                    // SAFETY: the symbol is declared with the FMI 2.0 signature of that name.
+                    let $field = unsafe { library.get::<$ty>(concat!($symbol, "\0").as_bytes()) }
+                        .map(|s| *s)
+                        .map_err(|_| missing.push($symbol))
+                        .ok();
+                )+
+                match ($($field,)+) {
+                    ($(Some($field),)+) => Ok(Api { $($field,)+ }),
+                    _ => Err(missing),
+                }
+            }
+        }
+    };
+}
+
+api! {
+    get_types_platform: "fmi2GetTypesPlatform" => unsafe extern "C" fn() -> *const c_char,
+    get_version: "fmi2GetVersion" => unsafe extern "C" fn() -> *const c_char,
+    set_debug_logging: "fmi2SetDebugLogging" => unsafe extern "C" fn(Component, c_int, usize, *const *const c_char) -> c_int,
+    instantiate: "fmi2Instantiate" => unsafe extern "C" fn(*const c_char, c_int, *const c_char, *const c_char, *const CallbackFunctions, c_int, c_int) -> Component,
+    free_instance: "fmi2FreeInstance" => unsafe extern "C" fn(Component),
+    setup_experiment: "fmi2SetupExperiment" => unsafe extern "C" fn(Component, c_int, f64, f64, c_int, f64) -> c_int,
+    enter_initialization_mode: "fmi2EnterInitializationMode" => unsafe extern "C" fn(Component) -> c_int,
+    exit_initialization_mode: "fmi2ExitInitializationMode" => unsafe extern "C" fn(Component) -> c_int,
+    terminate: "fmi2Terminate" => unsafe extern "C" fn(Component) -> c_int,
+    reset: "fmi2Reset" => unsafe extern "C" fn(Component) -> c_int,
+    get_real: "fmi2GetReal" => unsafe extern "C" fn(Component, Vrs, usize, *mut f64) -> c_int,
+    get_integer: "fmi2GetInteger" => unsafe extern "C" fn(Component, Vrs, usize, *mut c_int) -> c_int,
+    get_boolean: "fmi2GetBoolean" => unsafe extern "C" fn(Component, Vrs, usize, *mut c_int) -> c_int,
+    get_string: "fmi2GetString" => unsafe extern "C" fn(Component, Vrs, usize, *mut *const c_char) -> c_int,
+    set_real: "fmi2SetReal" => unsafe extern "C" fn(Component, Vrs, usize, *const f64) -> c_int,
+    set_integer: "fmi2SetInteger" => unsafe extern "C" fn(Component, Vrs, usize, *const c_int) -> c_int,
+    set_boolean: "fmi2SetBoolean" => unsafe extern "C" fn(Component, Vrs, usize, *const c_int) -> c_int,
+    set_string: "fmi2SetString" => unsafe extern "C" fn(Component, Vrs, usize, *const *const c_char) -> c_int,
+    get_fmu_state: "fmi2GetFMUstate" => unsafe extern "C" fn(Component, *mut *mut c_void) -> c_int,
+    set_fmu_state: "fmi2SetFMUstate" => unsafe extern "C" fn(Component, *mut c_void) -> c_int,
+    free_fmu_state: "fmi2FreeFMUstate" => unsafe extern "C" fn(Component, *mut *mut c_void) -> c_int,
+    serialized_fmu_state_size: "fmi2SerializedFMUstateSize" => unsafe extern "C" fn(Component, *mut c_void, *mut usize) -> c_int,
+    serialize_fmu_state: "fmi2SerializeFMUstate" => unsafe extern "C" fn(Component, *mut c_void, *mut u8, usize) -> c_int,
+    deserialize_fmu_state: "fmi2DeSerializeFMUstate" => unsafe extern "C" fn(Component, *const u8, usize, *mut *mut c_void) -> c_int,
+    get_directional_derivative: "fmi2GetDirectionalDerivative" => unsafe extern "C" fn(Component, Vrs, usize, Vrs, usize, *const f64, *mut f64) -> c_int,
+    set_real_input_derivatives: "fmi2SetRealInputDerivatives" => unsafe extern "C" fn(Component, Vrs, usize, *const c_int, *const f64) -> c_int,
+    get_real_output_derivatives: "fmi2GetRealOutputDerivatives" => unsafe extern "C" fn(Component, Vrs, usize, *const c_int, *mut f64) -> c_int,
+    do_step: "fmi2DoStep" => unsafe extern "C" fn(Component, f64, f64, c_int) -> c_int,
+    cancel_step: "fmi2CancelStep" => unsafe extern "C" fn(Component) -> c_int,
+    get_status: "fmi2GetStatus" => unsafe extern "C" fn(Component, c_int, *mut c_int) -> c_int,
+    get_real_status: "fmi2GetRealStatus" => unsafe extern "C" fn(Component, c_int, *mut f64) -> c_int,
+    get_integer_status: "fmi2GetIntegerStatus" => unsafe extern "C" fn(Component, c_int, *mut c_int) -> c_int,
+    get_boolean_status: "fmi2GetBooleanStatus" => unsafe extern "C" fn(Component, c_int, *mut c_int) -> c_int,
+    get_string_status: "fmi2GetStringStatus" => unsafe extern "C" fn(Component, c_int, *mut *const c_char) -> c_int,
+}
+
+/// A loaded library and its functions; the library and the unpacked FMU stay while this lives.
+pub(crate) struct Loaded {
+    pub api: Api,
+    _library: Library,
+    /// The folder the FMU was unpacked to, removed only after the last instance is gone.
+    pub unpacked: Option<tempfile::TempDir>,
+}
+
+/// How to treat libpython for FMUs that take the Python C API from their host.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum PythonPreload {
+    /// Load libpython globally only if the library fails on a missing Python symbol.
+    #[default]
+    Automatic,
+    /// Load it globally before the library.
+    Always,
+    /// Never.
+    Never,
+}
+
+fn libpython_path() -> std::result::Result<String, String> {
+    if let Ok(path) = std::env::var("FMI_IMPORT_LIBPYTHON") {
+        return Ok(path);
+    }
+    let python = std::env::var("PYTHON").unwrap_or_else(|_| "python3".into());
+    let output = std::process::Command::new(&python)
+        .args(["-c", "import sysconfig as s, os; print(os.path.join(s.get_config_var('LIBDIR'), s.get_config_var('LDLIBRARY')))"])
+        .output()
+        .map_err(|e| format!("cannot run {python} to find libpython ({e}); set FMI_IMPORT_LIBPYTHON"))?;
+    let path = String::from_utf8_lossy(&output.stdout).trim().to_string();
+    if !output.status.success() || path.is_empty() {
+        return Err(format!(
+            "{python} did not report its libpython; set FMI_IMPORT_LIBPYTHON"
+        ));
+    }
+    Ok(path)
+}
+
+/// Makes libpython's symbols global, once per process.
+pub fn preload_libpython() -> std::result::Result<(), String> {
+    static LOADED: OnceLock<std::result::Result<(), String>> = OnceLock::new();
+    LOADED
+        .get_or_init(|| {
+            let path = libpython_path()?;
+            // SAFETY: libpython's initialisers are safe to run; it stays loaded for the process.
+            let library = unsafe { Library::open(Some(&path), RTLD_NOW | RTLD_GLOBAL) }
+                .map_err(|e| format!("cannot load {path} globally: {e}"))?;
+            std::mem::forget(library);
+            Ok(())
+        })
+        .clone()
+}
+
+/// Whether a load error is a pythonfmu binary missing the host's Python C API.
+fn needs_python(error: &str) -> bool {
+    error.contains("undefined symbol: Py") || error.contains("undefined symbol: _Py")
+}
+
+fn open(path: &Path) -> std::result::Result<Library, String> {
+    // SAFETY: loading runs the FMU's initialisers; that is what importing an FMU means.
+    unsafe { Library::open(Some(path), RTLD_NOW | RTLD_LOCAL) }.map_err(|e| e.to_string())
+}
+
+/// Loads `path` and resolves the FMI 2.0 functions.
+pub(crate) fn load(path: &Path, python: PythonPreload) -> Result<Loaded> {
+    let fail = |message: String| Error::new(ErrorKind::Library, format!("{}: {message}", path.display()));
+    if python == PythonPreload::Always {
+        preload_libpython().map_err(fail)?;
+    }
+    let library = match open(path) {
+        Ok(library) => library,
+        Err(e) if python == PythonPreload::Automatic && needs_python(&e) => {
+            preload_libpython()
+                .map_err(|why| fail(format!("{e}; it needs libpython, which failed: {why}")))?;
+            open(path).map_err(|e| fail(format!("cannot load even with libpython global: {e}")))?
+        }
+        Err(e) => return Err(fail(format!("cannot load: {e}"))),
+    };
+    let api = Api::resolve(&library).map_err(|missing| {
+        fail(format!(
+            "lacks {}: not a complete FMI 2.0 Co-Simulation binary",
+            missing.join(", ")
+        ))
+    })?;
+    Ok(Loaded {
+        api,
+        _library: library,
+        unpacked: None,
+    })
+}
