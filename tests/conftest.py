@@ -136,3 +136,18 @@ def expect_failure(slave, call, *words):
     for word in words:
         assert word in text, f"{word!r} not in the log: {slave.logs}"
     slave.logs.clear()
+
+
+COSIM = ROOT / "target" / "release" / "cosim"
+
+
+def cosim(*args, cwd=None, env=None, check=True):
+    """Runs our `cosim` CLI; returns the completed process (text output)."""
+    import subprocess
+
+    if not COSIM.exists():
+        pytest.fail(f"{COSIM} is missing: run `cargo build --release -p cosim` (cargo xtask test does)")
+    done = subprocess.run([str(COSIM), *map(str, args)], capture_output=True, text=True, cwd=cwd, env=env, timeout=600)
+    if check and done.returncode != 0:
+        raise AssertionError(f"cosim {' '.join(map(str, args))} failed ({done.returncode}):\n{done.stderr}")
+    return done

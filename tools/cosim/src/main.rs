@@ -3,12 +3,14 @@
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use clap::{Parser, Subcommand, ValueEnum};
+use clap::{Args, Parser, Subcommand, ValueEnum};
 use cosim::csv;
 use cosim::master::{Master, Options, Run};
 use cosim::setup::{parse_param, single_fmu};
 use cosim::ssp::{self, System};
-use fmi_import::{Fmu, PythonPreload};
+use std::sync::Arc;
+
+use fmi_import::{Fmu, LogRecord, PythonPreload, Status};
 use indicatif::{ProgressBar, ProgressStyle};
 
 #[derive(Parser)]
@@ -40,33 +42,40 @@ enum Command {
         path: PathBuf,
     },
     /// Simulate an SSP system (or a single FMU) and write a CSV of every output.
-    Run {
-        /// An .ssp, an .ssd, a folder holding SystemStructure.ssd, or an .fmu.
-        path: PathBuf,
-        /// Stop time in s [default: the DefaultExperiment's, else 1].
-        #[arg(long)]
-        stop: Option<f64>,
-        /// Communication step in s [default: the FMU's DefaultExperiment stepSize, else 0.001].
-        #[arg(long)]
-        step: Option<f64>,
-        /// Set a parameter, e.g. `--param fwd_delay.delay=1.5`; may be repeated, applied last.
-        #[arg(long = "param", value_name = "COMPONENT.VARIABLE=VALUE")]
-        params: Vec<String>,
-        /// Apply a parameter set (.ssv with component.variable names); a path inside the SSP
-        /// (e.g. resources/paper_noiseless.ssv) works too.
-        #[arg(long = "parameter-set", value_name = "FILE.ssv")]
-        parameter_sets: Vec<PathBuf>,
-        /// Folder for the results.
-        #[arg(long, default_value = "out")]
-        out: PathBuf,
-        /// Step like FMPy's simulate_ssp (Jacobi, connectors starting at 0, rows labelled with
-        /// the step's start and holding the values after it).
-        #[arg(long)]
-        jacobi: bool,
-        /// How to treat libpython for FMUs built with pythonfmu.
-        #[arg(long, value_enum, default_value = "auto")]
-        python: Python,
-    },
+    Run(RunArgs),
+}
+
+/// The options of `cosim run`.
+#[derive(Args)]
+struct RunArgs {
+    /// An .ssp, an .ssd, a folder holding SystemStructure.ssd, or an .fmu.
+    path: PathBuf,
+    /// Stop time in s [default: the DefaultExperiment's, else 1].
+    #[arg(long)]
+    stop: Option<f64>,
+    /// Communication step in s [default: the FMU's DefaultExperiment stepSize, else 0.001].
+    #[arg(long)]
+    step: Option<f64>,
+    /// Set a parameter, e.g. `--param fwd_delay.delay=1.5`; may be repeated, applied last.
+    #[arg(long = "param", value_name = "COMPONENT.VARIABLE=VALUE")]
+    params: Vec<String>,
+    /// Apply a parameter set (.ssv with component.variable names); a path inside the SSP
+    /// (e.g. resources/paper_noiseless.ssv) works too.
+    #[arg(long = "parameter-set", value_name = "FILE.ssv")]
+    parameter_sets: Vec<PathBuf>,
+    /// Folder for the results.
+    #[arg(long, default_value = "out")]
+    out: PathBuf,
+    /// Step like FMPy's simulate_ssp (Jacobi, connectors starting at 0, rows labelled with
+    /// the step's start and holding the values after it).
+    #[arg(long)]
+    jacobi: bool,
+    /// How to treat libpython for FMUs built with pythonfmu.
+    #[arg(long, value_enum, default_value = "auto")]
+    python: Python,
+    /// Print every message the FMUs log (errors always come with the error).
+    #[arg(long, short)]
+    verbose: bool,
 }
 
 fn load(path: &Path) -> Result<System, String> {
@@ -164,17 +173,19 @@ fn info(path: &Path) -> Result<(), String> {
     Ok(())
 }
 
-#[allow(clippy::too_many_arguments)]
-fn run(
-    path: &Path,
-    stop: Option<f64>,
-    step: Option<f64>,
-    params: &[String],
-    sets: &[PathBuf],
-    out: &Path,
-    jacobi: bool,
-    python: Python,
-) -> Result<(), String> {
+fn run(args: &RunArgs) -> Result<(), String> {
+    let RunArgs {
+        path,
+        stop,
+        step,
+        params,
+        parameter_sets: sets,
+        out,
+        jacobi,
+        python,
+        verbose,
+    } = args;
+    let (stop, step, jacobi, python, verbose) = (*stop, *step, *jacobi, *python, *verbose);
     let system = load(path)?;
     let mut parameters = Vec::new();
     for set in sets {
@@ -213,7 +224,19 @@ fn run(
             Python::Always => PythonPreload::Always,
             Python::Never => PythonPreload::Never,
         },
-        ..fmi_import::Options::default()
+        limits: fmi_import::Limits::default(),
+        sink: Arc::new(move |r: &LogRecord| {
+            // Errors reach the user with the error itself; warnings always, the rest on request.
+            let shown = match r.status {
+                Some(Status::Warning) => true,
+                Some(Status::Ok | Status::Pending) | None => verbose,
+                _ => verbose,
+            };
+            if shown {
+                let status = r.status.map_or("?".to_string(), |s| format!("{s:?}"));
+                eprintln!("[{}] {status} {}: {}", r.instance, r.category, r.message);
+            }
+        }),
     };
     let experiment = if system.components.len() == 1 && system.connections.is_empty() {
         Fmu::open(&system.components[0].source, &import)
@@ -279,16 +302,7 @@ fn main() -> ExitCode {
     std::panic::set_hook(Box::new(|_| {}));
     let outcome = std::panic::catch_unwind(|| match &cli.command {
         Command::Info { path } => info(path),
-        Command::Run {
-            path,
-            stop,
-            step,
-            params,
-            parameter_sets,
-            out,
-            jacobi,
-            python,
-        } => run(path, *stop, *step, params, parameter_sets, out, *jacobi, *python),
+        Command::Run(args) => run(args),
     });
     match outcome {
         Ok(Ok(())) => ExitCode::SUCCESS,

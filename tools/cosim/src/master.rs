@@ -520,3 +520,34 @@ impl Master {
         run
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn names(n: usize) -> Vec<String> {
+        (0..n).map(|i| format!("c{i}")).collect()
+    }
+
+    #[test]
+    fn producers_of_input_dependent_outputs_step_first() {
+        // c2 -> c0 -> c1 by feedthrough: c2, c0, c1, with c3 free (kept in SSD order).
+        let links = vec![(2, 0, "a".into()), (0, 1, "b".into())];
+        assert_eq!(step_order(&names(4), &links).unwrap(), vec![2, 0, 1, 3]);
+    }
+
+    #[test]
+    fn a_feedthrough_cycle_is_an_algebraic_loop_named_by_its_connections() {
+        let links = vec![
+            (0, 1, "c0.y -> c1.u".into()),
+            (1, 0, "c1.y -> c0.u".into()),
+            (2, 0, "c2.y -> c0.v".into()),
+        ];
+        let err = step_order(&names(3), &links).unwrap_err();
+        assert!(err.contains("algebraic loop") && err.contains("c0, c1"), "{err}");
+        assert!(
+            err.contains("c0.y -> c1.u") && err.contains("c1.y -> c0.u") && !err.contains("c2.y"),
+            "{err}"
+        );
+    }
+}

@@ -46,7 +46,7 @@ pub struct LogRecord {
     pub message: String,
 }
 
-/// Where log records go.
+/// Where log records go; called synchronously from inside the FMU call that logs.
 pub type LogSink = Arc<dyn Fn(&LogRecord) + Send + Sync>;
 
 /// The component environment handed to the FMU: the C logger finds the sink through it.
@@ -59,6 +59,8 @@ struct LogEnv {
 struct SinkData {
     instance: String,
     sink: LogSink,
+    /// The last message logged with Discard, Error or Fatal: the reason given with the error.
+    last_error: std::cell::RefCell<Option<String>>,
 }
 
 unsafe extern "C" {
@@ -98,6 +100,12 @@ unsafe extern "C" fn deliver(
             category: text(category).unwrap_or_default(),
             message: text(message).unwrap_or_default(),
         };
+        if matches!(
+            record.status,
+            Some(Status::Discard | Status::Error | Status::Fatal)
+        ) {
+            *data.last_error.borrow_mut() = Some(record.message.clone());
+        }
         (data.sink)(&record);
     }));
 }
@@ -156,6 +164,7 @@ impl Instance {
         let sink = Box::new(SinkData {
             instance: how.name.to_string(),
             sink: how.sink,
+            last_error: Default::default(),
         });
         let env = Box::new(LogEnv {
             sink: deliver,
@@ -209,8 +218,11 @@ impl Instance {
         self.component.as_ptr()
     }
 
-    /// Turns a returned status into `Ok(Ok | Warning)` or an error naming instance and function.
+    /// Turns a returned status into `Ok(Ok | Warning)` or an error naming instance, function
+    /// and the reason the FMU logged.
     fn check(&self, function: &str, code: c_int) -> Result<Status> {
+        let reason = self._sink.last_error.borrow_mut().take();
+        let because = reason.map(|r| format!(": {r}")).unwrap_or_default();
         match Status::from_c(code) {
             Some(status @ (Status::Ok | Status::Warning)) => Ok(status),
             Some(Status::Pending) => Err(Error::new(
@@ -222,7 +234,7 @@ impl Instance {
             )),
             Some(status) => Err(Error::new(
                 ErrorKind::Call(status),
-                format!("{}: {function} returned {status:?}", self.name),
+                format!("{}: {function} returned {status:?}{because}", self.name),
             )),
             None => Err(Error::new(
                 ErrorKind::Call(Status::Error),

@@ -13,7 +13,7 @@ usage: cargo xtask <command>
 commands:
   package   build the release FMUs, write them and Teleoperation.ssp to target/fmu/
   demo      package, then simulate a free swing of TwoLinkArm in FMPy (writes out/)
-  test      run every Rust test, package, and run the pytest suite (FMPy) in target/venv
+  test      package, run every Rust test, then the pytest suite (FMPy, libcosim) in target/venv
   help      this text
 ";
 
@@ -44,8 +44,9 @@ fn cargo() -> Command {
 }
 
 fn test() -> Result<(), String> {
-    run(cargo().args(["test", "--workspace", "--quiet"]))?;
     package::package_all()?;
+    run(cargo().args(["build", "--release", "--quiet", "-p", "cosim"]))?;
+    run(cargo().args(["test", "--workspace", "--quiet"]))?;
     let python = python::venv()?;
     run(Command::new(python).args(["-m", "pytest", "tests", "-q", "-p", "no:cacheprovider"]))
 }
