@@ -73,6 +73,10 @@ struct RunArgs {
     /// How to treat libpython for FMUs built with pythonfmu.
     #[arg(long, value_enum, default_value = "auto")]
     python: Python,
+    /// Treat COMPONENT's outputs as independent of its inputs at the same instant, for FMUs
+    /// whose ModelStructure omits dependencies (pythonfmu FMUs); may be repeated.
+    #[arg(long = "no-feedthrough", value_name = "COMPONENT")]
+    no_feedthrough: Vec<String>,
     /// Print every message the FMUs log (errors always come with the error).
     #[arg(long, short)]
     verbose: bool,
@@ -184,6 +188,7 @@ fn run(args: &RunArgs) -> Result<(), String> {
         jacobi,
         python,
         verbose,
+        no_feedthrough,
     } = args;
     let (stop, step, jacobi, python, verbose) = (*stop, *step, *jacobi, *python, *verbose);
     let system = load(path)?;
@@ -271,6 +276,7 @@ fn run(args: &RunArgs) -> Result<(), String> {
             jacobi,
             parameters,
             import,
+            no_feedthrough: no_feedthrough.clone(),
         },
     )?;
     let bar = ProgressBar::new(((stop - start) / step).round() as u64);

@@ -31,6 +31,9 @@ pub struct Options {
     pub parameters: Vec<Parameter>,
     /// How FMUs are opened.
     pub import: fmi_import::Options,
+    /// Components whose outputs are known not to depend on their inputs at the same instant,
+    /// whatever their ModelStructure says (pythonfmu, for one, declares no dependencies).
+    pub no_feedthrough: Vec<String>,
 }
 
 /// The results of a run: one row per communication point, and why it stopped early if it did.
@@ -193,6 +196,9 @@ impl Master {
             opened.push(fmu);
         }
         let index_of = |name: &str| system.components.iter().position(|c| c.name == name);
+        if let Some(unknown) = options.no_feedthrough.iter().find(|n| index_of(n).is_none()) {
+            return Err(format!("--no-feedthrough {unknown}: there is no such component"));
+        }
         // Check each connection against the FMUs' variables.
         let mut driven: HashMap<(usize, String), &Connection> = HashMap::new();
         for c in &system.connections {
@@ -278,7 +284,9 @@ impl Master {
             {
                 slot_of.insert((i, v.name.clone()), dependent.len());
                 columns.push(describe(&component.name, &v.name));
-                dependent.push(depends_on_inputs(md, &v.name));
+                dependent.push(
+                    !options.no_feedthrough.contains(&component.name) && depends_on_inputs(md, &v.name),
+                );
             }
         }
         let names: Vec<String> = system.components.iter().map(|c| c.name.clone()).collect();

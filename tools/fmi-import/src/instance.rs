@@ -191,12 +191,14 @@ impl Instance {
             )
         };
         let component = NonNull::new(component).ok_or_else(|| {
+            let reason = sink
+                .last_error
+                .borrow_mut()
+                .take()
+                .unwrap_or_else(|| "the FMU logged no reason".into());
             Error::new(
                 ErrorKind::Call(Status::Error),
-                format!(
-                    "{}: fmi2Instantiate returned NULL (see the FMU's log above)",
-                    how.name
-                ),
+                format!("{}: fmi2Instantiate returned NULL: {reason}", how.name),
             )
         })?;
         Ok(Instance {

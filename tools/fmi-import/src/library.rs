@@ -132,11 +132,19 @@ pub fn preload_libpython() -> std::result::Result<(), String> {
             let path = libpython_path()?;
             // SAFETY: libpython's initialisers are safe to run; it stays loaded for the process.
             let library = unsafe { Library::open(Some(&path), RTLD_NOW | RTLD_GLOBAL) }
-                .map_err(|e| format!("cannot load {path} globally: {e}"))?;
+                .map_err(|e| format!("cannot load {path} globally: {}", explain(&e)))?;
             std::mem::forget(library);
             Ok(())
         })
         .clone()
+}
+
+/// The loader's own words (libloading keeps them in the error's source).
+fn explain(error: &libloading::Error) -> String {
+    match std::error::Error::source(error) {
+        Some(source) => source.to_string(),
+        None => error.to_string(),
+    }
 }
 
 /// Whether a load error is a pythonfmu binary missing the host's Python C API.
@@ -146,7 +154,7 @@ fn needs_python(error: &str) -> bool {
 
 fn open(path: &Path) -> std::result::Result<Library, String> {
     // SAFETY: loading runs the FMU's initialisers; that is what importing an FMU means.
-    unsafe { Library::open(Some(path), RTLD_NOW | RTLD_LOCAL) }.map_err(|e| e.to_string())
+    unsafe { Library::open(Some(path), RTLD_NOW | RTLD_LOCAL) }.map_err(|e| explain(&e))
 }
 
 /// Loads `path` and resolves the FMI 2.0 functions.
