@@ -22,6 +22,7 @@ pub struct Arm {
 
 impl Arm {
     /// Inertia matrix `M(q)`, eq. (2a).
+    #[inline]
     pub fn mass_matrix(&self, q: &Vector2<f64>) -> Matrix2<f64> {
         let Arm { m1, m2, l1, l2, .. } = *self;
         let c2 = q[1].cos();
@@ -33,12 +34,14 @@ impl Arm {
 
     /// Coriolis and centrifugal torques `C(q, qd) qd`, eq. (2b): only the product is used,
     /// and it is correct as printed, `[-h (2 qd1 qd2 + qd2^2), h qd1^2]` with `h = m2 l1 l2 sin q2`.
+    #[inline]
     pub fn coriolis(&self, q: &Vector2<f64>, qd: &Vector2<f64>) -> Vector2<f64> {
         let h = self.m2 * self.l1 * self.l2 * q[1].sin();
         Vector2::new(-h * (2.0 * qd[0] * qd[1] + qd[1] * qd[1]), h * qd[0] * qd[0])
     }
 
     /// Gravity torques `G(q)`, eq. (2c).
+    #[inline]
     pub fn gravity(&self, q: &Vector2<f64>) -> Vector2<f64> {
         let Arm { m1, m2, l1, l2, g } = *self;
         let s12 = (q[0] + q[1]).sin();
@@ -49,6 +52,7 @@ impl Arm {
     }
 
     /// End-effector Jacobian `J(q)`, eq. (3) with row 2's sign typo corrected (`J22 = +l2 c12`).
+    #[inline]
     pub fn jacobian(&self, q: &Vector2<f64>) -> Matrix2<f64> {
         let (s1, c1) = q[0].sin_cos();
         let (s12, c12) = (q[0] + q[1]).sin_cos();
@@ -61,6 +65,7 @@ impl Arm {
     }
 
     /// End-effector position `[x, y]`: `x = l1 c1 + l2 c12` (down), `y = l1 s1 + l2 s12`.
+    #[inline]
     pub fn end_effector(&self, q: &Vector2<f64>) -> Vector2<f64> {
         let (s1, c1) = q[0].sin_cos();
         let (s12, c12) = (q[0] + q[1]).sin_cos();
@@ -69,12 +74,14 @@ impl Arm {
 
     /// Joint accelerations from eq. (1): `M qdd + C qd + G = torque`, where `torque` is the sum
     /// of everything applied (`u + J^T F + d`).
+    #[inline]
     pub fn acceleration(&self, q: &Vector2<f64>, qd: &Vector2<f64>, torque: &Vector2<f64>) -> Vector2<f64> {
         let rhs = torque - self.coriolis(q, qd) - self.gravity(q);
         solve(&self.mass_matrix(q), &rhs)
     }
 
     /// Potential energy relative to the hanging position (heights measured upwards, `-x`).
+    #[inline]
     pub fn potential_energy(&self, q: &Vector2<f64>) -> f64 {
         let Arm { m1, m2, l1, g, .. } = *self;
         let elbow_down = l1 * q[0].cos();
@@ -83,12 +90,14 @@ impl Arm {
     }
 
     /// Kinetic energy `qd^T M(q) qd / 2`.
+    #[inline]
     pub fn kinetic_energy(&self, q: &Vector2<f64>, qd: &Vector2<f64>) -> f64 {
         0.5 * qd.dot(&(self.mass_matrix(q) * qd))
     }
 }
 
 /// Solves the symmetric 2x2 system `M a = b` by Cramer's rule (M is positive definite).
+#[inline]
 fn solve(m: &Matrix2<f64>, b: &Vector2<f64>) -> Vector2<f64> {
     let det = m[(0, 0)] * m[(1, 1)] - m[(0, 1)] * m[(1, 0)];
     Vector2::new(

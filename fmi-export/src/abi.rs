@@ -375,11 +375,8 @@ pub unsafe fn set<M: Model, T: Copy>(
 ) -> Status {
     call::<M>(c, name, Function::SetValues, |inst| {
         let vrs = try_slice!(vr, nvr, "vr");
-        let values: Vec<f64> = try_slice!(value, nvr, "value")
-            .iter()
-            .map(|&v| convert(v))
-            .collect();
-        inst.set(name, kind, vrs, &values)
+        let values = try_slice!(value, nvr, "value");
+        inst.set(name, kind, vrs, values, convert)
     })
 }
 

@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 use crate::abi::Status;
 use crate::logger::Logger;
 use crate::machine::State;
-use crate::model::{Kind, Model, ValueReference, Values};
+use crate::model::{Kind, Model, ValueReference, Values, Variable};
 
 /// A refused or failed call: the status to return and what to log.
 #[derive(Debug)]
@@ -203,23 +203,32 @@ impl<M: Model> Instance<M> {
     }
 
     /// Sets all values or, if any is refused, none.
-    pub(crate) fn set(
+    pub(crate) fn set<T: Copy>(
         &mut self,
         function: &str,
         kind: Kind,
         vrs: &[ValueReference],
-        values: &[f64],
+        values: &[T],
+        convert: impl Fn(T) -> f64,
     ) -> Outcome {
         let stepping = self.sim.state == State::StepComplete;
         for (&vr, &value) in vrs.iter().zip(values) {
+            let value = convert(value);
+            let settable = |v: &Variable| {
+                v.kind == kind
+                    && if stepping {
+                        v.settable_while_stepping()
+                    } else {
+                        v.settable_before_start()
+                    }
+            };
+            // The common case in one test; the reasons are worked out only for a refusal.
+            if M::DESCRIPTION.variable(vr).is_some_and(settable) && value.is_finite() {
+                continue;
+            }
             self.check_reference(vr, kind, function)?;
             let variable = &M::DESCRIPTION.variables[vr as usize];
-            let settable = if stepping {
-                variable.settable_while_stepping()
-            } else {
-                variable.settable_before_start()
-            };
-            if !settable {
+            if !settable(variable) {
                 return Err(Failure::error(format!(
                     "{function}: {} ({:?} {:?}) cannot be set in state {}",
                     self.identify(vr),
@@ -228,15 +237,13 @@ impl<M: Model> Instance<M> {
                     self.sim.state.name()
                 )));
             }
-            if !value.is_finite() {
-                return Err(Failure::error(format!(
-                    "{function}: {} = {value} refused: values must be finite; nothing was set",
-                    self.identify(vr)
-                )));
-            }
+            return Err(Failure::error(format!(
+                "{function}: {} = {value} refused: values must be finite; nothing was set",
+                self.identify(vr)
+            )));
         }
         for (&vr, &value) in vrs.iter().zip(values) {
-            self.sim.values.set_real(vr, value);
+            self.sim.values.set_real(vr, convert(value));
         }
         self.sim.outputs_stale = true;
         Ok(Status::Ok)
@@ -282,10 +289,11 @@ impl<M: Model> Instance<M> {
 
 /// A non-finite output is an error, never a silently wrong number.
 fn check_outputs<M: Model>(values: &Values, time: f64, function: &str) -> Result<(), Failure> {
-    let bad = M::DESCRIPTION
-        .variables
+    let description = M::DESCRIPTION;
+    let bad = description
+        .outputs
         .iter()
-        .enumerate()
+        .map(|&vr| (vr as usize, &description.variables[vr as usize]))
         .find(|(vr, v)| v.kind == Kind::Real && !values.real(*vr as ValueReference).is_finite());
     match bad {
         None => Ok(()),

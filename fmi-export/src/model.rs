@@ -78,6 +78,8 @@ pub struct Description {
     pub log_categories: &'static [&'static str],
     /// All variables, indexed by value reference.
     pub variables: &'static [Variable],
+    /// The value references of the outputs (checked to be finite after every step).
+    pub outputs: &'static [ValueReference],
 }
 
 impl Description {

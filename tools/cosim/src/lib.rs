@@ -3,5 +3,8 @@
 
 pub mod csv;
 pub mod master;
+pub mod metrics;
+pub mod plots;
 pub mod setup;
 pub mod ssp;
+pub mod sweep;

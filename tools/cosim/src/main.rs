@@ -6,8 +6,10 @@ use std::process::ExitCode;
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use cosim::csv;
 use cosim::master::{Master, Options, Run};
+use cosim::metrics::Metrics;
 use cosim::setup::{parse_param, single_fmu};
 use cosim::ssp::{self, System};
+use cosim::{plots, sweep};
 use std::sync::Arc;
 
 use fmi_import::{Fmu, LogRecord, PythonPreload, Status};
@@ -43,6 +45,19 @@ enum Command {
     },
     /// Simulate an SSP system (or a single FMU) and write a CSV of every output.
     Run(RunArgs),
+    /// Run INTERFACE.md's teleoperation system and write its CSV, metrics.json and the paper's
+    /// Fig. 2-8 as PNG files, with a summary on the terminal.
+    Demo(RunArgs),
+    /// Run a teleoperation system many times in parallel, varying parameters; writes one
+    /// metrics row per case (sweep.csv) and the tracking error against the value (sweep.png).
+    Sweep {
+        #[command(flatten)]
+        run: RunArgs,
+        /// What to vary: `component.variable[,component.variable]=start:stop:step` (stop
+        /// included) or `=v1,v2,...`; e.g. `fwd_delay.delay,bwd_delay.delay=0:5:0.5`.
+        #[arg(long, required = true)]
+        vary: String,
+    },
 }
 
 /// The options of `cosim run`.
@@ -177,14 +192,15 @@ fn info(path: &Path) -> Result<(), String> {
     Ok(())
 }
 
-fn run(args: &RunArgs) -> Result<(), String> {
+/// The system and the options of a run, from the command line.
+fn prepare(args: &RunArgs) -> Result<(System, Options), String> {
     let RunArgs {
         path,
         stop,
         step,
         params,
         parameter_sets: sets,
-        out,
+        out: _,
         jacobi,
         python,
         verbose,
@@ -267,18 +283,23 @@ fn run(args: &RunArgs) -> Result<(), String> {
             "--stop {stop}: the stop time must be after the start time {start}"
         ));
     }
-    let mut master = Master::new(
-        &system,
-        Options {
-            step,
-            start,
-            stop,
-            jacobi,
-            parameters,
-            import,
-            no_feedthrough: no_feedthrough.clone(),
-        },
-    )?;
+    let options = Options {
+        step,
+        start,
+        stop,
+        jacobi,
+        parameters,
+        import,
+        no_feedthrough: no_feedthrough.clone(),
+    };
+    Ok((system, options))
+}
+
+/// Runs the system with a progress bar and writes its CSV; returns the run and the options.
+fn simulate(args: &RunArgs) -> Result<(Run, Options, System), String> {
+    let (system, options) = prepare(args)?;
+    let mut master = Master::new(&system, options.clone())?;
+    let (start, stop, step) = (options.start, options.stop, options.step);
     let bar = ProgressBar::new(((stop - start) / step).round() as u64);
     bar.set_style(
         ProgressStyle::with_template("{bar:40} {pos}/{len} steps, {eta} left")
@@ -286,7 +307,7 @@ fn run(args: &RunArgs) -> Result<(), String> {
     );
     let result: Run = master.run(|done, _| bar.set_position(done as u64));
     bar.finish_and_clear();
-    let file = out.join(format!("{}.csv", system.name));
+    let file = args.out.join(format!("{}.csv", system.name));
     csv::write(&file, &result)?;
     println!(
         "wrote {} ({} rows, {} columns)",
@@ -294,13 +315,83 @@ fn run(args: &RunArgs) -> Result<(), String> {
         result.rows.len(),
         result.columns.len()
     );
-    match result.stopped_by {
-        None => Ok(()),
+    match &result.stopped_by {
+        None => Ok((result, options, system)),
         Some(why) => Err(format!(
             "the run stopped early, {why}; the rows up to then are in {}",
             file.display()
         )),
     }
+}
+
+fn run(args: &RunArgs) -> Result<(), String> {
+    simulate(args).map(|_| ())
+}
+
+fn demo(args: &RunArgs) -> Result<(), String> {
+    let (result, options, system) = simulate(args)?;
+    let parameters: Vec<_> = system
+        .parameters
+        .iter()
+        .chain(&options.parameters)
+        .cloned()
+        .collect();
+    let delay = sweep::forward_delay(&parameters);
+    let metrics = Metrics::of(&result, options.step, delay)?;
+    let json = args.out.join("metrics.json");
+    std::fs::write(&json, metrics.to_json()).map_err(|e| format!("cannot write {}: {e}", json.display()))?;
+    let figures = plots::paper_figures(&result, options.step, delay, &args.out)?;
+    println!(
+        "\n{} over {} s at h = {} s, delay {delay} s:",
+        system.name,
+        options.stop - options.start,
+        options.step
+    );
+    println!("  {:<36} {:>12} {:>12}", "metric", "joint 1", "joint 2");
+    for (name, [a, b]) in metrics.rows() {
+        println!("  {name:<36} {a:>12.5} {b:>12.5}");
+    }
+    println!(
+        "wrote {} and {} figures: {}",
+        json.display(),
+        figures.len(),
+        figures.join(", ")
+    );
+    Ok(())
+}
+
+fn run_sweep(args: &RunArgs, vary: &str) -> Result<(), String> {
+    let vary = sweep::parse_vary(vary)?;
+    let (system, options) = prepare(args)?;
+    let bar = ProgressBar::new(vary.values.len() as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} cases, {eta} left")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let cases = sweep::sweep(&system, &options, &vary, || bar.inc(1))?;
+    bar.finish_and_clear();
+    std::fs::create_dir_all(&args.out).map_err(|e| format!("cannot create {}: {e}", args.out.display()))?;
+    let csv = args.out.join("sweep.csv");
+    sweep::write_csv(&csv, &vary, &cases)?;
+    let png = args.out.join("sweep.png");
+    sweep::plot(&png, &vary, &cases)?;
+    println!(
+        "{:>10} {:>16} {:>16}   (RMS of q_m(t - h) - q_s(t), rad)",
+        vary.names.join("+"),
+        "joint 1",
+        "joint 2"
+    );
+    for case in &cases {
+        match &case.metrics {
+            Ok(m) => println!(
+                "{:>10} {:>16.6} {:>16.6}",
+                case.value, m.tracking_rms[0], m.tracking_rms[1]
+            ),
+            Err(why) => println!("{:>10} failed: {why}", case.value),
+        }
+    }
+    println!("wrote {} and {}", csv.display(), png.display());
+    Ok(())
 }
 
 fn main() -> ExitCode {
@@ -309,6 +400,8 @@ fn main() -> ExitCode {
     let outcome = std::panic::catch_unwind(|| match &cli.command {
         Command::Info { path } => info(path),
         Command::Run(args) => run(args),
+        Command::Demo(args) => demo(args),
+        Command::Sweep { run, vary } => run_sweep(run, vary),
     });
     match outcome {
         Ok(Ok(())) => ExitCode::SUCCESS,

@@ -131,6 +131,39 @@ fn set_parameter(instance: &mut Instance, md: &ModelDescription, p: &Parameter) 
     result.map(|_| ()).map_err(|e| format!("parameter {name}: {e}"))
 }
 
+/// Checks that `p` names a parameter of one of the system's components (its FMU's
+/// description is read; nothing is instantiated).
+pub fn check_parameter(system: &System, p: &Parameter, import: &fmi_import::Options) -> Result<(), String> {
+    let component = system
+        .components
+        .iter()
+        .find(|c| c.name == p.component)
+        .ok_or_else(|| {
+            let names: Vec<&str> = system.components.iter().map(|c| c.name.as_str()).collect();
+            format!(
+                "parameter {}: there is no component `{}` (components: {})",
+                describe(&p.component, &p.variable),
+                p.component,
+                names.join(", ")
+            )
+        })?;
+    let fmu = Fmu::open(&component.source, import).map_err(|e| e.to_string())?;
+    match fmu.description().variable(&p.variable) {
+        Some(v) if matches!(v.causality, Causality::Parameter | Causality::Input) => Ok(()),
+        Some(v) => Err(format!(
+            "{} is {}, not a parameter",
+            describe(&p.component, &p.variable),
+            v.causality.as_str()
+        )),
+        None => Err(format!(
+            "parameter {}: component `{}` has no variable `{}`",
+            describe(&p.component, &p.variable),
+            p.component,
+            p.variable
+        )),
+    }
+}
+
 /// The order in which units must step so that every input-dependent output is read after its
 /// producer stepped; an algebraic loop is reported with the connections that close it.
 fn step_order(names: &[String], feedthrough: &[(usize, usize, String)]) -> Result<Vec<usize>, String> {
@@ -452,9 +485,11 @@ impl Master {
                     Source::Zero => 0.0,
                 };
             }
-            unit.instance
-                .set_real(&unit.input_vrs, &unit.inputs)
-                .map_err(|e| format!("at t = {t}: {e}"))?;
+            if !unit.input_vrs.is_empty() {
+                unit.instance
+                    .set_real(&unit.input_vrs, &unit.inputs)
+                    .map_err(|e| format!("at t = {t}: {e}"))?;
+            }
             unit.instance
                 .do_step(t, h, false)
                 .map_err(|e| format!("at t = {t}: {e}"))?;

@@ -223,8 +223,12 @@ impl Instance {
     /// Turns a returned status into `Ok(Ok | Warning)` or an error naming instance, function
     /// and the reason the FMU logged.
     fn check(&self, function: &str, code: c_int) -> Result<Status> {
-        let reason = self._sink.last_error.borrow_mut().take();
-        let because = reason.map(|r| format!(": {r}")).unwrap_or_default();
+        let mut last_error = self._sink.last_error.borrow_mut();
+        if code == 0 && last_error.is_none() {
+            return Ok(Status::Ok);
+        }
+        let because = last_error.take().map(|r| format!(": {r}")).unwrap_or_default();
+        drop(last_error);
         match Status::from_c(code) {
             Some(status @ (Status::Ok | Status::Warning)) => Ok(status),
             Some(Status::Pending) => Err(Error::new(

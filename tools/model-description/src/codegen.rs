@@ -130,7 +130,13 @@ pub fn generate_rust(md: &ModelDescription, source: &str) -> Result<String, Erro
             None => scalars.push((base, v.value_reference)),
         }
     }
-    let _ = writeln!(out, "    ],\n}};\n");
+    let outputs: Vec<String> = md
+        .variables
+        .iter()
+        .filter(|v| v.causality == Causality::Output)
+        .map(|v| v.value_reference.to_string())
+        .collect();
+    let _ = writeln!(out, "    ],\n    outputs: &[{}],\n}};\n", outputs.join(", "));
     let _ = writeln!(
         out,
         "/// Value references, named after the variables; `NAME[k-1]` is `name[k]`."

@@ -1,5 +1,6 @@
 //! `cargo xtask <command>`: packaging, the demo and the full test suite, in one place.
 
+mod bench;
 mod package;
 mod python;
 mod teleoperation;
@@ -12,8 +13,9 @@ usage: cargo xtask <command>
 
 commands:
   package   build the release FMUs, write them and Teleoperation.ssp to target/fmu/
-  demo      package, then simulate a free swing of TwoLinkArm in FMPy (writes out/)
+  demo      package, then run the paper's case in our master: out/ gets the CSV, metrics.json, Fig. 2-8
   test      package, run every Rust test, then the pytest suite (FMPy, libcosim) in target/venv
+  bench     the paper's case in our master, the floor (model code without FMI), libcosim and FMPy
   help      this text
 ";
 
@@ -53,8 +55,18 @@ fn test() -> Result<(), String> {
 
 fn demo() -> Result<(), String> {
     package::package_all()?;
-    let python = python::venv()?;
-    run(Command::new(python).args(["tools/scripts/arm_demo.py", "target/fmu/TwoLinkArm.fmu", "out"]))
+    run(cargo().args([
+        "run",
+        "--release",
+        "--quiet",
+        "-p",
+        "cosim",
+        "--",
+        "demo",
+        "target/fmu/Teleoperation.ssp",
+        "--out",
+        "out",
+    ]))
 }
 
 fn main() -> ExitCode {
@@ -63,6 +75,7 @@ fn main() -> ExitCode {
         "package" => package::package_all(),
         "demo" => demo(),
         "test" => test(),
+        "bench" => bench::bench(),
         "help" | "--help" | "-h" => {
             print!("{HELP}");
             Ok(())

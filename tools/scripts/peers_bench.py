@@ -1,0 +1,30 @@
+"""Times libcosim and FMPy on Teleoperation.ssp (paper.ssv, 20 s at 1 ms); prints JSON seconds.
+
+Only the stepping is timed where the master allows it (libcosim: simulate_until after loading;
+FMPy: simulate_ssp as a whole, whose loading is a small part of it)."""
+
+import json
+import sys
+import time
+
+from fmpy.ssp.simulation import simulate_ssp
+from fmpy.ssp.ssd import read_ssv
+from libcosimpy.CosimExecution import CosimExecution
+from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+
+
+def main(ssp):
+    log_output_level(CosimLogLevel.ERROR)
+    execution = CosimExecution.from_ssp_file(ssp, step_size=1_000_000)
+    start = time.perf_counter()
+    assert execution.simulate_until(20_000_000_000)
+    libcosim = time.perf_counter() - start
+    parameters = read_ssv(ssp, resource="resources/paper.ssv")
+    start = time.perf_counter()
+    simulate_ssp(ssp, stop_time=20.0, step_size=1e-3, parameter_set=parameters)
+    fmpy = time.perf_counter() - start
+    print(json.dumps({"libcosim": libcosim, "fmpy": fmpy}))
+
+
+if __name__ == "__main__":
+    main(sys.argv[1])

@@ -1,0 +1,92 @@
+//! `cargo xtask bench`: the paper's case in our master (criterion), the floor, libcosim and
+//! FMPy, in one run on one machine, reported as ratios.
+
+use std::fs;
+use std::process::Command;
+
+use crate::{cargo, package, python, root, run};
+
+/// Criterion's mean estimate of a benchmark, in seconds.
+fn criterion_mean(id: &str) -> Result<f64, String> {
+    let path = root()
+        .join("target/bench-build/criterion/paper case 20 s at 1 ms")
+        .join(id)
+        .join("new/estimates.json");
+    let text = fs::read_to_string(&path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    // The file is criterion's own: {"mean":{"confidence_interval":{...},"point_estimate":N,...
+    let mean = text.split("\"mean\"").nth(1).ok_or("no mean in the estimates")?;
+    let point = mean
+        .split("\"point_estimate\":")
+        .nth(1)
+        .ok_or("no point estimate")?;
+    let number: String = point
+        .chars()
+        .take_while(|c| c.is_ascii_digit() || ".eE+-".contains(*c))
+        .collect();
+    number
+        .parse::<f64>()
+        .map(|ns| ns * 1e-9)
+        .map_err(|e| format!("bad estimate in {}: {e}", path.display()))
+}
+
+fn peer_seconds(json: &str, key: &str) -> Result<f64, String> {
+    let after = json
+        .split(&format!("\"{key}\":"))
+        .nth(1)
+        .ok_or_else(|| format!("no {key} in {json}"))?;
+    let number: String = after
+        .trim()
+        .chars()
+        .take_while(|c| c.is_ascii_digit() || ".eE+-".contains(*c))
+        .collect();
+    number.parse().map_err(|e| format!("bad {key} time: {e}"))
+}
+
+/// Runs everything and prints (and writes) the table.
+pub fn bench() -> Result<(), String> {
+    package::package_all()?;
+    run(cargo()
+        .args(["bench", "--quiet", "--manifest-path", "tools/bench/Cargo.toml"])
+        .env("CARGO_TARGET_DIR", root().join("target/bench-build")))?;
+    let python = python::venv()?;
+    let output = Command::new(python)
+        .args(["tools/scripts/peers_bench.py", "target/fmu/Teleoperation.ssp"])
+        .current_dir(root())
+        .output()
+        .map_err(|e| format!("cannot run the peers: {e}"))?;
+    if !output.status.success() {
+        return Err(format!(
+            "timing the peers failed:\n{}",
+            String::from_utf8_lossy(&output.stderr)
+        ));
+    }
+    let peers = String::from_utf8_lossy(&output.stdout).to_string();
+    let ours = criterion_mean("cosim master")?;
+    let floor = criterion_mean("floor (model code, no FMI)")?;
+    let (libcosim, fmpy) = (peer_seconds(&peers, "libcosim")?, peer_seconds(&peers, "fmpy")?);
+    let per_step = |s: f64| s / 20_000.0 * 1e6;
+    let report = format!(
+        "paper case, 20 s at 1 ms (20000 steps, 7 FMUs), this machine, one run:\n\n\
+         | runner | time | per step | ratio to our master |\n|---|---|---|---|\n\
+         | floor: model code called directly | {floor:.4} s | {:.2} us | {:.2} |\n\
+         | cosim (ours) | {ours:.4} s | {:.2} us | 1 |\n\
+         | libcosim 0.0.6 | {libcosim:.3} s | {:.1} us | {:.0} |\n\
+         | FMPy 0.3.32 simulate_ssp | {fmpy:.3} s | {:.1} us | {:.0} |\n\n\
+         ours is {:.0}x faster than libcosim and {:.0}x faster than FMPy, and {:.2}x the floor.\n",
+        per_step(floor),
+        floor / ours,
+        per_step(ours),
+        per_step(libcosim),
+        libcosim / ours,
+        per_step(fmpy),
+        fmpy / ours,
+        libcosim / ours,
+        fmpy / ours,
+        ours / floor
+    );
+    print!("{report}");
+    let path = root().join("target/bench-build/report.md");
+    fs::write(&path, &report).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+    println!("(written to {})", path.display());
+    Ok(())
+}
