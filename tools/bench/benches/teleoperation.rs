@@ -25,7 +25,10 @@ fn teleoperation(c: &mut Criterion) {
         no_feedthrough: Vec::new(),
     };
     let mut group = c.benchmark_group("paper case 20 s at 1 ms");
-    group.sample_size(10).measurement_time(Duration::from_secs(8)).warm_up_time(Duration::from_secs(1));
+    group
+        .sample_size(10)
+        .measurement_time(Duration::from_secs(8))
+        .warm_up_time(Duration::from_secs(1));
     group.bench_function("cosim master", |b| {
         b.iter_batched(
             || Master::new(&system, options.clone()).expect("the system loads"),
@@ -38,7 +41,11 @@ fn teleoperation(c: &mut Criterion) {
         )
     });
     group.bench_function("floor (model code, no FMI)", |b| {
-        b.iter_batched(Floor::default, |floor| floor.run(STEPS, H), BatchSize::PerIteration)
+        b.iter_batched(
+            Floor::default,
+            |floor| floor.run(STEPS, H),
+            BatchSize::PerIteration,
+        )
     });
     group.finish();
 }

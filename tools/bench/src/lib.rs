@@ -25,7 +25,9 @@ impl<M: Model> Unit<M> {
     }
 
     fn step(&mut self, t: f64, h: f64) {
-        self.model.step(&mut self.values, t, h).expect("the paper's case steps");
+        self.model
+            .step(&mut self.values, t, h)
+            .expect("the paper's case steps");
     }
 }
 
@@ -41,7 +43,12 @@ pub struct Floor {
 }
 
 fn plant(seed: f64) -> Unit<TwoLinkArm> {
-    Unit::new(&[(arm::M1, 1.01), (arm::M2, 1.01), (arm::NOISE, 1e-4), (arm::SEED, seed)])
+    Unit::new(&[
+        (arm::M1, 1.01),
+        (arm::M2, 1.01),
+        (arm::NOISE, 1e-4),
+        (arm::SEED, seed),
+    ])
 }
 
 impl Default for Floor {
@@ -62,8 +69,14 @@ impl Floor {
     /// One step from `t`, recording every output of every unit into `row` as the master does.
     pub fn step(&mut self, t: f64, h: f64, row: &mut Vec<f64>) {
         let force = self.operator.values.reals(hand::F);
-        let (qm, qdm) = (self.master_arm.values.reals(arm::Q), self.master_arm.values.reals(arm::QD));
-        let (qs, qds) = (self.slave_arm.values.reals(arm::Q), self.slave_arm.values.reals(arm::QD));
+        let (qm, qdm) = (
+            self.master_arm.values.reals(arm::Q),
+            self.master_arm.values.reals(arm::QD),
+        );
+        let (qs, qds) = (
+            self.slave_arm.values.reals(arm::Q),
+            self.slave_arm.values.reals(arm::QD),
+        );
         let y_fwd = self.fwd_delay.values.reals(delay::Y);
         let y_bwd = self.bwd_delay.values.reals(delay::Y);
         row.clear();
@@ -82,7 +95,9 @@ impl Floor {
         self.master_arm.step(t, h);
         let tau_h = self.master_arm.values.reals(arm::TAU_EXT);
 
-        self.fwd_delay.values.set_reals(delay::U, [qm[0], qm[1], qdm[0], qdm[1], tau_h[0], tau_h[1]]);
+        self.fwd_delay
+            .values
+            .set_reals(delay::U, [qm[0], qm[1], qdm[0], qdm[1], tau_h[0], tau_h[1]]);
         self.fwd_delay.step(t, h);
 
         let sc = &mut self.slave_ctrl.values;
@@ -93,16 +108,26 @@ impl Floor {
         sc.set_reals(ctrl::TAU_FF, [y_fwd[4], y_fwd[5]]);
         self.slave_ctrl.step(t, h);
 
-        self.slave_arm.values.set_reals(arm::TAU, self.slave_ctrl.values.reals(ctrl::U));
+        self.slave_arm
+            .values
+            .set_reals(arm::TAU, self.slave_ctrl.values.reals(ctrl::U));
         self.slave_arm.step(t, h);
 
-        self.bwd_delay.values.set_reals(delay::U, [qs[0], qs[1], qds[0], qds[1], 0.0, 0.0]);
+        self.bwd_delay
+            .values
+            .set_reals(delay::U, [qs[0], qs[1], qds[0], qds[1], 0.0, 0.0]);
         self.bwd_delay.step(t, h);
         self.operator.step(t, h);
 
         row.extend_from_slice(&force);
         for values in [&self.master_arm.values, &self.slave_arm.values] {
-            row.extend(values.reals(arm::Q).into_iter().chain(values.reals(arm::QD)).chain(values.reals(arm::X)));
+            row.extend(
+                values
+                    .reals(arm::Q)
+                    .into_iter()
+                    .chain(values.reals(arm::QD))
+                    .chain(values.reals(arm::X)),
+            );
             row.extend(values.reals(arm::TAU_EXT));
         }
         for values in [&self.master_ctrl.values, &self.slave_ctrl.values] {
