@@ -63,6 +63,15 @@ pub fn generate_rust(md: &ModelDescription, source: &str) -> Result<String, Erro
             "no <CoSimulation> element: fmi_export builds Co-Simulation FMUs".into(),
         )
     })?;
+    // fmi_export logs under these categories; the XML must declare them.
+    for category in ["logStatusError", "logStatusWarning", "logCalls"] {
+        if !md.log_categories.iter().any(|c| c == category) {
+            return Err(fail(
+                0,
+                format!("<LogCategories> must declare `{category}` (fmi_export logs under it)"),
+            ));
+        }
+    }
     let mut out = String::new();
     let _ = writeln!(
         out,

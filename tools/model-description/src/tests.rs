@@ -3,7 +3,7 @@ use super::*;
 const MINIMAL: &str = r#"<?xml version="1.0" encoding="UTF-8"?>
 <fmiModelDescription xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance" guid="{g}" fmiVersion="2.0" modelName="M">
   <CoSimulation modelIdentifier="M" canGetAndSetFMUstate="true"/>
-  <LogCategories><Category name="logStatusError"/></LogCategories>
+  <LogCategories><Category name="logStatusError"/><Category name="logStatusWarning"/><Category name="logCalls"/></LogCategories>
   <DefaultExperiment startTime="0" stopTime="2"/>
   <ModelVariables>
     <ScalarVariable name="k" valueReference="0" causality="parameter" variability="fixed">
@@ -78,4 +78,15 @@ fn fmi_rules_on_variables_are_enforced() {
     assert!(err.message.contains("needs a start value"), "{err}");
     let err = parse(&MINIMAL.replace(r#"<Unknown index="3"/>"#, r#"<Unknown index="1"/>"#)).unwrap_err();
     assert!(err.message.contains("not an output"), "{err}");
+}
+
+#[test]
+fn generation_requires_the_layers_log_categories() {
+    let md = parse(&MINIMAL.replace(r#"<Category name="logCalls"/>"#, "")).unwrap();
+    assert!(
+        generate_rust(&md, "test")
+            .unwrap_err()
+            .message
+            .contains("logCalls")
+    );
 }
