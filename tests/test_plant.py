@@ -178,3 +178,14 @@ def test_wrong_guid_gives_no_instance_and_a_logged_reason(arm_unpacked):
     with pytest.raises(Exception, match="Failed to instantiate"):
         slave.__init__(arm_unpacked, guid="{bad}")
     assert any("GUID mismatch" in m and "{bad}" in m for m in slave.errors()), slave.logs
+
+
+def test_debug_logging_switches_the_call_trace(arm):
+    slave = arm()
+    slave.start()
+    slave.fmu.doStep(0.0, 1e-3)
+    assert not [m for (_, c, m) in slave.logs if c == "logCalls"]
+    slave.fmu.setDebugLogging(True, ["logCalls"])
+    slave.fmu.doStep(1e-3, 1e-3)
+    assert any(c == "logCalls" and "fmi2DoStep" in m for (_, c, m) in slave.logs), slave.logs
+    expect_failure(slave, lambda: slave.fmu.setDebugLogging(True, ["logEverything"]), "unknown log category `logEverything`")

@@ -92,3 +92,26 @@ fn write_fmu(fmu: &Path, model: &str, description: &Path, library: &Path) -> Res
     ];
     write_zip(fmu, &entries)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn archives_depend_only_on_their_contents() {
+        let dir = std::env::temp_dir().join(format!("xtask-zip-{}", std::process::id()));
+        fs::create_dir_all(&dir).unwrap();
+        let entries = vec![
+            ("a.xml".to_string(), b"<a/>".to_vec()),
+            ("b/c.so".to_string(), vec![7u8; 4096]),
+        ];
+        write_zip(&dir.join("one.zip"), &entries).unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(1100));
+        write_zip(&dir.join("two.zip"), &entries).unwrap();
+        assert_eq!(
+            fs::read(dir.join("one.zip")).unwrap(),
+            fs::read(dir.join("two.zip")).unwrap()
+        );
+        fs::remove_dir_all(&dir).unwrap();
+    }
+}
