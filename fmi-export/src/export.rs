@@ -4,7 +4,9 @@
 #[macro_export]
 macro_rules! export_fmi2 {
     ($model:ty) => {
-        #[allow(non_snake_case, clippy::missing_safety_doc)]
+        // Each function is `unsafe` with FMI 2.0's own contract on its arguments, and its body is
+        // that one call: `abi` checks every pointer, so the bodies need no unsafe block of their own.
+        #[allow(non_snake_case, clippy::missing_safety_doc, unsafe_op_in_unsafe_fn)]
         mod fmi2_exports {
             use super::*;
             use ::std::ffi::{c_char, c_int};
@@ -13,8 +15,6 @@ macro_rules! export_fmi2 {
             };
             use $crate::{Function, Kind};
             type M = $model;
-
-            // Every body below forwards its arguments unchanged: `abi` checks each pointer.
 
             #[unsafe(no_mangle)]
             pub extern "C" fn fmi2GetTypesPlatform() -> *const c_char {
@@ -31,7 +31,7 @@ macro_rules! export_fmi2 {
                 n: usize,
                 categories: *const *const c_char,
             ) -> Status {
-                unsafe { abi::set_debug_logging::<M>(c, on, n, categories) }
+                abi::set_debug_logging::<M>(c, on, n, categories)
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2Instantiate(
@@ -43,15 +43,13 @@ macro_rules! export_fmi2 {
                 visible: Boolean,
                 logging_on: Boolean,
             ) -> Component {
-                unsafe {
-                    abi::instantiate::<M>(
-                        name, fmu_type, guid, resources, functions, visible, logging_on,
-                    )
-                }
+                abi::instantiate::<M>(
+                    name, fmu_type, guid, resources, functions, visible, logging_on,
+                )
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2FreeInstance(c: Component) {
-                unsafe { abi::free_instance::<M>(c) }
+                abi::free_instance::<M>(c)
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2SetupExperiment(
@@ -62,23 +60,23 @@ macro_rules! export_fmi2 {
                 stop_defined: Boolean,
                 stop: f64,
             ) -> Status {
-                unsafe { abi::setup_experiment::<M>(c, tol_defined, tol, start, stop_defined, stop) }
+                abi::setup_experiment::<M>(c, tol_defined, tol, start, stop_defined, stop)
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2EnterInitializationMode(c: Component) -> Status {
-                unsafe { abi::enter_initialization_mode::<M>(c) }
+                abi::enter_initialization_mode::<M>(c)
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2ExitInitializationMode(c: Component) -> Status {
-                unsafe { abi::exit_initialization_mode::<M>(c) }
+                abi::exit_initialization_mode::<M>(c)
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2Terminate(c: Component) -> Status {
-                unsafe { abi::terminate::<M>(c) }
+                abi::terminate::<M>(c)
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2Reset(c: Component) -> Status {
-                unsafe { abi::reset::<M>(c) }
+                abi::reset::<M>(c)
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2GetReal(
@@ -87,7 +85,7 @@ macro_rules! export_fmi2 {
                 n: usize,
                 value: *mut f64,
             ) -> Status {
-                unsafe { abi::get::<M, f64>(c, "fmi2GetReal", Kind::Real, vr, n, value, |x| x) }
+                abi::get::<M, f64>(c, "fmi2GetReal", Kind::Real, vr, n, value, |x| x)
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2GetInteger(
@@ -96,11 +94,9 @@ macro_rules! export_fmi2 {
                 n: usize,
                 value: *mut c_int,
             ) -> Status {
-                unsafe {
-                    abi::get::<M, c_int>(c, "fmi2GetInteger", Kind::Integer, vr, n, value, |x| {
-                        x as c_int
-                    })
-                }
+                abi::get::<M, c_int>(c, "fmi2GetInteger", Kind::Integer, vr, n, value, |x| {
+                    x as c_int
+                })
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2GetBoolean(
@@ -109,11 +105,9 @@ macro_rules! export_fmi2 {
                 n: usize,
                 value: *mut Boolean,
             ) -> Status {
-                unsafe {
-                    abi::get::<M, Boolean>(c, "fmi2GetBoolean", Kind::Boolean, vr, n, value, |x| {
-                        Boolean::from(x != 0.0)
-                    })
-                }
+                abi::get::<M, Boolean>(c, "fmi2GetBoolean", Kind::Boolean, vr, n, value, |x| {
+                    Boolean::from(x != 0.0)
+                })
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2GetString(
@@ -122,7 +116,7 @@ macro_rules! export_fmi2 {
                 n: usize,
                 _value: *mut *const c_char,
             ) -> Status {
-                unsafe { abi::no_strings::<M>(c, "fmi2GetString", Function::GetValues, vr, n) }
+                abi::no_strings::<M>(c, "fmi2GetString", Function::GetValues, vr, n)
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2SetReal(
@@ -131,7 +125,7 @@ macro_rules! export_fmi2 {
                 n: usize,
                 value: *const f64,
             ) -> Status {
-                unsafe { abi::set::<M, f64>(c, "fmi2SetReal", Kind::Real, vr, n, value, |x| x) }
+                abi::set::<M, f64>(c, "fmi2SetReal", Kind::Real, vr, n, value, |x| x)
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2SetInteger(
@@ -140,7 +134,7 @@ macro_rules! export_fmi2 {
                 n: usize,
                 value: *const c_int,
             ) -> Status {
-                unsafe { abi::set::<M, c_int>(c, "fmi2SetInteger", Kind::Integer, vr, n, value, f64::from) }
+                abi::set::<M, c_int>(c, "fmi2SetInteger", Kind::Integer, vr, n, value, f64::from)
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2SetBoolean(
@@ -149,11 +143,9 @@ macro_rules! export_fmi2 {
                 n: usize,
                 value: *const Boolean,
             ) -> Status {
-                unsafe {
-                    abi::set::<M, Boolean>(c, "fmi2SetBoolean", Kind::Boolean, vr, n, value, |b| {
-                        f64::from(u8::from(b != 0))
-                    })
-                }
+                abi::set::<M, Boolean>(c, "fmi2SetBoolean", Kind::Boolean, vr, n, value, |b| {
+                    f64::from(u8::from(b != 0))
+                })
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2SetString(
@@ -162,19 +154,19 @@ macro_rules! export_fmi2 {
                 n: usize,
                 _value: *const *const c_char,
             ) -> Status {
-                unsafe { abi::no_strings::<M>(c, "fmi2SetString", Function::SetValues, vr, n) }
+                abi::no_strings::<M>(c, "fmi2SetString", Function::SetValues, vr, n)
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2GetFMUstate(c: Component, state: *mut FmuState) -> Status {
-                unsafe { abi::get_fmu_state::<M>(c, state) }
+                abi::get_fmu_state::<M>(c, state)
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2SetFMUstate(c: Component, state: FmuState) -> Status {
-                unsafe { abi::set_fmu_state::<M>(c, state) }
+                abi::set_fmu_state::<M>(c, state)
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2FreeFMUstate(c: Component, state: *mut FmuState) -> Status {
-                unsafe { abi::free_fmu_state::<M>(c, state) }
+                abi::free_fmu_state::<M>(c, state)
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
@@ -182,7 +174,7 @@ macro_rules! export_fmi2 {
                 state: FmuState,
                 size: *mut usize,
             ) -> Status {
-                unsafe { abi::serialized_fmu_state_size::<M>(c, state, size) }
+                abi::serialized_fmu_state_size::<M>(c, state, size)
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2SerializeFMUstate(
@@ -191,7 +183,7 @@ macro_rules! export_fmi2 {
                 bytes: *mut u8,
                 size: usize,
             ) -> Status {
-                unsafe { abi::serialize_fmu_state::<M>(c, state, bytes, size) }
+                abi::serialize_fmu_state::<M>(c, state, bytes, size)
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
@@ -200,7 +192,7 @@ macro_rules! export_fmi2 {
                 size: usize,
                 state: *mut FmuState,
             ) -> Status {
-                unsafe { abi::deserialize_fmu_state::<M>(c, bytes, size, state) }
+                abi::deserialize_fmu_state::<M>(c, bytes, size, state)
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
@@ -212,14 +204,12 @@ macro_rules! export_fmi2 {
                 _du: *const f64,
                 _dz: *mut f64,
             ) -> Status {
-                unsafe {
-                    abi::unsupported::<M>(
-                        c,
-                        "fmi2GetDirectionalDerivative",
-                        Function::GetDirectionalDerivative,
-                        "providesDirectionalDerivative is false",
-                    )
-                }
+                abi::unsupported::<M>(
+                    c,
+                    "fmi2GetDirectionalDerivative",
+                    Function::GetDirectionalDerivative,
+                    "providesDirectionalDerivative is false",
+                )
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
@@ -229,14 +219,12 @@ macro_rules! export_fmi2 {
                 _order: *const c_int,
                 _value: *const f64,
             ) -> Status {
-                unsafe {
-                    abi::unsupported::<M>(
-                        c,
-                        "fmi2SetRealInputDerivatives",
-                        Function::SetRealInputDerivatives,
-                        "canInterpolateInputs is false",
-                    )
-                }
+                abi::unsupported::<M>(
+                    c,
+                    "fmi2SetRealInputDerivatives",
+                    Function::SetRealInputDerivatives,
+                    "canInterpolateInputs is false",
+                )
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
@@ -246,14 +234,12 @@ macro_rules! export_fmi2 {
                 _order: *const c_int,
                 _value: *mut f64,
             ) -> Status {
-                unsafe {
-                    abi::unsupported::<M>(
-                        c,
-                        "fmi2GetRealOutputDerivatives",
-                        Function::GetRealOutputDerivatives,
-                        "maxOutputDerivativeOrder is 0",
-                    )
-                }
+                abi::unsupported::<M>(
+                    c,
+                    "fmi2GetRealOutputDerivatives",
+                    Function::GetRealOutputDerivatives,
+                    "maxOutputDerivativeOrder is 0",
+                )
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2DoStep(
@@ -262,18 +248,16 @@ macro_rules! export_fmi2 {
                 h: f64,
                 no_set_prior: Boolean,
             ) -> Status {
-                unsafe { abi::do_step::<M>(c, t, h, no_set_prior) }
+                abi::do_step::<M>(c, t, h, no_set_prior)
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2CancelStep(c: Component) -> Status {
-                unsafe {
-                    abi::unsupported::<M>(
-                        c,
-                        "fmi2CancelStep",
-                        Function::CancelStep,
-                        "steps are never asynchronous",
-                    )
-                }
+                abi::unsupported::<M>(
+                    c,
+                    "fmi2CancelStep",
+                    Function::CancelStep,
+                    "steps are never asynchronous",
+                )
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2GetStatus(
@@ -281,11 +265,11 @@ macro_rules! export_fmi2 {
                 _kind: c_int,
                 _value: *mut Status,
             ) -> Status {
-                unsafe { abi::no_status::<M>(c, "fmi2GetStatus") }
+                abi::no_status::<M>(c, "fmi2GetStatus")
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2GetRealStatus(c: Component, kind: c_int, value: *mut f64) -> Status {
-                unsafe { abi::get_real_status::<M>(c, kind, value) }
+                abi::get_real_status::<M>(c, kind, value)
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2GetIntegerStatus(
@@ -293,7 +277,7 @@ macro_rules! export_fmi2 {
                 _kind: c_int,
                 _value: *mut c_int,
             ) -> Status {
-                unsafe { abi::no_status::<M>(c, "fmi2GetIntegerStatus") }
+                abi::no_status::<M>(c, "fmi2GetIntegerStatus")
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2GetBooleanStatus(
@@ -301,7 +285,7 @@ macro_rules! export_fmi2 {
                 kind: c_int,
                 value: *mut Boolean,
             ) -> Status {
-                unsafe { abi::get_boolean_status::<M>(c, kind, value) }
+                abi::get_boolean_status::<M>(c, kind, value)
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2GetStringStatus(
@@ -309,7 +293,7 @@ macro_rules! export_fmi2 {
                 _kind: c_int,
                 _value: *mut *const c_char,
             ) -> Status {
-                unsafe { abi::no_status::<M>(c, "fmi2GetStringStatus") }
+                abi::no_status::<M>(c, "fmi2GetStringStatus")
             }
         }
     };
