@@ -125,8 +125,7 @@ def test_a_guid_mismatch_gives_the_fmus_reason(sandbox):
     assert "fmi2Instantiate returned NULL" in message and "GUID mismatch" in message
 
 
-def test_an_fmu_failing_in_do_step_stops_the_run_cleanly(sandbox):
-    root, run = sandbox
+def build_failing_fmu(root):
     build = root / "build"
     (build / "binaries" / "linux64").mkdir(parents=True)
     shutil.copy(FIXTURES / "failing" / "modelDescription.xml", build)
@@ -135,8 +134,26 @@ def test_an_fmu_failing_in_do_step_stops_the_run_cleanly(sandbox):
     fmu = shutil.make_archive(str(root / "failing"), "zip", build)
     os.rename(fmu, root / "failing.fmu")
     shutil.rmtree(build)
-    message = run(root / "failing.fmu", "--step", "0.01")
+    return root / "failing.fmu"
+
+
+def test_an_fmu_failing_in_do_step_stops_the_run_cleanly(sandbox):
+    root, run = sandbox
+    message = run(build_failing_fmu(root), "--step", "0.01")
     # The FMU's printf-style message, logged with a NULL category, reached the error.
     assert "failing: fmi2DoStep returned Error: the model broke at t = 0.05 (step 5)" in message
     rows = read_csv(root / "work" / "out" / "failing.csv")
     assert list(rows["time"]) == pytest.approx([0.0, 0.01, 0.02, 0.03, 0.04])
+
+
+@pytest.mark.parametrize("status,words", [
+    (2, "returned Discard: the model broke"),
+    (4, "returned Fatal: the model broke"),
+    (5, "returned fmi2Pending, but this master never asks for asynchronous steps"),
+    (77, "returned the illegal status 77"),
+])
+def test_every_failing_status_stops_the_run_cleanly(sandbox, status, words):
+    root, run = sandbox
+    message = run(build_failing_fmu(root), "--step", "0.01", "--param", f"failing.status={status}")
+    assert f"failing: fmi2DoStep {words}" in message
+    assert len(read_csv(root / "work" / "out" / "failing.csv")) == 5
