@@ -351,7 +351,7 @@ pub unsafe fn get<M: Model, T>(
     vr: *const ValueReference,
     nvr: usize,
     value: *mut T,
-    convert: fn(f64) -> T,
+    convert: impl Fn(f64) -> T,
 ) -> Status {
     call::<M>(c, name, Function::GetValues, |inst| {
         let vrs = try_slice!(vr, nvr, "vr");
@@ -371,7 +371,7 @@ pub unsafe fn set<M: Model, T: Copy>(
     vr: *const ValueReference,
     nvr: usize,
     value: *const T,
-    convert: fn(T) -> f64,
+    convert: impl Fn(T) -> f64,
 ) -> Status {
     call::<M>(c, name, Function::SetValues, |inst| {
         let vrs = try_slice!(vr, nvr, "vr");

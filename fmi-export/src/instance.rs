@@ -100,6 +100,13 @@ impl<M: Model> Instance<M> {
         format!("`{}` (value reference {vr})", M::DESCRIPTION.name(vr))
     }
 
+    /// Whether `vr` is a variable of this `kind`: the common case, inlined.
+    #[inline]
+    fn is_of_kind(vr: ValueReference, kind: Kind) -> bool {
+        M::DESCRIPTION.variable(vr).is_some_and(|v| v.kind == kind)
+    }
+
+    #[cold]
     fn check_reference(&self, vr: ValueReference, kind: Kind, function: &str) -> Result<(), Failure> {
         let Some(variable) = M::DESCRIPTION.variable(vr) else {
             return Err(Failure::error(format!(
@@ -173,6 +180,7 @@ impl<M: Model> Instance<M> {
     }
 
     /// In Initialization Mode the outputs follow the parameters and inputs set there.
+    #[inline]
     fn refresh_initial_outputs(&mut self) -> Result<(), Failure> {
         if self.sim.state != State::InitializationMode || !self.sim.outputs_stale {
             return Ok(());
@@ -192,12 +200,15 @@ impl<M: Model> Instance<M> {
         out: &mut [T],
         convert: impl Fn(f64) -> T,
     ) -> Outcome {
-        for &vr in vrs {
-            self.check_reference(vr, kind, function)?;
-        }
         self.refresh_initial_outputs()?;
+        let values = self.sim.values.as_slice();
         for (slot, &vr) in out.iter_mut().zip(vrs) {
-            *slot = convert(self.sim.values.real(vr));
+            match values.get(vr as usize) {
+                Some(&value) if Self::is_of_kind(vr, kind) => *slot = convert(value),
+                _ => {
+                    self.check_reference(vr, kind, function)?;
+                }
+            }
         }
         Ok(Status::Ok)
     }
@@ -212,41 +223,58 @@ impl<M: Model> Instance<M> {
         convert: impl Fn(T) -> f64,
     ) -> Outcome {
         let stepping = self.sim.state == State::StepComplete;
-        for (&vr, &value) in vrs.iter().zip(values) {
-            let value = convert(value);
-            let settable = |v: &Variable| {
-                v.kind == kind
-                    && if stepping {
-                        v.settable_while_stepping()
-                    } else {
-                        v.settable_before_start()
-                    }
-            };
-            // The common case in one test; the reasons are worked out only for a refusal.
-            if M::DESCRIPTION.variable(vr).is_some_and(settable) && value.is_finite() {
-                continue;
-            }
-            self.check_reference(vr, kind, function)?;
-            let variable = &M::DESCRIPTION.variables[vr as usize];
-            if !settable(variable) {
-                return Err(Failure::error(format!(
-                    "{function}: {} ({:?} {:?}) cannot be set in state {}",
-                    self.identify(vr),
-                    variable.causality,
-                    variable.variability,
-                    self.sim.state.name()
-                )));
-            }
-            return Err(Failure::error(format!(
-                "{function}: {} = {value} refused: values must be finite; nothing was set",
-                self.identify(vr)
-            )));
+        let settable = |v: &Variable| {
+            v.kind == kind
+                && if stepping {
+                    v.settable_while_stepping()
+                } else {
+                    v.settable_before_start()
+                }
+        };
+        let variables = M::DESCRIPTION.variables;
+        // All or nothing: check every value first; the reasons are worked out only for a refusal.
+        let refused = vrs.iter().zip(values).find(|&(&vr, &value)| {
+            !(convert(value).is_finite() && variables.get(vr as usize).is_some_and(settable))
+        });
+        if let Some((&vr, &value)) = refused {
+            return Err(self.refuse_set(function, kind, vr, convert(value), settable));
         }
+        let slots = self.sim.values.as_mut_slice();
         for (&vr, &value) in vrs.iter().zip(values) {
-            self.sim.values.set_real(vr, convert(value));
+            if let Some(slot) = slots.get_mut(vr as usize) {
+                *slot = convert(value);
+            }
         }
         self.sim.outputs_stale = true;
         Ok(Status::Ok)
+    }
+
+    #[cold]
+    fn refuse_set(
+        &self,
+        function: &str,
+        kind: Kind,
+        vr: ValueReference,
+        value: f64,
+        settable: impl Fn(&Variable) -> bool,
+    ) -> Failure {
+        if let Err(failure) = self.check_reference(vr, kind, function) {
+            return failure;
+        }
+        let variable = &M::DESCRIPTION.variables[vr as usize];
+        if !settable(variable) {
+            return Failure::error(format!(
+                "{function}: {} ({:?} {:?}) cannot be set in state {}",
+                self.identify(vr),
+                variable.causality,
+                variable.variability,
+                self.sim.state.name()
+            ));
+        }
+        Failure::error(format!(
+            "{function}: {} = {value} refused: values must be finite; nothing was set",
+            self.identify(vr)
+        ))
     }
 
     pub(crate) fn do_step(&mut self, t: f64, h: f64) -> Outcome {
@@ -290,17 +318,18 @@ impl<M: Model> Instance<M> {
 /// A non-finite output is an error, never a silently wrong number.
 fn check_outputs<M: Model>(values: &Values, time: f64, function: &str) -> Result<(), Failure> {
     let description = M::DESCRIPTION;
-    let bad = description
+    // Integer and Boolean outputs are stored exactly, so every output is checked as an f64.
+    if description.outputs.iter().all(|&vr| values.real(vr).is_finite()) {
+        return Ok(());
+    }
+    let vr = *description
         .outputs
         .iter()
-        .map(|&vr| (vr as usize, &description.variables[vr as usize]))
-        .find(|(vr, v)| v.kind == Kind::Real && !values.real(*vr as ValueReference).is_finite());
-    match bad {
-        None => Ok(()),
-        Some((vr, v)) => Err(Failure::error(format!(
-            "{function}: {} became {} at t = {time}: the model left its valid range (check parameters and inputs)",
-            v.name,
-            values.real(vr as ValueReference)
-        ))),
-    }
+        .find(|&&vr| !values.real(vr).is_finite())
+        .unwrap_or(&0);
+    Err(Failure::error(format!(
+        "{function}: {} became {} at t = {time}: the model left its valid range (check parameters and inputs)",
+        description.name(vr),
+        values.real(vr)
+    )))
 }

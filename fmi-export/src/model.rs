@@ -152,6 +152,10 @@ impl Values {
     pub(crate) fn as_slice(&self) -> &[f64] {
         &self.0
     }
+
+    pub(crate) fn as_mut_slice(&mut self) -> &mut [f64] {
+        &mut self.0
+    }
 }
 
 /// A parameter value the model cannot work with, found at `fmi2ExitInitializationMode`.

@@ -66,6 +66,8 @@ struct Unit {
     first_slot: usize,
     input_vrs: Vec<u32>,
     input_sources: Vec<Source>,
+    /// Where each input is read in `Master::values` while stepping (the sources resolved).
+    input_index: Vec<usize>,
     inputs: Vec<f64>,
 }
 
@@ -73,10 +75,12 @@ struct Unit {
 pub struct Master {
     units: Vec<Unit>,
     columns: Vec<String>,
-    /// Whether each output slot depends on inputs (reported at the step's start).
-    dependent: Vec<bool>,
-    previous: Vec<f64>,
-    next: Vec<f64>,
+    /// The output slots that depend on inputs (reported at the step's start).
+    dependent_slots: Vec<usize>,
+    /// The outputs at the end of the previous step (`[..slots]`), those of this step
+    /// (`[slots..2 slots]`), and a constant 0.0 (`[2 slots]`) for unconnected connectors.
+    values: Vec<f64>,
+    slots: usize,
     options: Options,
 }
 
@@ -397,6 +401,15 @@ impl Master {
                 }
             }
             let inputs = vec![0.0; input_vrs.len()];
+            let slots = dependent.len();
+            let input_index = input_sources
+                .iter()
+                .map(|source| match *source {
+                    Source::Previous(s) => s,
+                    Source::Fresh(s) => slots + s,
+                    Source::Zero => 2 * slots,
+                })
+                .collect();
             units_by_index.push(Some(Unit {
                 name: component.name.clone(),
                 instance,
@@ -404,6 +417,7 @@ impl Master {
                 first_slot: first_slots[i],
                 input_vrs,
                 input_sources,
+                input_index,
                 inputs,
             }));
         }
@@ -412,12 +426,13 @@ impl Master {
             .map(|&i| units_by_index[i].take().expect("each index once"))
             .collect();
         let slots = dependent.len();
+        let dependent_slots = (0..slots).filter(|&s| dependent[s]).collect();
         let mut master = Master {
             units,
             columns,
-            dependent,
-            previous: vec![0.0; slots],
-            next: vec![0.0; slots],
+            dependent_slots,
+            values: vec![0.0; 2 * slots + 1],
+            slots,
             options,
         };
         master.initialize()?;
@@ -436,15 +451,17 @@ impl Master {
         if !self.options.jacobi {
             for _ in 0..self.units.len() {
                 for unit in &mut self.units {
+                    // Initial values pass through the current outputs: all read from `[slots..]`.
                     for (value, source) in unit.inputs.iter_mut().zip(&unit.input_sources) {
                         if let Source::Fresh(s) | Source::Previous(s) = source {
-                            *value = self.next[*s];
+                            *value = self.values[self.slots + *s];
                         }
                     }
                     unit.instance
                         .set_real(&unit.input_vrs, &unit.inputs)
                         .map_err(|e| e.to_string())?;
-                    let outputs = &mut self.next[unit.first_slot..unit.first_slot + unit.output_vrs.len()];
+                    let first = self.slots + unit.first_slot;
+                    let outputs = &mut self.values[first..first + unit.output_vrs.len()];
                     unit.instance
                         .get_real(&unit.output_vrs, outputs)
                         .map_err(|e| e.to_string())?;
@@ -458,12 +475,12 @@ impl Master {
         }
         if !self.options.jacobi {
             for unit in &mut self.units {
-                let outputs = &mut self.previous[unit.first_slot..unit.first_slot + unit.output_vrs.len()];
+                let outputs = &mut self.values[unit.first_slot..unit.first_slot + unit.output_vrs.len()];
                 unit.instance
                     .get_real(&unit.output_vrs, outputs)
                     .map_err(|e| e.to_string())?;
             }
-            self.next.copy_from_slice(&self.previous);
+            self.values.copy_within(..self.slots, self.slots);
         }
         Ok(())
     }
@@ -477,13 +494,10 @@ impl Master {
     /// FMPy's row: labelled `t`, holding the outputs after the step.
     pub fn step(&mut self, t: f64, row: &mut Vec<f64>) -> Result<(), String> {
         let h = self.options.step;
+        let slots = self.slots;
         for unit in &mut self.units {
-            for (value, source) in unit.inputs.iter_mut().zip(&unit.input_sources) {
-                *value = match *source {
-                    Source::Fresh(s) => self.next[s],
-                    Source::Previous(s) => self.previous[s],
-                    Source::Zero => 0.0,
-                };
+            for (value, &index) in unit.inputs.iter_mut().zip(&unit.input_index) {
+                *value = self.values[index];
             }
             if !unit.input_vrs.is_empty() {
                 unit.instance
@@ -493,7 +507,8 @@ impl Master {
             unit.instance
                 .do_step(t, h, false)
                 .map_err(|e| format!("at t = {t}: {e}"))?;
-            let outputs = &mut self.next[unit.first_slot..unit.first_slot + unit.output_vrs.len()];
+            let first = slots + unit.first_slot;
+            let outputs = &mut self.values[first..first + unit.output_vrs.len()];
             unit.instance
                 .get_real(&unit.output_vrs, outputs)
                 .map_err(|e| format!("at t = {t}: {e}"))?;
@@ -501,16 +516,15 @@ impl Master {
         row.clear();
         row.push(t);
         if self.options.jacobi {
-            row.extend_from_slice(&self.next);
+            row.extend_from_slice(&self.values[slots..2 * slots]);
         } else {
-            row.extend(
-                self.dependent
-                    .iter()
-                    .zip(self.next.iter().zip(&self.previous))
-                    .map(|(&d, (&n, &p))| if d { n } else { p }),
-            );
+            // Values at t: the previous step's end, but input-dependent outputs from this step.
+            row.extend_from_slice(&self.values[..slots]);
+            for &slot in &self.dependent_slots {
+                row[1 + slot] = self.values[slots + slot];
+            }
         }
-        std::mem::swap(&mut self.previous, &mut self.next);
+        self.values.copy_within(slots..2 * slots, 0);
         Ok(())
     }
 

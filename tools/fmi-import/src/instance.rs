@@ -61,6 +61,8 @@ struct SinkData {
     sink: LogSink,
     /// The last message logged with Discard, Error or Fatal: the reason given with the error.
     last_error: std::cell::RefCell<Option<String>>,
+    /// Whether `last_error` holds a message (checked after every call without a borrow).
+    has_error: std::cell::Cell<bool>,
 }
 
 unsafe extern "C" {
@@ -105,6 +107,7 @@ unsafe extern "C" fn deliver(
             Some(Status::Discard | Status::Error | Status::Fatal)
         ) {
             *data.last_error.borrow_mut() = Some(record.message.clone());
+            data.has_error.set(true);
         }
         (data.sink)(&record);
     }));
@@ -165,6 +168,7 @@ impl Instance {
             instance: how.name.to_string(),
             sink: how.sink,
             last_error: Default::default(),
+            has_error: Default::default(),
         });
         let env = Box::new(LogEnv {
             sink: deliver,
@@ -222,13 +226,24 @@ impl Instance {
 
     /// Turns a returned status into `Ok(Ok | Warning)` or an error naming instance, function
     /// and the reason the FMU logged.
+    #[inline]
     fn check(&self, function: &str, code: c_int) -> Result<Status> {
-        let mut last_error = self._sink.last_error.borrow_mut();
-        if code == 0 && last_error.is_none() {
+        if code == 0 && !self._sink.has_error.get() {
             return Ok(Status::Ok);
         }
-        let because = last_error.take().map(|r| format!(": {r}")).unwrap_or_default();
-        drop(last_error);
+        self.explain(function, code)
+    }
+
+    #[cold]
+    fn explain(&self, function: &str, code: c_int) -> Result<Status> {
+        self._sink.has_error.set(false);
+        let because = self
+            ._sink
+            .last_error
+            .borrow_mut()
+            .take()
+            .map(|r| format!(": {r}"))
+            .unwrap_or_default();
         match Status::from_c(code) {
             Some(status @ (Status::Ok | Status::Warning)) => Ok(status),
             Some(Status::Pending) => Err(Error::new(
@@ -313,6 +328,7 @@ impl Instance {
     }
 
     /// `fmi2GetReal`.
+    #[inline]
     pub fn get_real(&mut self, vrs: &[u32], values: &mut [f64]) -> Result<Status> {
         check_lengths(vrs.len(), values.len())?;
         // SAFETY: both slices hold vrs.len() elements.
@@ -322,6 +338,7 @@ impl Instance {
     }
 
     /// `fmi2SetReal`.
+    #[inline]
     pub fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Result<Status> {
         check_lengths(vrs.len(), values.len())?;
         // SAFETY: both slices hold vrs.len() elements.
@@ -395,6 +412,7 @@ impl Instance {
     }
 
     /// `fmi2DoStep`.
+    #[inline]
     pub fn do_step(&mut self, t: f64, h: f64, no_set_prior_state: bool) -> Result<Status> {
         // SAFETY: plain values.
         let code = unsafe { (self.loaded.api.do_step)(self.c(), t, h, c_int::from(no_set_prior_state)) };
