@@ -151,3 +151,23 @@ def cosim(*args, cwd=None, env=None, check=True):
     if check and done.returncode != 0:
         raise AssertionError(f"cosim {' '.join(map(str, args))} failed ({done.returncode}):\n{done.stderr}")
     return done
+
+
+@pytest.fixture(scope="session")
+def python_arm(tmp_path_factory):
+    """PyTwoLinkArm.fmu, built once by pythonfmu from tests/third_party/py_two_link_arm.py."""
+    import subprocess
+    import sys
+
+    out = tmp_path_factory.mktemp("pythonfmu")
+    subprocess.run([sys.executable, "-m", "pythonfmu", "build", "-f", ROOT / "tests/third_party/py_two_link_arm.py",
+                    "-d", out], check=True, capture_output=True)
+    return out / "PyTwoLinkArm.fmu"
+
+
+def python_env():
+    """Our master finds libpython through the interpreter that runs the tests."""
+    import os
+    import sys
+
+    return dict(os.environ, PYTHON=sys.executable)

@@ -10,9 +10,8 @@ import pytest
 from fmpy.ssp.simulation import simulate_ssp
 from fmpy.util import read_csv
 
-from conftest import cosim
+from conftest import cosim, python_env
 from system import SSP, parameter_set, run_fmpy
-from test_third_party import python_arm, python_env  # noqa: F401  (the fixture builds it)
 
 FIGURES = ["fig2_force.png", "fig3_end_effector.png", "fig4_torques.png", "fig5_human_torque.png",
            "fig6_tracking_error.png", "fig7_adaptive_gains.png", "fig8_sliding_surfaces.png"]
@@ -71,7 +70,7 @@ def test_bad_sweep_specifications_are_refused(tmp_path, vary, words):
 
 
 @pytest.fixture(scope="module")
-def python_slave_ssp(python_arm, tmp_path_factory):  # noqa: F811
+def python_slave_ssp(python_arm, tmp_path_factory):
     """Teleoperation.ssp with the slave arm swapped for the pythonfmu arm, as a user would do."""
     path = tmp_path_factory.mktemp("variant") / "PythonSlave.ssp"
     with zipfile.ZipFile(SSP) as src, zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as dst:

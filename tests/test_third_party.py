@@ -1,9 +1,5 @@
 """FMUs made by other tools load and run in our master: a pythonfmu arm and an FMPy container."""
 
-import os
-import subprocess
-import sys
-
 import numpy as np
 from attrs import evolve
 import pytest
@@ -13,21 +9,7 @@ from fmpy.container_fmu.config import Component, Configuration, Connection
 from fmpy.model_description import CoSimulation, DefaultExperiment, ModelDescription, ModelVariable
 from fmpy.util import read_csv
 
-from conftest import ROOT, cosim, fmu_path
-
-
-@pytest.fixture(scope="session")
-def python_arm(tmp_path_factory):
-    """PyTwoLinkArm.fmu, built by pythonfmu from tests/third_party/py_two_link_arm.py."""
-    out = tmp_path_factory.mktemp("pythonfmu")
-    subprocess.run([sys.executable, "-m", "pythonfmu", "build", "-f", ROOT / "tests/third_party/py_two_link_arm.py",
-                    "-d", out], check=True, capture_output=True)
-    return out / "PyTwoLinkArm.fmu"
-
-
-def python_env():
-    """Our master finds libpython through the interpreter that runs the tests."""
-    return dict(os.environ, PYTHON=sys.executable)
+from conftest import cosim, fmu_path, python_env
 
 
 def test_the_pythonfmu_arm_runs_in_our_master_like_ours(python_arm, tmp_path):

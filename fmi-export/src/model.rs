@@ -214,6 +214,15 @@ impl<'a> Check<'a> {
         }
     }
 
+    /// An error saying that the value of `vr` `requirement` (for checks no closure expresses).
+    pub fn refuse(&self, vr: ValueReference, requirement: &str) -> ParameterError {
+        ParameterError {
+            name: self.description.name(vr),
+            value: self.values.real(vr),
+            requirement: requirement.into(),
+        }
+    }
+
     /// A value > 0.
     pub fn positive(&self, vr: ValueReference) -> Result<f64, ParameterError> {
         self.require(vr, |x| x > 0.0, "must be > 0")

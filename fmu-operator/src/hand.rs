@@ -77,13 +77,7 @@ impl Model for OperatorForce {
             2 => Profile::Sine,
             3 => Profile::Step,
             _ => {
-                return Err(check
-                    .require(
-                        vr::PROFILE,
-                        |_| false,
-                        "must be 0 (zero), 1 (pulses), 2 (sine) or 3 (step)",
-                    )
-                    .unwrap_err());
+                return Err(check.refuse(vr::PROFILE, "must be 0 (zero), 1 (pulses), 2 (sine) or 3 (step)"));
             }
         };
         Ok(OperatorForce {

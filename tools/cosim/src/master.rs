@@ -59,7 +59,6 @@ enum Source {
 }
 
 struct Unit {
-    name: String,
     instance: Instance,
     output_vrs: Vec<u32>,
     /// First slot of this unit's outputs in the value vectors.
@@ -411,7 +410,6 @@ impl Master {
                 })
                 .collect();
             units_by_index.push(Some(Unit {
-                name: component.name.clone(),
                 instance,
                 output_vrs,
                 first_slot: first_slots[i],
@@ -485,11 +483,6 @@ impl Master {
         Ok(())
     }
 
-    /// The column names of the rows this master produces.
-    pub fn columns(&self) -> &[String] {
-        &self.columns
-    }
-
     /// One communication step from `t`; writes the row for `t` (ordered) or, in Jacobi mode,
     /// FMPy's row: labelled `t`, holding the outputs after the step.
     pub fn step(&mut self, t: f64, row: &mut Vec<f64>) -> Result<(), String> {
@@ -526,11 +519,6 @@ impl Master {
         }
         self.values.copy_within(slots..2 * slots, 0);
         Ok(())
-    }
-
-    /// The names of the units in step order.
-    pub fn order(&self) -> Vec<&str> {
-        self.units.iter().map(|u| u.name.as_str()).collect()
     }
 
     /// Runs to the stop time; `progress(done, total)` is called now and then. A failing step

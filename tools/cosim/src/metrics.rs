@@ -26,6 +26,22 @@ fn max_abs(values: &[f64]) -> f64 {
 /// Per joint, per arm or per controller: one number for each of the two joints.
 pub type Pair = [f64; 2];
 
+/// The metric names, as `metrics.json` and `sweep.csv` spell them.
+pub const NAMES: [&str; 12] = [
+    "tracking_rms_rad",
+    "tracking_max_rad",
+    "e_master_rms_rad",
+    "e_slave_rms_rad",
+    "u_master_max_Nm",
+    "u_slave_max_Nm",
+    "u_master_total_variation_Nm_per_s",
+    "u_slave_total_variation_Nm_per_s",
+    "k_hat_master_final",
+    "k_hat_slave_final",
+    "k_hat_master_peak",
+    "k_hat_slave_peak",
+];
+
 /// The metrics of one run (`metrics.json`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Metrics {
@@ -109,43 +125,23 @@ impl Metrics {
         })
     }
 
-    /// (name, joint 1, joint 2) for every metric, in a stable order.
+    /// (name, joint 1, joint 2) for every metric, in the order of `NAMES`.
     pub fn rows(&self) -> Vec<(&'static str, Pair)> {
-        vec![
-            ("tracking_rms_rad", self.tracking_rms),
-            ("tracking_max_rad", self.tracking_max),
-            ("e_master_rms_rad", self.e_master_rms),
-            ("e_slave_rms_rad", self.e_slave_rms),
-            ("u_master_max_Nm", self.u_master_max),
-            ("u_slave_max_Nm", self.u_slave_max),
-            ("u_master_total_variation_Nm_per_s", self.u_master_tv),
-            ("u_slave_total_variation_Nm_per_s", self.u_slave_tv),
-            ("k_hat_master_final", self.k_hat_master_final),
-            ("k_hat_slave_final", self.k_hat_slave_final),
-            ("k_hat_master_peak", self.k_hat_master_peak),
-            ("k_hat_slave_peak", self.k_hat_slave_peak),
-        ]
-    }
-
-    /// The metric names of `rows`, without computing anything.
-    pub fn rows_names() -> Vec<&'static str> {
-        let zero = [0.0; 2];
-        let m = Metrics {
-            delay: 0.0,
-            tracking_rms: zero,
-            tracking_max: zero,
-            e_master_rms: zero,
-            e_slave_rms: zero,
-            u_master_max: zero,
-            u_slave_max: zero,
-            u_master_tv: zero,
-            u_slave_tv: zero,
-            k_hat_master_final: zero,
-            k_hat_slave_final: zero,
-            k_hat_master_peak: zero,
-            k_hat_slave_peak: zero,
-        };
-        m.rows().into_iter().map(|(n, _)| n).collect()
+        let values = [
+            self.tracking_rms,
+            self.tracking_max,
+            self.e_master_rms,
+            self.e_slave_rms,
+            self.u_master_max,
+            self.u_slave_max,
+            self.u_master_tv,
+            self.u_slave_tv,
+            self.k_hat_master_final,
+            self.k_hat_slave_final,
+            self.k_hat_master_peak,
+            self.k_hat_slave_peak,
+        ];
+        NAMES.into_iter().zip(values).collect()
     }
 
     /// `metrics.json`: every metric as `[joint 1, joint 2]`, with the definitions.

@@ -139,7 +139,14 @@ pub fn paper_figures(run: &Run, step: f64, delay: f64, dir: &Path) -> Result<Vec
             .map(|j| (format!("{prefix}[{j}]"), format!("{legend} {j}")))
             .collect()
     };
-    let named = |v: Vec<(String, String)>| -> Vec<(String, String)> { v };
+    let both_sides = |variable: &str| -> Vec<(String, String)> {
+        let mut columns = joints(&format!("master_ctrl.{variable}"), &format!("master {variable}"));
+        columns.extend(joints(
+            &format!("slave_ctrl.{variable}"),
+            &format!("slave {variable}"),
+        ));
+        columns
+    };
     let mut written = Vec::new();
     let mut draw = |file: &str, title: &str, y: &str, columns: Vec<(String, String)>| -> Result<(), String> {
         let refs: Vec<(&str, String)> = columns.iter().map(|(c, l)| (c.as_str(), l.clone())).collect();
@@ -151,18 +158,16 @@ pub fn paper_figures(run: &Run, step: f64, delay: f64, dir: &Path) -> Result<Vec
         "fig2_force.png",
         "Fig. 2  Operator force on the master's end effector",
         "force (N)",
-        named(vec![
+        vec![
             ("operator.F[1]".into(), "F x (down)".into()),
             ("operator.F[2]".into(), "F y (horizontal)".into()),
-        ]),
+        ],
     )?;
-    let mut torques = joints("master_ctrl.u", "master u");
-    torques.extend(joints("slave_ctrl.u", "slave u"));
     draw(
         "fig4_torques.png",
         "Fig. 4  Input torques",
         "torque (N.m)",
-        torques,
+        both_sides("u"),
     )?;
     draw(
         "fig5_human_torque.png",
@@ -170,21 +175,17 @@ pub fn paper_figures(run: &Run, step: f64, delay: f64, dir: &Path) -> Result<Vec
         "torque (N.m)",
         joints("master_arm.tau_ext", "tau_h"),
     )?;
-    let mut gains = joints("master_ctrl.k_hat", "master k_hat");
-    gains.extend(joints("slave_ctrl.k_hat", "slave k_hat"));
     draw(
         "fig7_adaptive_gains.png",
         "Fig. 7  Adaptive gains",
         "k_hat (1)",
-        gains,
+        both_sides("k_hat"),
     )?;
-    let mut surfaces = joints("master_ctrl.s", "master s");
-    surfaces.extend(joints("slave_ctrl.s", "slave s"));
     draw(
         "fig8_sliding_surfaces.png",
         "Fig. 8  Sliding surfaces",
         "s (rad/s)",
-        surfaces,
+        both_sides("s"),
     )?;
 
     // Fig. 3: the end-effector paths in the plane (y horizontal, x downwards).

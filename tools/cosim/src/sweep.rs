@@ -138,9 +138,9 @@ pub fn sweep(
 /// `sweep.csv`: the swept value, then every metric per joint (empty cells for a failed case,
 /// whose reason is in the last column).
 pub fn write_csv(path: &Path, vary: &Vary, cases: &[Case]) -> Result<(), String> {
-    let names = Metrics::rows_names();
+    let names = crate::metrics::NAMES;
     let mut out = format!("\"{}\"", vary.names.join("+"));
-    for name in &names {
+    for name in names {
         out.push_str(&format!(",\"{name}[1]\",\"{name}[2]\""));
     }
     out.push_str(",\"error\"\n");
