@@ -1,14 +1,18 @@
 """Times libcosim and FMPy on Teleoperation.ssp (paper.ssv, 20 s at 1 ms); prints JSON seconds.
 
 Only the stepping is timed where the master allows it (libcosim: simulate_until after loading;
-FMPy: simulate_ssp as a whole, whose loading is a small part of it)."""
+FMPy: simulate_ssp as a whole, whose loading is a small part of it); and FMPy's whole job
+with its CSV written (fmpy_csv), beside which `cargo xtask bench` times a whole `cosim run`."""
 
 import json
 import sys
+import tempfile
 import time
+from pathlib import Path
 
 from fmpy.ssp.simulation import simulate_ssp
 from fmpy.ssp.ssd import read_ssv
+from fmpy.util import write_csv
 from libcosimpy.CosimExecution import CosimExecution
 from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
 
@@ -21,9 +25,12 @@ def main(ssp):
     libcosim = time.perf_counter() - start
     parameters = read_ssv(ssp, resource="resources/paper.ssv")
     start = time.perf_counter()
-    simulate_ssp(ssp, stop_time=20.0, step_size=1e-3, parameter_set=parameters)
+    result = simulate_ssp(ssp, stop_time=20.0, step_size=1e-3, parameter_set=parameters)
     fmpy = time.perf_counter() - start
-    print(json.dumps({"libcosim": libcosim, "fmpy": fmpy}))
+    with tempfile.TemporaryDirectory() as folder:
+        write_csv(Path(folder) / "Teleoperation.csv", result)
+    fmpy_csv = time.perf_counter() - start
+    print(json.dumps({"libcosim": libcosim, "fmpy": fmpy, "fmpy_csv": fmpy_csv}))
 
 
 if __name__ == "__main__":

@@ -5,25 +5,43 @@ use std::path::Path;
 use std::time::Duration;
 
 use bench::Floor;
-use cosim::master::{Master, Options};
+use cosim::grid::Grid;
+use cosim::master::{End, Master, Watch};
+use cosim::plan::{Column, Plan};
+use cosim::setup::open_fmus;
+use cosim::sink::{Row, Sink};
 use cosim::ssp::System;
+use cosim::stepping::Stepping;
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 
 const STEPS: usize = 20_000;
 const H: f64 = 1e-3;
 
+/// Counts the rows and keeps one value, so that stepping is all that is timed.
+#[derive(Default)]
+struct Count {
+    rows: usize,
+    last: f64,
+}
+
+impl Sink for Count {
+    fn start(&mut self, _: &[Column]) -> cosim::error::Result<()> {
+        Ok(())
+    }
+    fn row(&mut self, row: &Row<'_>) -> cosim::error::Result<()> {
+        self.rows += 1;
+        self.last = row.real[0];
+        Ok(())
+    }
+}
+
 fn teleoperation(c: &mut Criterion) {
     let ssp = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../target/fmu/Teleoperation.ssp");
     let system = System::load(&ssp).expect("run `cargo xtask package` first");
-    let options = Options {
-        step: H,
-        start: 0.0,
-        stop: STEPS as f64 * H,
-        jacobi: false,
-        parameters: Vec::new(),
-        import: fmi_import::Options::default(),
-        no_feedthrough: Vec::new(),
-    };
+    let fmus = open_fmus(&system, &fmi_import::Options::default()).expect("the FMUs open");
+    let plan = Plan::new(&system, &fmus, &[], &[]).expect("the system is valid");
+    let grid = Grid::new(0.0, H, STEPS as f64 * H).expect("a valid grid");
+    let interrupt = std::sync::atomic::AtomicUsize::new(0);
     let mut group = c.benchmark_group("paper case 20 s at 1 ms");
     group
         .sample_size(10)
@@ -31,11 +49,18 @@ fn teleoperation(c: &mut Criterion) {
         .warm_up_time(Duration::from_secs(1));
     group.bench_function("cosim master", |b| {
         b.iter_batched(
-            || Master::new(&system, options.clone()).expect("the system loads"),
+            || Master::new(&plan, grid.clone(), Stepping::Ordered, false).expect("the system loads"),
             |mut master| {
-                let run = master.run(|_, _| {});
-                assert!(run.stopped_by.is_none() && run.rows.len() == STEPS);
-                run
+                let mut count = Count::default();
+                let outcome = master.run(
+                    &mut count,
+                    &mut Watch {
+                        interrupt: &interrupt,
+                        progress: &mut |_, _| {},
+                    },
+                );
+                assert!(matches!(outcome.end, End::Completed) && count.rows == STEPS + 1);
+                count
             },
             BatchSize::PerIteration,
         )

@@ -1,598 +1,648 @@
-//! The co-simulation master: a fixed communication step that reproduces the sampled-data loop.
+//! The co-simulation master: instantiates a [`Plan`], steps it on a [`Grid`] with one of the
+//! two [`Stepping`] strategies, and streams every row to a [`Sink`] as it is produced.
 //!
-//! Within a step, components are visited in the order that input-dependent outputs require
-//! (FMI 2.0 `ModelStructure`): the consumer of an input-dependent output reads it after its
-//! producer has stepped, because under the contract's stepping convention that output, read
-//! after `doStep(t_k, h)`, is the value at `t_k`; every other connection carries the value
-//! from the end of the previous step, which is also the value at `t_k`. No output is ever read
-//! between setting an input and the next step. `--jacobi` instead reproduces FMPy's
-//! `simulate_ssp`: all components step on the previous step's outputs, in SSD order.
+//! Under the ordered strategy, within a step, components are visited in the order that
+//! input-dependent outputs require (FMI 2.0 `ModelStructure`): the consumer of such an output
+//! reads it after its producer has stepped, because under the contract's stepping convention
+//! that output, read after `doStep(t_k, h)`, is the value at `t_k`; every other connection
+//! carries the value from the end of the previous step, which is also the value at `t_k`. No
+//! output is ever read between setting an input and the next step.
 
-use std::collections::HashMap;
-use std::path::PathBuf;
-use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
-use fmi_import::description::{Causality, ModelDescription, Type};
-use fmi_import::{Fmu, Instance};
+use fmi_import::{ErrorKind, Instance, Status};
 
-use crate::ssp::{Connection, Parameter, System, Value};
+use crate::error::{Error, Result};
+use crate::grid::Grid;
+use crate::plan::{Column, ComponentPlan, Kind, Plan, Scalar};
+use crate::sink::{Row, Sink};
+use crate::stepping::Stepping;
 
-/// How to run a system.
-#[derive(Clone)]
-pub struct Options {
-    /// Communication step.
-    pub step: f64,
-    /// Start and stop time.
-    pub start: f64,
-    pub stop: f64,
-    /// FMPy's Jacobi stepping instead of the ordered one.
-    pub jacobi: bool,
-    /// Applied after the system's own bindings, in order.
-    pub parameters: Vec<Parameter>,
-    /// How FMUs are opened.
-    pub import: fmi_import::Options,
-    /// Components whose outputs are known not to depend on their inputs at the same instant,
-    /// whatever their ModelStructure says (pythonfmu, for one, declares no dependencies).
-    pub no_feedthrough: Vec<String>,
+/// `fmi2StatusKind` `fmi2LastSuccessfulTime`.
+const LAST_SUCCESSFUL_TIME: i32 = 2;
+/// `fmi2StatusKind` `fmi2Terminated`.
+const TERMINATED: i32 = 3;
+
+/// How each kind of value crosses the importer.
+trait Value: Clone + Default {
+    fn get(instance: &mut Instance, vrs: &[u32], out: &mut [Self]) -> fmi_import::Result<()>;
+    fn set(instance: &mut Instance, vrs: &[u32], values: &[Self]) -> fmi_import::Result<()>;
 }
 
-/// The results of a run: one row per communication point, and why it stopped early if it did.
-#[derive(Debug, Clone, Default)]
-pub struct Run {
-    /// `time`, then `component.variable` for every output of every component.
-    pub columns: Vec<String>,
-    /// `[t, outputs...]` per row.
-    pub rows: Vec<Vec<f64>>,
-    /// The error that stopped the run, if it stopped before the stop time.
-    pub stopped_by: Option<String>,
+impl Value for f64 {
+    #[inline]
+    fn get(instance: &mut Instance, vrs: &[u32], out: &mut [f64]) -> fmi_import::Result<()> {
+        instance.get_real(vrs, out).map(drop)
+    }
+    #[inline]
+    fn set(instance: &mut Instance, vrs: &[u32], values: &[f64]) -> fmi_import::Result<()> {
+        instance.set_real(vrs, values).map(drop)
+    }
 }
 
-/// Where an input takes its value from.
-#[derive(Debug, Clone, Copy)]
-enum Source {
-    /// An input-dependent output, read after its producer stepped in this step.
-    Fresh(usize),
-    /// Any other output: its value from the end of the previous step.
-    Previous(usize),
-    /// A declared but unconnected connector (Jacobi mode sets it to 0.0, as FMPy does).
-    Zero,
+impl Value for i32 {
+    fn get(instance: &mut Instance, vrs: &[u32], out: &mut [i32]) -> fmi_import::Result<()> {
+        instance.get_integer(vrs, out).map(drop)
+    }
+    fn set(instance: &mut Instance, vrs: &[u32], values: &[i32]) -> fmi_import::Result<()> {
+        instance.set_integer(vrs, values).map(drop)
+    }
 }
 
-struct Unit {
-    instance: Instance,
+impl Value for bool {
+    fn get(instance: &mut Instance, vrs: &[u32], out: &mut [bool]) -> fmi_import::Result<()> {
+        instance.get_boolean(vrs, out).map(drop)
+    }
+    fn set(instance: &mut Instance, vrs: &[u32], values: &[bool]) -> fmi_import::Result<()> {
+        instance.set_boolean(vrs, values).map(drop)
+    }
+}
+
+impl Value for String {
+    fn get(instance: &mut Instance, vrs: &[u32], out: &mut [String]) -> fmi_import::Result<()> {
+        for (slot, text) in out.iter_mut().zip(instance.get_string(vrs)?) {
+            *slot = text;
+        }
+        Ok(())
+    }
+    fn set(instance: &mut Instance, vrs: &[u32], values: &[String]) -> fmi_import::Result<()> {
+        let texts: Vec<&str> = values.iter().map(String::as_str).collect();
+        instance.set_string(vrs, &texts).map(drop)
+    }
+}
+
+/// The values of one kind: `[previous step's end | this step | a default]`, and the row buffer.
+struct Bank<T> {
+    values: Vec<T>,
+    slots: usize,
+    dependent: Vec<usize>,
+    row: Vec<T>,
+}
+
+impl<T: Value> Bank<T> {
+    fn new(slots: usize, dependent: &[usize]) -> Bank<T> {
+        Bank {
+            values: vec![T::default(); 2 * slots + 1],
+            slots,
+            dependent: dependent.to_vec(),
+            row: vec![T::default(); slots],
+        }
+    }
+
+    /// The row at the step's start: the previous step's end, but input-dependent outputs from
+    /// this step (they are reported at the sample instant).
+    fn row_at_start(&mut self) -> &[T] {
+        self.row.clone_from_slice(&self.values[..self.slots]);
+        for &slot in &self.dependent {
+            self.row[slot] = self.values[self.slots + slot].clone();
+        }
+        &self.row
+    }
+
+    /// The row of this step's values.
+    fn row_current(&mut self) -> &[T] {
+        self.row
+            .clone_from_slice(&self.values[self.slots..2 * self.slots]);
+        &self.row
+    }
+
+    /// The previous step's values become this step's too (before the first step).
+    fn seed(&mut self) {
+        let (previous, rest) = self.values.split_at_mut(self.slots);
+        rest[..self.slots].clone_from_slice(previous);
+    }
+
+    /// This step's values become the previous step's.
+    fn advance(&mut self) {
+        let (previous, rest) = self.values.split_at_mut(self.slots);
+        previous.clone_from_slice(&rest[..self.slots]);
+    }
+}
+
+/// One component's values of one kind: which outputs it reports, where its inputs come from.
+struct Port<T> {
     output_vrs: Vec<u32>,
-    /// First slot of this unit's outputs in the value vectors.
     first_slot: usize,
     input_vrs: Vec<u32>,
-    input_sources: Vec<Source>,
-    /// Where each input is read in `Master::values` while stepping (the sources resolved).
     input_index: Vec<usize>,
-    inputs: Vec<f64>,
+    inputs: Vec<T>,
 }
 
-/// A system ready to step.
-pub struct Master {
-    units: Vec<Unit>,
-    columns: Vec<String>,
-    /// The output slots that depend on inputs (reported at the step's start).
-    dependent_slots: Vec<usize>,
-    /// The outputs at the end of the previous step (`[..slots]`), those of this step
-    /// (`[slots..2 slots]`), and a constant 0.0 (`[2 slots]`) for unconnected connectors.
-    values: Vec<f64>,
-    slots: usize,
-    options: Options,
-}
-
-fn describe(unit: &str, variable: &str) -> String {
-    format!("{unit}.{variable}")
-}
-
-/// Whether `name` (an output of `md`) depends on inputs: an absent `dependencies` attribute, or
-/// an output missing from `ModelStructure`, counts as depending on all of them.
-fn depends_on_inputs(md: &ModelDescription, name: &str) -> bool {
-    let Some(index) = md.variables.iter().position(|v| v.name == name) else {
-        return true;
-    };
-    match md.outputs.iter().find(|u| u.index == index + 1) {
-        None => true,
-        Some(unknown) => unknown.dependencies.as_ref().is_none_or(|d| {
-            d.iter().any(|&i| {
-                md.variables
-                    .get(i - 1)
-                    .is_some_and(|v| v.causality == Causality::Input)
-            })
-        }),
-    }
-}
-
-fn set_parameter(instance: &mut Instance, md: &ModelDescription, p: &Parameter) -> Result<(), String> {
-    let name = describe(&p.component, &p.variable);
-    let v = md.variable(&p.variable).ok_or_else(|| {
-        format!(
-            "parameter {name}: component `{}` has no variable `{}`",
-            p.component, p.variable
-        )
-    })?;
-    let vr = [v.value_reference];
-    let mismatch = || {
-        format!(
-            "parameter {name}: {:?} does not fit a {:?} variable",
-            p.value, v.kind
-        )
-    };
-    let result = match (v.kind, &p.value) {
-        (Type::Real, Value::Real(x)) => instance.set_real(&vr, &[*x]),
-        (Type::Real, Value::Integer(i)) => instance.set_real(&vr, &[f64::from(*i)]),
-        (Type::Integer | Type::Enumeration, Value::Integer(i)) => instance.set_integer(&vr, &[*i]),
-        (Type::Integer | Type::Enumeration, Value::Real(x)) if x.fract() == 0.0 && x.abs() < 2e9 => {
-            instance.set_integer(&vr, &[*x as i32])
+impl<T: Value> Port<T> {
+    fn new(plan: &ComponentPlan, kind: Kind, stepping: Stepping, slots: usize) -> Port<T> {
+        let mut input_vrs = Vec::new();
+        let mut input_index = Vec::new();
+        for input in plan.inputs.get(kind) {
+            input_vrs.push(input.vr);
+            input_index.push(stepping.source(input, slots));
         }
-        (Type::Boolean, Value::Boolean(b)) => instance.set_boolean(&vr, &[*b]),
-        (Type::String, Value::String(s)) => instance.set_string(&vr, &[s.as_str()]),
-        _ => return Err(mismatch()),
-    };
-    result.map(|_| ()).map_err(|e| format!("parameter {name}: {e}"))
-}
-
-/// Checks that `p` names a parameter of one of the system's components (its FMU's
-/// description is read; nothing is instantiated).
-pub fn check_parameter(system: &System, p: &Parameter, import: &fmi_import::Options) -> Result<(), String> {
-    let component = system
-        .components
-        .iter()
-        .find(|c| c.name == p.component)
-        .ok_or_else(|| {
-            let names: Vec<&str> = system.components.iter().map(|c| c.name.as_str()).collect();
-            format!(
-                "parameter {}: there is no component `{}` (components: {})",
-                describe(&p.component, &p.variable),
-                p.component,
-                names.join(", ")
-            )
-        })?;
-    let fmu = Fmu::open(&component.source, import).map_err(|e| e.to_string())?;
-    match fmu.description().variable(&p.variable) {
-        Some(v) if matches!(v.causality, Causality::Parameter | Causality::Input) => Ok(()),
-        Some(v) => Err(format!(
-            "{} is {}, not a parameter",
-            describe(&p.component, &p.variable),
-            v.causality.as_str()
-        )),
-        None => Err(format!(
-            "parameter {}: component `{}` has no variable `{}`",
-            describe(&p.component, &p.variable),
-            p.component,
-            p.variable
-        )),
-    }
-}
-
-/// The order in which units must step so that every input-dependent output is read after its
-/// producer stepped; an algebraic loop is reported with the connections that close it.
-fn step_order(names: &[String], feedthrough: &[(usize, usize, String)]) -> Result<Vec<usize>, String> {
-    let n = names.len();
-    let mut indegree = vec![0usize; n];
-    for (_, to, _) in feedthrough {
-        indegree[*to] += 1;
-    }
-    let mut order = Vec::with_capacity(n);
-    let mut ready: Vec<usize> = (0..n).filter(|&i| indegree[i] == 0).rev().collect();
-    while let Some(i) = ready.pop() {
-        order.push(i);
-        let mut freed = Vec::new();
-        for (from, to, _) in feedthrough {
-            if *from == i {
-                indegree[*to] -= 1;
-                if indegree[*to] == 0 {
-                    freed.push(*to);
-                }
+        if stepping.zeroes_open_inputs() {
+            for &vr in plan.open_inputs.get(kind) {
+                input_vrs.push(vr);
+                input_index.push(2 * slots);
             }
         }
-        freed.sort_unstable_by(|a, b| b.cmp(a));
-        ready.extend(freed);
-        ready.sort_unstable_by(|a, b| b.cmp(a));
+        Port {
+            output_vrs: plan.outputs.get(kind).clone(),
+            first_slot: *plan.first_slot.get(kind),
+            inputs: vec![T::default(); input_vrs.len()],
+            input_vrs,
+            input_index,
+        }
     }
-    if order.len() == n {
-        return Ok(order);
+
+    /// Sets the inputs from `values` read at their resolved sources.
+    #[inline]
+    fn set_inputs(&mut self, instance: &mut Instance, values: &[T]) -> fmi_import::Result<()> {
+        if self.input_vrs.is_empty() {
+            return Ok(());
+        }
+        for (value, &index) in self.inputs.iter_mut().zip(&self.input_index) {
+            *value = values[index].clone();
+        }
+        T::set(instance, &self.input_vrs, &self.inputs)
     }
-    let stuck: Vec<usize> = (0..n).filter(|i| !order.contains(i)).collect();
-    let links: Vec<&str> = feedthrough
-        .iter()
-        .filter(|(a, b, _)| stuck.contains(a) && stuck.contains(b))
-        .map(|(_, _, text)| text.as_str())
-        .collect();
-    Err(format!(
-        "algebraic loop: {} feed inputs through to outputs in a cycle ({}); break it with a component whose output does not depend on its inputs, or use --jacobi",
-        stuck
+
+    /// Sets the inputs from the current values (Initialization Mode passes values this way).
+    fn set_initial_inputs(
+        &mut self,
+        instance: &mut Instance,
+        plan: &[crate::plan::Input],
+        bank: &Bank<T>,
+    ) -> fmi_import::Result<()> {
+        if plan.is_empty() {
+            return Ok(());
+        }
+        let values: Vec<T> = plan
             .iter()
-            .map(|&i| names[i].as_str())
-            .collect::<Vec<_>>()
-            .join(", "),
-        links.join("; ")
-    ))
+            .map(|i| bank.values[bank.slots + i.slot].clone())
+            .collect();
+        let vrs: Vec<u32> = plan.iter().map(|i| i.vr).collect();
+        T::set(instance, &vrs, &values)
+    }
+
+    /// Reads the outputs into the bank's current (or previous) slots.
+    #[inline]
+    fn get_outputs(
+        &self,
+        instance: &mut Instance,
+        bank: &mut Bank<T>,
+        current: bool,
+    ) -> fmi_import::Result<()> {
+        if self.output_vrs.is_empty() {
+            return Ok(());
+        }
+        let first = if current { bank.slots } else { 0 } + self.first_slot;
+        T::get(
+            instance,
+            &self.output_vrs,
+            &mut bank.values[first..first + self.output_vrs.len()],
+        )
+    }
+}
+
+/// A component being simulated.
+struct Unit {
+    instance: Instance,
+    real: Port<f64>,
+    integer: Port<i32>,
+    boolean: Port<bool>,
+    string: Port<String>,
+    inputs: crate::plan::PerKind<Vec<crate::plan::Input>>,
+}
+
+/// All values of a run, by kind.
+struct Banks {
+    real: Bank<f64>,
+    integer: Bank<i32>,
+    boolean: Bank<bool>,
+    string: Bank<String>,
+}
+
+impl Banks {
+    fn advance(&mut self) {
+        self.real.advance();
+        self.integer.advance();
+        self.boolean.advance();
+        self.string.advance();
+    }
+}
+
+impl Unit {
+    #[inline]
+    fn set_inputs(&mut self, banks: &Banks) -> fmi_import::Result<()> {
+        self.real.set_inputs(&mut self.instance, &banks.real.values)?;
+        self.integer
+            .set_inputs(&mut self.instance, &banks.integer.values)?;
+        self.boolean
+            .set_inputs(&mut self.instance, &banks.boolean.values)?;
+        self.string.set_inputs(&mut self.instance, &banks.string.values)
+    }
+
+    #[inline]
+    fn get_outputs(&mut self, banks: &mut Banks, current: bool) -> fmi_import::Result<()> {
+        self.real
+            .get_outputs(&mut self.instance, &mut banks.real, current)?;
+        self.integer
+            .get_outputs(&mut self.instance, &mut banks.integer, current)?;
+        self.boolean
+            .get_outputs(&mut self.instance, &mut banks.boolean, current)?;
+        self.string
+            .get_outputs(&mut self.instance, &mut banks.string, current)
+    }
+
+    fn set_initial_inputs(&mut self, banks: &Banks) -> fmi_import::Result<()> {
+        let i = &mut self.instance;
+        self.real.set_initial_inputs(i, &self.inputs.real, &banks.real)?;
+        self.integer
+            .set_initial_inputs(i, &self.inputs.integer, &banks.integer)?;
+        self.boolean
+            .set_initial_inputs(i, &self.inputs.boolean, &banks.boolean)?;
+        self.string
+            .set_initial_inputs(i, &self.inputs.string, &banks.string)
+    }
+
+    /// Whether a Discard from `fmi2DoStep` is the FMU asking to end the simulation.
+    fn requests_termination(&mut self, error: &fmi_import::Error) -> bool {
+        error.kind == ErrorKind::Call(Status::Discard)
+            && self.instance.get_boolean_status(TERMINATED).unwrap_or(false)
+    }
+}
+
+/// What a run is watched by: an interrupt flag (a signal number, 0 for none) and progress.
+pub struct Watch<'a> {
+    /// Set (to the signal's number) to stop at the next communication point.
+    pub interrupt: &'a AtomicUsize,
+    /// Called now and then with (steps done, steps in all).
+    pub progress: &'a mut dyn FnMut(u64, u64),
+}
+
+/// How a run ended.
+#[derive(Debug)]
+pub enum End {
+    /// It reached the stop time.
+    Completed,
+    /// A component asked to end the simulation (Discard with `fmi2Terminated`).
+    Terminated {
+        /// The component that asked.
+        component: String,
+        /// When, as printed in the results.
+        time: String,
+    },
+    /// A signal stopped it at a communication point.
+    Interrupted {
+        /// The signal's number (SIGINT 2, SIGTERM 15).
+        signal: usize,
+        /// The communication point it stopped at.
+        time: String,
+    },
+    /// An FMU or a sink failed; the rows before are in the sink.
+    Failed(Error),
+}
+
+/// The result of a run: how many rows went to the sink and how it ended.
+#[derive(Debug)]
+pub struct Outcome {
+    /// Rows handed to the sink.
+    pub rows: u64,
+    /// Why it ended.
+    pub end: End,
+}
+
+/// A system instantiated and initialized, ready to step.
+pub struct Master {
+    units: Vec<Unit>,
+    names: Vec<String>,
+    banks: Banks,
+    columns: Vec<Column>,
+    real_names: Vec<String>,
+    stepping: Stepping,
+    grid: Grid,
+    allow_non_finite: bool,
+    label: String,
+}
+
+fn apply(instance: &mut Instance, setting: &crate::plan::Setting) -> fmi_import::Result<()> {
+    let vr = [setting.vr];
+    match &setting.value {
+        Scalar::Real(x) => instance.set_real(&vr, &[*x]),
+        Scalar::Integer(i) => instance.set_integer(&vr, &[*i]),
+        Scalar::Boolean(b) => instance.set_boolean(&vr, &[*b]),
+        Scalar::String(s) => instance.set_string(&vr, &[s.as_str()]),
+    }
+    .map(drop)
 }
 
 impl Master {
-    /// Opens every FMU, checks the connections, applies the parameters and initializes.
-    pub fn new(system: &System, options: Options) -> Result<Master, String> {
-        let mut fmus: HashMap<PathBuf, Arc<Fmu>> = HashMap::new();
-        let mut opened = Vec::new();
-        for component in &system.components {
-            let fmu = match fmus.get(&component.source) {
-                Some(fmu) => fmu.clone(),
-                None => {
-                    let fmu = Arc::new(
-                        Fmu::open(&component.source, &options.import)
-                            .map_err(|e| format!("component {}: {e}", component.name))?,
-                    );
-                    fmus.insert(component.source.clone(), fmu.clone());
-                    fmu
-                }
-            };
-            opened.push(fmu);
-        }
-        let index_of = |name: &str| system.components.iter().position(|c| c.name == name);
-        if let Some(unknown) = options.no_feedthrough.iter().find(|n| index_of(n).is_none()) {
-            return Err(format!("--no-feedthrough {unknown}: there is no such component"));
-        }
-        // Check each connection against the FMUs' variables.
-        let mut driven: HashMap<(usize, String), &Connection> = HashMap::new();
-        for c in &system.connections {
-            let (from, to) = (
-                index_of(&c.from.0).unwrap_or(usize::MAX),
-                index_of(&c.to.0).unwrap_or(usize::MAX),
-            );
-            if from == usize::MAX || to == usize::MAX {
-                return Err(format!(
-                    "dangling connection {} -> {}",
-                    describe(&c.from.0, &c.from.1),
-                    describe(&c.to.0, &c.to.1)
-                ));
-            }
-            let (src_md, dst_md) = (opened[from].description(), opened[to].description());
-            let src = src_md.variable(&c.from.1).ok_or_else(|| {
-                format!(
-                    "connection from {}: the FMU of `{}` has no variable `{}`",
-                    describe(&c.from.0, &c.from.1),
-                    c.from.0,
-                    c.from.1
-                )
-            })?;
-            let dst = dst_md.variable(&c.to.1).ok_or_else(|| {
-                format!(
-                    "connection to {}: the FMU of `{}` has no variable `{}`",
-                    describe(&c.to.0, &c.to.1),
-                    c.to.0,
-                    c.to.1
-                )
-            })?;
-            if src.causality != Causality::Output {
-                return Err(format!(
-                    "causality mismatch: {} is {}, a connection must start at an output",
-                    describe(&c.from.0, &c.from.1),
-                    src.causality.as_str()
-                ));
-            }
-            if dst.causality != Causality::Input {
-                return Err(format!(
-                    "causality mismatch: {} is {}, a connection must end at an input",
-                    describe(&c.to.0, &c.to.1),
-                    dst.causality.as_str()
-                ));
-            }
-            if src.kind != dst.kind {
-                return Err(format!(
-                    "type mismatch: {} is {:?} but {} is {:?}",
-                    describe(&c.from.0, &c.from.1),
-                    src.kind,
-                    describe(&c.to.0, &c.to.1),
-                    dst.kind
-                ));
-            }
-            if src.kind != Type::Real {
-                return Err(format!(
-                    "connection {} -> {}: only Real connections are supported",
-                    describe(&c.from.0, &c.from.1),
-                    describe(&c.to.0, &c.to.1)
-                ));
-            }
-            if let Some(first) = driven.insert((to, c.to.1.clone()), c) {
-                return Err(format!(
-                    "input {} is driven twice: by {} and by {}",
-                    describe(&c.to.0, &c.to.1),
-                    describe(&first.from.0, &first.from.1),
-                    describe(&c.from.0, &c.from.1)
-                ));
+    /// Instantiates every component of `plan`, applies its settings and initializes, to step
+    /// on `grid` with `stepping`. Non-finite Real outputs stop the run unless allowed.
+    pub fn new(plan: &Plan, grid: Grid, stepping: Stepping, allow_non_finite: bool) -> Result<Master> {
+        let order = stepping.order(plan)?;
+        if stepping == Stepping::Ordered && grid.has_partial_step() {
+            let refusers = plan.variable_step_refusers();
+            if !refusers.is_empty() {
+                return Err(Error::Invalid(format!(
+                    "the stop time {} is not a whole number of steps of {} s from {}, and {} cannot take a shorter last step (canHandleVariableCommunicationStepSize=\"false\"); choose a stop time on the grid",
+                    grid.stop,
+                    grid.step,
+                    grid.start,
+                    refusers.join(", ")
+                )));
             }
         }
-        // Output slots: every output of every component, in SSD order.
-        let mut columns = vec!["time".to_string()];
-        let mut dependent = Vec::new();
-        let mut slot_of: HashMap<(usize, String), usize> = HashMap::new();
-        let mut first_slots = Vec::new();
-        for (i, component) in system.components.iter().enumerate() {
-            first_slots.push(dependent.len());
-            let md = opened[i].description();
-            for v in md
-                .variables
-                .iter()
-                .filter(|v| v.causality == Causality::Output && v.kind == Type::Real)
-            {
-                slot_of.insert((i, v.name.clone()), dependent.len());
-                columns.push(describe(&component.name, &v.name));
-                dependent.push(
-                    !options.no_feedthrough.contains(&component.name) && depends_on_inputs(md, &v.name),
-                );
+        let slots = &plan.slots;
+        let mut units = Vec::with_capacity(order.len());
+        let mut names = Vec::with_capacity(order.len());
+        for &i in &order {
+            let component = &plan.components[i];
+            let mut instance = component.fmu.instantiate(&component.name, false)?;
+            let stop = stepping.tells_stop_time().then_some(grid.stop);
+            instance.setup_experiment(None, grid.start, stop)?;
+            for setting in &component.settings {
+                apply(&mut instance, setting)
+                    .map_err(|e| Error::from(e).context(format!("parameter {}", setting.endpoint)))?;
             }
-        }
-        let names: Vec<String> = system.components.iter().map(|c| c.name.clone()).collect();
-        let mut feedthrough = Vec::new();
-        for c in &system.connections {
-            let (from, to) = (index_of(&c.from.0).unwrap_or(0), index_of(&c.to.0).unwrap_or(0));
-            if dependent[slot_of[&(from, c.from.1.clone())]] {
-                feedthrough.push((
-                    from,
-                    to,
-                    format!(
-                        "{} -> {}",
-                        describe(&c.from.0, &c.from.1),
-                        describe(&c.to.0, &c.to.1)
-                    ),
-                ));
-            }
-        }
-        let order = if options.jacobi {
-            (0..names.len()).collect()
-        } else {
-            step_order(&names, &feedthrough)?
-        };
-        // Instantiate and apply parameters: the system's bindings, then the caller's.
-        let mut units_by_index: Vec<Option<Unit>> = Vec::new();
-        for (i, component) in system.components.iter().enumerate() {
-            let fmu = &opened[i];
-            let md = fmu.description();
-            let mut instance = fmu
-                .instantiate(&component.name, false)
-                .map_err(|e| e.to_string())?;
-            let stop = (!options.jacobi).then_some(options.stop);
-            instance
-                .setup_experiment(None, options.start, stop)
-                .map_err(|e| e.to_string())?;
-            for p in system
-                .parameters
-                .iter()
-                .chain(&options.parameters)
-                .filter(|p| p.component == component.name)
-            {
-                set_parameter(&mut instance, md, p)?;
-            }
-            let output_vrs = md
-                .variables
-                .iter()
-                .filter(|v| v.causality == Causality::Output && v.kind == Type::Real)
-                .map(|v| v.value_reference)
-                .collect();
-            let mut input_vrs = Vec::new();
-            let mut input_sources = Vec::new();
-            for c in system.connections.iter().filter(|c| c.to.0 == component.name) {
-                let from = index_of(&c.from.0).unwrap_or(0);
-                let slot = slot_of[&(from, c.from.1.clone())];
-                input_vrs.push(md.variable(&c.to.1).map(|v| v.value_reference).unwrap_or(0));
-                input_sources.push(if dependent[slot] && !options.jacobi {
-                    Source::Fresh(slot)
-                } else {
-                    Source::Previous(slot)
-                });
-            }
-            if options.jacobi {
-                for (name, kind) in &component.connectors {
-                    let connected = system
-                        .connections
-                        .iter()
-                        .any(|c| c.to.0 == component.name && &c.to.1 == name);
-                    if kind == "input"
-                        && !connected
-                        && let Some(v) = md.variable(name)
-                    {
-                        input_vrs.push(v.value_reference);
-                        input_sources.push(Source::Zero);
-                    }
-                }
-            }
-            let inputs = vec![0.0; input_vrs.len()];
-            let slots = dependent.len();
-            let input_index = input_sources
-                .iter()
-                .map(|source| match *source {
-                    Source::Previous(s) => s,
-                    Source::Fresh(s) => slots + s,
-                    Source::Zero => 2 * slots,
-                })
-                .collect();
-            units_by_index.push(Some(Unit {
+            units.push(Unit {
                 instance,
-                output_vrs,
-                first_slot: first_slots[i],
-                input_vrs,
-                input_sources,
-                input_index,
-                inputs,
-            }));
+                real: Port::new(component, Kind::Real, stepping, slots.real),
+                integer: Port::new(component, Kind::Integer, stepping, slots.integer),
+                boolean: Port::new(component, Kind::Boolean, stepping, slots.boolean),
+                string: Port::new(component, Kind::String, stepping, slots.string),
+                inputs: component.inputs.clone(),
+            });
+            names.push(component.name.clone());
         }
-        let units: Vec<Unit> = order
-            .iter()
-            .map(|&i| units_by_index[i].take().expect("each index once"))
-            .collect();
-        let slots = dependent.len();
-        let dependent_slots = (0..slots).filter(|&s| dependent[s]).collect();
+        let mut real_names = vec![String::new(); slots.real];
+        for column in plan.columns.iter().filter(|c| c.kind == Kind::Real) {
+            real_names[column.slot] = column.name.clone();
+        }
         let mut master = Master {
             units,
-            columns,
-            dependent_slots,
-            values: vec![0.0; 2 * slots + 1],
-            slots,
-            options,
+            names,
+            banks: Banks {
+                real: Bank::new(slots.real, &plan.dependent.real),
+                integer: Bank::new(slots.integer, &plan.dependent.integer),
+                boolean: Bank::new(slots.boolean, &plan.dependent.boolean),
+                string: Bank::new(slots.string, &plan.dependent.string),
+            },
+            columns: plan.columns.clone(),
+            real_names,
+            stepping,
+            grid,
+            allow_non_finite,
+            label: String::new(),
         };
         master.initialize()?;
         Ok(master)
     }
 
+    /// The columns every row holds values for.
+    pub fn columns(&self) -> &[Column] {
+        &self.columns
+    }
+
+    /// The grid the run steps on.
+    pub fn grid(&self) -> &Grid {
+        &self.grid
+    }
+
     /// Initialization Mode. Ordered: each connected input gets its source's initial output,
     /// sweeping in step order once per component so chains settle. Jacobi: like FMPy, no
-    /// values pass and every connector starts at 0.0.
-    fn initialize(&mut self) -> Result<(), String> {
+    /// values pass and every connector starts at its default (0).
+    fn initialize(&mut self) -> Result<()> {
         for unit in &mut self.units {
-            unit.instance
-                .enter_initialization_mode()
-                .map_err(|e| e.to_string())?;
+            unit.instance.enter_initialization_mode()?;
         }
-        if !self.options.jacobi {
+        if self.stepping.passes_initial_values() {
             for _ in 0..self.units.len() {
                 for unit in &mut self.units {
-                    // Initial values pass through the current outputs: all read from `[slots..]`.
-                    for (value, source) in unit.inputs.iter_mut().zip(&unit.input_sources) {
-                        if let Source::Fresh(s) | Source::Previous(s) = source {
-                            *value = self.values[self.slots + *s];
-                        }
-                    }
-                    unit.instance
-                        .set_real(&unit.input_vrs, &unit.inputs)
-                        .map_err(|e| e.to_string())?;
-                    let first = self.slots + unit.first_slot;
-                    let outputs = &mut self.values[first..first + unit.output_vrs.len()];
-                    unit.instance
-                        .get_real(&unit.output_vrs, outputs)
-                        .map_err(|e| e.to_string())?;
+                    unit.set_initial_inputs(&self.banks)?;
+                    unit.get_outputs(&mut self.banks, true)?;
                 }
             }
         }
         for unit in &mut self.units {
-            unit.instance
-                .exit_initialization_mode()
-                .map_err(|e| e.to_string())?;
+            unit.instance.exit_initialization_mode()?;
         }
-        if !self.options.jacobi {
+        if self.stepping.passes_initial_values() {
             for unit in &mut self.units {
-                let outputs = &mut self.values[unit.first_slot..unit.first_slot + unit.output_vrs.len()];
-                unit.instance
-                    .get_real(&unit.output_vrs, outputs)
-                    .map_err(|e| e.to_string())?;
+                unit.get_outputs(&mut self.banks, false)?;
             }
-            self.values.copy_within(..self.slots, self.slots);
+            self.check_finite(None)?;
+            // The values at the start are both "previous" and "current" before the first step.
+            let b = &mut self.banks;
+            b.real.seed();
+            b.integer.seed();
+            b.boolean.seed();
+            b.string.seed();
         }
         Ok(())
     }
 
-    /// One communication step from `t`; writes the row for `t` (ordered) or, in Jacobi mode,
-    /// FMPy's row: labelled `t`, holding the outputs after the step.
-    pub fn step(&mut self, t: f64, row: &mut Vec<f64>) -> Result<(), String> {
-        let h = self.options.step;
-        let slots = self.slots;
-        for unit in &mut self.units {
-            for (value, &index) in unit.inputs.iter_mut().zip(&unit.input_index) {
-                *value = self.values[index];
-            }
-            if !unit.input_vrs.is_empty() {
-                unit.instance
-                    .set_real(&unit.input_vrs, &unit.inputs)
-                    .map_err(|e| format!("at t = {t}: {e}"))?;
-            }
-            unit.instance
-                .do_step(t, h, false)
-                .map_err(|e| format!("at t = {t}: {e}"))?;
-            let first = slots + unit.first_slot;
-            let outputs = &mut self.values[first..first + unit.output_vrs.len()];
-            unit.instance
-                .get_real(&unit.output_vrs, outputs)
-                .map_err(|e| format!("at t = {t}: {e}"))?;
+    /// A non-finite Real output is an error naming the variable and the time.
+    fn check_finite(&self, after: Option<&str>) -> Result<()> {
+        if self.allow_non_finite {
+            return Ok(());
         }
-        row.clear();
-        row.push(t);
-        if self.options.jacobi {
-            row.extend_from_slice(&self.values[slots..2 * slots]);
-        } else {
-            // Values at t: the previous step's end, but input-dependent outputs from this step.
-            row.extend_from_slice(&self.values[..slots]);
-            for &slot in &self.dependent_slots {
-                row[1 + slot] = self.values[slots + slot];
-            }
+        let bank = &self.banks.real;
+        let values = match after {
+            Some(_) => &bank.values[bank.slots..2 * bank.slots],
+            None => &bank.values[..bank.slots],
+        };
+        if values.iter().all(|v| v.is_finite()) {
+            return Ok(());
         }
-        self.values.copy_within(slots..2 * slots, 0);
-        Ok(())
+        let slot = values.iter().position(|v| !v.is_finite()).unwrap_or(0);
+        let when = match after {
+            Some(t) => format!("after the step from t = {t}"),
+            None => "at initialization".to_string(),
+        };
+        Err(Error::Invalid(format!(
+            "{} became {} {when}; a non-finite result is an error (--allow-non-finite writes it anyway)",
+            self.real_names[slot], values[slot]
+        )))
     }
 
-    /// Runs to the stop time; `progress(done, total)` is called now and then. A failing step
-    /// ends the run cleanly with the rows computed so far.
-    pub fn run(&mut self, mut progress: impl FnMut(usize, usize)) -> Run {
-        let Options {
-            start,
-            stop,
-            step,
-            jacobi,
-            ..
-        } = self.options;
-        let total = if jacobi {
-            ((stop - start) / step).ceil() as usize
+    /// One communication step from `t` by `h`; `Some(component)` if a component asked to
+    /// terminate (its outputs are read: they are valid up to its last successful time).
+    fn step(&mut self, t: f64, h: f64) -> Result<Option<usize>> {
+        let mut terminated = None;
+        for (i, unit) in self.units.iter_mut().enumerate() {
+            unit.set_inputs(&self.banks)?;
+            if let Err(e) = unit.instance.do_step(t, h, false) {
+                if unit.requests_termination(&e) {
+                    unit.get_outputs(&mut self.banks, true)?;
+                    terminated = Some(i);
+                    break;
+                }
+                return Err(e.into());
+            }
+            unit.get_outputs(&mut self.banks, true)?;
+        }
+        Ok(terminated)
+    }
+
+    fn emit(&mut self, sink: &mut dyn Sink, index: u64, last: bool, time: f64, current: bool) -> Result<()> {
+        let b = &mut self.banks;
+        let (real, integer, boolean, string) = if current {
+            (
+                b.real.row_current(),
+                b.integer.row_current(),
+                b.boolean.row_current(),
+                b.string.row_current(),
+            )
         } else {
-            ((stop - start) / step + 1e-9).floor() as usize
+            (
+                b.real.row_at_start(),
+                b.integer.row_at_start(),
+                b.boolean.row_at_start(),
+                b.string.row_at_start(),
+            )
         };
-        let mut run = Run {
-            columns: self.columns.clone(),
-            rows: Vec::with_capacity(total + 1),
-            stopped_by: None,
+        sink.row(&Row {
+            index,
+            last,
+            time,
+            label: &self.label,
+            real,
+            integer,
+            boolean,
+            string,
+        })
+    }
+
+    /// Runs to the stop time, streaming every row to `sink`; a failing step, a terminate
+    /// request or an interrupt ends the run with the rows so far in the sink.
+    pub fn run(&mut self, sink: &mut dyn Sink, watch: &mut Watch<'_>) -> Outcome {
+        let mut rows = 0;
+        let end = match sink.start(&self.columns) {
+            Ok(()) => match self.stepping {
+                Stepping::Ordered => self.run_ordered(sink, watch, &mut rows),
+                Stepping::Jacobi => self.run_jacobi(sink, watch, &mut rows),
+            },
+            Err(e) => End::Failed(e),
         };
-        let mut row = Vec::with_capacity(self.columns.len());
+        let end = match (sink.finish(), end) {
+            (Err(e), End::Completed | End::Terminated { .. } | End::Interrupted { .. }) => End::Failed(e),
+            (_, end) => end,
+        };
+        Outcome { rows, end }
+    }
+
+    fn run_ordered(&mut self, sink: &mut dyn Sink, watch: &mut Watch<'_>, rows: &mut u64) -> End {
+        let steps = self.grid.steps();
+        for k in 0..steps {
+            self.grid.label(k, &mut self.label);
+            let signal = watch.interrupt.load(Ordering::Relaxed);
+            if signal != 0 {
+                return End::Interrupted {
+                    signal,
+                    time: self.label.clone(),
+                };
+            }
+            let (t, h) = (self.grid.time(k), self.grid.step_from(k));
+            let stepped = self.step(t, h).and_then(|terminated| {
+                let label = self.label.clone();
+                self.check_finite(Some(&label))?;
+                Ok(terminated)
+            });
+            match stepped {
+                Ok(None) => {}
+                Ok(Some(unit)) => return self.end_on_request(sink, rows, k, t, unit),
+                Err(e) => return End::Failed(e.context(format!("at t = {}", self.label))),
+            }
+            if let Err(e) = self.emit(sink, k, false, t, false) {
+                return End::Failed(e);
+            }
+            *rows += 1;
+            self.banks.advance();
+            if k % 1000 == 999 {
+                (watch.progress)(k + 1, steps);
+            }
+        }
+        // The stop time: every output as the last step left it.
+        self.grid.label(steps, &mut self.label);
+        if let Err(e) = self.emit(sink, steps, true, self.grid.stop, true) {
+            return End::Failed(e);
+        }
+        *rows += 1;
+        (watch.progress)(steps, steps);
+        End::Completed
+    }
+
+    /// A component asked to terminate in the step from point `k`: the row at `t_k` is written,
+    /// then, if the FMU says how far it got, a row there with the values it left.
+    fn end_on_request(&mut self, sink: &mut dyn Sink, rows: &mut u64, k: u64, t: f64, unit: usize) -> End {
+        let reached = self.units[unit]
+            .instance
+            .get_real_status(LAST_SUCCESSFUL_TIME)
+            .ok()
+            .filter(|&s| s.is_finite() && s > t);
+        let written = self.emit(sink, k, reached.is_none(), t, false).and_then(|()| {
+            *rows += 1;
+            if let Some(time) = reached {
+                self.banks.advance();
+                self.label = format!("{time:?}");
+                self.emit(sink, k + 1, true, time, true)?;
+                *rows += 1;
+            }
+            Ok(())
+        });
+        match written {
+            Ok(()) => End::Terminated {
+                component: self.names[unit].clone(),
+                time: self.label.clone(),
+            },
+            Err(e) => End::Failed(e),
+        }
+    }
+
+    fn run_jacobi(&mut self, sink: &mut dyn Sink, watch: &mut Watch<'_>, rows: &mut u64) -> End {
+        let Grid {
+            start, step, stop, ..
+        } = self.grid;
+        let total = ((stop - start) / step).ceil() as u64;
         let mut t = start;
-        let mut k = 0usize;
-        loop {
-            // FMPy adds the step to a running sum; the ordered master counts steps exactly.
-            let time = if jacobi { t } else { start + k as f64 * step };
-            if (jacobi && time >= stop) || (!jacobi && k >= total) {
-                break;
+        let mut k = 0;
+        // FMPy adds the step to a running sum and stops once it reaches the stop time.
+        while t < stop {
+            self.label.clear();
+            self.label.push_str(&format!("{t:?}"));
+            let signal = watch.interrupt.load(Ordering::Relaxed);
+            if signal != 0 {
+                return End::Interrupted {
+                    signal,
+                    time: self.label.clone(),
+                };
             }
-            if let Err(e) = self.step(time, &mut row) {
-                run.stopped_by = Some(e);
-                break;
+            let stepped = self.step(t, step).and_then(|terminated| {
+                let label = self.label.clone();
+                self.check_finite(Some(&label))?;
+                Ok(terminated)
+            });
+            let terminated = match stepped {
+                Ok(terminated) => terminated,
+                Err(e) => return End::Failed(e.context(format!("at t = {}", self.label))),
+            };
+            let last = terminated.is_some() || t + step >= stop;
+            if let Err(e) = self.emit(sink, k, last, t, true) {
+                return End::Failed(e);
             }
-            run.rows.push(row.clone());
+            *rows += 1;
+            if let Some(unit) = terminated {
+                return End::Terminated {
+                    component: self.names[unit].clone(),
+                    time: self.label.clone(),
+                };
+            }
+            self.banks.advance();
             k += 1;
             t += step;
-            if k.is_multiple_of(1000) {
-                progress(k, total);
+            if k % 1000 == 0 {
+                (watch.progress)(k, total);
             }
         }
-        progress(k, total);
-        run
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn names(n: usize) -> Vec<String> {
-        (0..n).map(|i| format!("c{i}")).collect()
-    }
-
-    #[test]
-    fn producers_of_input_dependent_outputs_step_first() {
-        // c2 -> c0 -> c1 by feedthrough: c2, c0, c1, with c3 free (kept in SSD order).
-        let links = vec![(2, 0, "a".into()), (0, 1, "b".into())];
-        assert_eq!(step_order(&names(4), &links).unwrap(), vec![2, 0, 1, 3]);
-    }
-
-    #[test]
-    fn a_feedthrough_cycle_is_an_algebraic_loop_named_by_its_connections() {
-        let links = vec![
-            (0, 1, "c0.y -> c1.u".into()),
-            (1, 0, "c1.y -> c0.u".into()),
-            (2, 0, "c2.y -> c0.v".into()),
-        ];
-        let err = step_order(&names(3), &links).unwrap_err();
-        assert!(err.contains("algebraic loop") && err.contains("c0, c1"), "{err}");
-        assert!(
-            err.contains("c0.y -> c1.u") && err.contains("c1.y -> c0.u") && !err.contains("c2.y"),
-            "{err}"
-        );
+        (watch.progress)(k, total);
+        End::Completed
     }
 }

@@ -1,37 +1,49 @@
-//! From command-line words to a runnable system: `--param` values, a single FMU as a system.
+//! From command-line words to a runnable system: the system loaded once, its FMUs opened once,
+//! the time grid and the parameters resolved, everything checked before anything runs.
 
+use std::collections::HashMap;
 use std::path::Path;
+use std::sync::Arc;
 
-use crate::ssp::{Component, Parameter, System, Value};
+use fmi_import::text::cap;
+use fmi_import::{Fmu, LogRecord, PythonPreload, Status};
 
-/// Parses `component.variable=value`; the value's type is read from its spelling (`true`,
-/// `false`, an integer, a real) and checked against the variable when it is applied.
-pub fn parse_param(text: &str) -> Result<Parameter, String> {
+use crate::cli::{Python, RunArgs};
+use crate::error::{Error, Result};
+use crate::grid::Grid;
+use crate::master::Master;
+use crate::plan::Plan;
+use crate::ssp::{self, Component, Parameter, System, Value};
+use crate::stepping::Stepping;
+
+/// Parses `component.variable=value`; `true`/`false` are Booleans, other text is typed by the
+/// variable when it is applied (so Strings need no quotes); non-finite numbers are refused.
+pub fn parse_param(text: &str) -> Result<Parameter> {
+    let shown = cap(text);
     let (name, value) = text
         .split_once('=')
-        .ok_or_else(|| format!("--param `{text}`: expected component.variable=value"))?;
-    let (component, variable) = name
-        .trim()
-        .split_once('.')
-        .ok_or_else(|| format!("--param `{text}`: `{name}` is not of the form component.variable"))?;
-    let value = value.trim();
-    let value =
-        match value {
-            "true" => Value::Boolean(true),
-            "false" => Value::Boolean(false),
-            _ => {
-                match value.parse::<i32>() {
-                    Ok(i) => Value::Integer(i),
-                    Err(_) => Value::Real(value.parse::<f64>().ok().filter(|x| x.is_finite()).ok_or_else(
-                        || format!("--param `{text}`: `{value}` is not a number or true/false"),
-                    )?),
-                }
+        .ok_or_else(|| Error::Invalid(format!("--param `{shown}`: expected component.variable=value")))?;
+    let (component, variable) = name.trim().split_once('.').ok_or_else(|| {
+        Error::Invalid(format!(
+            "--param `{shown}`: `{}` is not of the form component.variable",
+            cap(name)
+        ))
+    })?;
+    let value = match value.trim() {
+        "true" => Value::Boolean(true),
+        "false" => Value::Boolean(false),
+        number => match number.parse::<f64>() {
+            Ok(x) if !x.is_finite() => {
+                return Err(Error::Invalid(format!("--param `{shown}`: must be finite")));
             }
-        };
+            _ => Value::Text(number.to_string()),
+        },
+    };
     Ok(Parameter {
         component: component.to_string(),
         variable: variable.to_string(),
         value,
+        origin: "--param".into(),
     })
 }
 
@@ -43,8 +55,198 @@ pub fn single_fmu(path: &Path) -> System {
     System::single(Component {
         name,
         source: path.to_path_buf(),
+        shown: fmi_import::text::path(path),
         connectors: Vec::new(),
     })
+}
+
+/// Whether `path` names a single FMU (an `.fmu` archive or an unpacked FMU folder).
+pub fn is_fmu(path: &Path) -> bool {
+    path.extension().is_some_and(|e| e == "fmu")
+        || (path.is_dir() && path.join("modelDescription.xml").is_file())
+}
+
+/// Loads an SSP system or a single FMU.
+pub fn load(path: &Path) -> Result<System> {
+    if !path.exists() {
+        return Err(Error::Invalid(format!(
+            "{}: no such file or folder",
+            fmi_import::text::path(path)
+        )));
+    }
+    if is_fmu(path) {
+        Ok(single_fmu(path))
+    } else {
+        Ok(System::load(path)?)
+    }
+}
+
+/// How FMUs are opened for a run: libpython, and which log messages are shown.
+pub fn import_options(python: Python, verbose: bool) -> fmi_import::Options {
+    fmi_import::Options {
+        python: match python {
+            Python::Auto => PythonPreload::Automatic,
+            Python::Always => PythonPreload::Always,
+            Python::Never => PythonPreload::Never,
+        },
+        limits: fmi_import::Limits::default(),
+        sink: Arc::new(move |r: &LogRecord| {
+            // Errors reach the user with the error itself; warnings always, the rest on request.
+            if verbose || r.status == Some(Status::Warning) {
+                eprintln!("{r}");
+            }
+        }),
+    }
+}
+
+/// Opens each distinct FMU of `system` once, in component order.
+pub fn open_fmus(system: &System, import: &fmi_import::Options) -> Result<Vec<Arc<Fmu>>> {
+    let mut opened: HashMap<&Path, Arc<Fmu>> = HashMap::new();
+    let mut fmus = Vec::with_capacity(system.components.len());
+    for component in &system.components {
+        let fmu = match opened.get(component.source.as_path()) {
+            Some(fmu) => fmu.clone(),
+            None => {
+                let shown = system.entry(&component.shown);
+                let context = || format!("component `{}`", cap(&component.name));
+                if !component.source.exists() {
+                    return Err(Error::Invalid(format!("{}: {shown}: no such file", context())));
+                }
+                let fmu = Arc::new(
+                    Fmu::open_as(&component.source, &shown, import)
+                        .map_err(|e| Error::from(e).context(context()))?,
+                );
+                opened.insert(&component.source, fmu.clone());
+                fmu
+            }
+        };
+        fmus.push(fmu);
+    }
+    Ok(fmus)
+}
+
+/// A system with its FMUs opened and its run settings resolved: each case of a sweep starts here.
+pub struct Prepared {
+    /// The system.
+    pub system: System,
+    /// Its components' FMUs, in component order.
+    pub fmus: Vec<Arc<Fmu>>,
+    /// The parameters from `--parameter-set` and `--param`, applied after the system's.
+    pub parameters: Vec<Parameter>,
+    /// The time grid.
+    pub grid: Grid,
+    /// Ordered or Jacobi.
+    pub stepping: Stepping,
+    /// Components taken to have no direct feedthrough.
+    pub no_feedthrough: Vec<String>,
+    /// Whether non-finite outputs are written instead of stopping the run.
+    pub allow_non_finite: bool,
+    /// Rows written every this many steps.
+    pub every: u64,
+}
+
+impl Prepared {
+    /// The plan with `extra` parameters applied last.
+    pub fn plan(&self, extra: &[Parameter]) -> Result<Plan> {
+        let parameters: Vec<Parameter> = self.parameters.iter().chain(extra).cloned().collect();
+        Plan::new(&self.system, &self.fmus, &parameters, &self.no_feedthrough)
+    }
+
+    /// A master ready to step, with `extra` parameters applied last.
+    pub fn master(&self, extra: &[Parameter]) -> Result<Master> {
+        Master::new(
+            &self.plan(extra)?,
+            self.grid.clone(),
+            self.stepping,
+            self.allow_non_finite,
+        )
+    }
+
+    /// Every parameter in the order it applies: the system's, then the run's.
+    pub fn all_parameters(&self) -> Vec<Parameter> {
+        self.system
+            .parameters
+            .iter()
+            .chain(&self.parameters)
+            .cloned()
+            .collect()
+    }
+}
+
+/// Resolves the command line: loads the system, opens its FMUs, reads the parameter sets,
+/// builds the grid, and checks the plan once.
+pub fn prepare(args: &RunArgs) -> Result<Prepared> {
+    let system = load(&args.path)?;
+    let mut parameters = Vec::new();
+    for set in &args.parameter_sets {
+        let shown = fmi_import::text::path(set);
+        let file = if set.exists() {
+            set.clone()
+        } else {
+            ssp::inside(&system.root, &set.to_string_lossy())
+                .map_err(|e| Error::Invalid(format!("--parameter-set {e}")))?
+        };
+        if !file.is_file() {
+            return Err(Error::Invalid(format!(
+                "--parameter-set {shown}: no such file (looked here and inside {})",
+                system.origin
+            )));
+        }
+        parameters.extend(ssp::read_ssv(&file, &shown)?);
+    }
+    for p in &args.params {
+        parameters.push(parse_param(p)?);
+    }
+    let import = import_options(args.python, args.verbose);
+    let fmus = open_fmus(&system, &import)?;
+    let experiment = if system.components.len() == 1 && system.connections.is_empty() {
+        fmus[0].description().default_experiment
+    } else {
+        None
+    };
+    let start = system
+        .start_time
+        .or(experiment.and_then(|e| e.start_time))
+        .unwrap_or(0.0);
+    let stop = args
+        .stop
+        .or(system.stop_time)
+        .or(experiment.and_then(|e| e.stop_time))
+        .unwrap_or(start + 1.0);
+    let step = args.step.or(experiment.and_then(|e| e.step_size)).unwrap_or(1e-3);
+    let grid = Grid::new(start, step, stop)?;
+    let every = match args.output_interval {
+        None => 1,
+        Some(dt) => {
+            let ratio = dt / step;
+            let whole = ratio.round();
+            if !(dt.is_finite() && whole >= 1.0 && (ratio - whole).abs() <= 1e-9 * whole) {
+                return Err(Error::Invalid(format!(
+                    "--output-interval {dt}: must be a positive multiple of the step {step} s (e.g. {})",
+                    10.0 * step
+                )));
+            }
+            whole as u64
+        }
+    };
+    let prepared = Prepared {
+        system,
+        fmus,
+        parameters,
+        grid,
+        stepping: if args.jacobi {
+            Stepping::Jacobi
+        } else {
+            Stepping::Ordered
+        },
+        no_feedthrough: args.no_feedthrough.clone(),
+        allow_non_finite: args.allow_non_finite,
+        every,
+    };
+    // Check every connection and parameter now, before any output file exists.
+    let plan = prepared.plan(&[])?;
+    prepared.stepping.order(&plan)?;
+    Ok(prepared)
 }
 
 #[cfg(test)]
@@ -53,12 +255,14 @@ mod tests {
 
     #[test]
     fn params_parse_by_spelling_and_refuse_nonsense() {
-        assert_eq!(parse_param("a.b=2").unwrap().value, Value::Integer(2));
-        assert_eq!(parse_param("a.b = 2.5").unwrap().value, Value::Real(2.5));
+        assert_eq!(parse_param("a.b=2").unwrap().value, Value::Text("2".into()));
+        assert_eq!(parse_param("a.b = 2.5").unwrap().value, Value::Text("2.5".into()));
+        assert_eq!(parse_param("a.b=-1").unwrap().value, Value::Text("-1".into()));
         assert_eq!(parse_param("a.b=false").unwrap().value, Value::Boolean(false));
-        assert!(parse_param("a.b=fast").unwrap_err().contains("not a number"));
-        assert!(parse_param("ab=1").unwrap_err().contains("component.variable"));
-        assert!(parse_param("a.b").unwrap_err().contains("expected"));
-        assert!(parse_param("a.b=nan").is_err());
+        let message = |t: &str| parse_param(t).unwrap_err().to_string();
+        assert!(message("ab=1").contains("component.variable"));
+        assert!(message("a.b").contains("expected"));
+        assert!(message("a.b=nan").contains("must be finite"));
+        assert!(message("a.b=inf").contains("must be finite"));
     }
 }

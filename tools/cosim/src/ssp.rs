@@ -1,21 +1,46 @@
 //! SSP 1.0 systems: `SystemStructure.ssd` (in an `.ssp` archive or a folder), its components,
-//! connections, parameter bindings and default experiment.
+//! connections, parameter bindings and default experiment. Everything here comes from a file
+//! and is untrusted: references stay inside the archive (or the SSD's folder), every file read
+//! is bounded, and every error names the entry and line, never a temporary path.
 
-use std::path::{Path, PathBuf};
+use std::collections::{HashMap, HashSet};
+use std::fmt;
+use std::path::{Component as PathPart, Path, PathBuf};
 
 use fmi_import::archive::{self, Limits};
+use fmi_import::text::cap;
 use model_description::xml::{self, Element};
 
-/// A typed parameter value.
+use crate::plan::Endpoint;
+
+/// A parameter value: typed (from an `.ssv` or SSD) or text typed by its variable (`--param`).
 #[derive(Debug, Clone, PartialEq)]
 pub enum Value {
+    /// `<ssv:Real>`.
     Real(f64),
+    /// `<ssv:Integer>` or `<ssv:Enumeration>`.
     Integer(i32),
+    /// `<ssv:Boolean>`.
     Boolean(bool),
+    /// `<ssv:String>`.
     String(String),
+    /// Text from the command line, read as the variable's type when it is applied.
+    Text(String),
 }
 
-/// `component.variable = value`.
+impl fmt::Display for Value {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Value::Real(x) => write!(f, "{x}"),
+            Value::Integer(i) => write!(f, "{i}"),
+            Value::Boolean(b) => write!(f, "{b}"),
+            Value::String(s) => write!(f, "\"{}\"", cap(s)),
+            Value::Text(s) => write!(f, "{}", cap(s)),
+        }
+    }
+}
+
+/// `component.variable = value`, and where it was set.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Parameter {
     /// The component's name.
@@ -24,14 +49,26 @@ pub struct Parameter {
     pub variable: String,
     /// The value.
     pub value: Value,
+    /// Where it comes from: `SystemStructure.ssd line 12`, `resources/paper.ssv`, `--param`.
+    pub origin: String,
+}
+
+impl Parameter {
+    /// The variable it sets.
+    pub fn endpoint(&self) -> Endpoint {
+        Endpoint::new(&self.component, &self.variable)
+    }
 }
 
 /// A component of the system.
 #[derive(Debug, Clone)]
 pub struct Component {
+    /// Its name in the system.
     pub name: String,
-    /// The FMU, resolved against the SSD's folder.
+    /// The FMU, resolved inside the system's folder.
     pub source: PathBuf,
+    /// The FMU as the SSD names it, for messages (`resources/TwoLinkArm.fmu inside X.ssp`).
+    pub shown: String,
     /// Declared connectors: (name, kind).
     pub connectors: Vec<(String, String)>,
 }
@@ -39,48 +76,99 @@ pub struct Component {
 /// A connection from an output connector to an input connector.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Connection {
-    pub from: (String, String),
-    pub to: (String, String),
+    /// The output it starts at.
+    pub from: Endpoint,
+    /// The input it drives.
+    pub to: Endpoint,
+}
+
+impl fmt::Display for Connection {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{} -> {}", self.from, self.to)
+    }
 }
 
 /// A loaded SSP system.
 #[derive(Debug)]
 pub struct System {
+    /// `<ssd:System name>`, as written (see [`System::file_stem`] for file names).
     pub name: String,
+    /// The components, in SSD order.
     pub components: Vec<Component>,
+    /// The connections, in SSD order.
     pub connections: Vec<Connection>,
     /// The bound parameters, in the order they apply (later ones win).
     pub parameters: Vec<Parameter>,
+    /// The DefaultExperiment's start time.
     pub start_time: Option<f64>,
+    /// The DefaultExperiment's stop time.
     pub stop_time: Option<f64>,
     /// The folder the SSD lives in (kept unpacked while the system lives).
     pub root: PathBuf,
+    /// The `.ssp`, `.ssd` or folder as the user named it.
+    pub origin: String,
+    archived: bool,
     _unpacked: Option<tempfile::TempDir>,
 }
 
-fn at(file: &Path, line: usize, message: impl std::fmt::Display) -> String {
-    format!("{} line {line}: {message}", file.display())
+fn at(file: &str, line: usize, message: impl fmt::Display) -> String {
+    format!("{file} line {line}: {message}")
 }
 
-fn parse_value(element: &Element, file: &Path) -> Result<Value, String> {
+/// `reference` (from the SSD, or a user's path into the archive) as a path inside `root`,
+/// or why it may not be one.
+pub fn inside(root: &Path, reference: &str) -> Result<PathBuf, String> {
+    let outside = || {
+        format!(
+            "`{}` points outside the system's folder; references must be relative paths inside it (resources/X.fmu)",
+            cap(reference)
+        )
+    };
+    if reference.is_empty() || reference.contains('\\') || reference.contains(':') {
+        return Err(outside());
+    }
+    let mut path = root.to_path_buf();
+    for part in Path::new(reference).components() {
+        match part {
+            PathPart::Normal(p) => path.push(p),
+            PathPart::CurDir => {}
+            PathPart::ParentDir | PathPart::RootDir | PathPart::Prefix(_) => return Err(outside()),
+        }
+    }
+    // A symbolic link inside the folder must not lead out of it either.
+    if let (Ok(real), Ok(real_root)) = (path.canonicalize(), root.canonicalize())
+        && !real.starts_with(&real_root)
+    {
+        return Err(outside());
+    }
+    Ok(path)
+}
+
+fn parse_value(element: &Element, file: &str) -> Result<Value, String> {
     let raw = element
         .required("value")
         .map_err(|e| at(file, element.line, e.message))?;
-    let bad = |what: &str| at(file, element.line, format!("`{raw}` is not a valid {what}"));
+    let bad = |what: &str| at(file, element.line, format!("`{}` is not {what}", cap(raw)));
     Ok(match element.name.as_str() {
-        "Real" => Value::Real(raw.trim().parse().map_err(|_| bad("Real"))?),
-        "Integer" | "Enumeration" => Value::Integer(raw.trim().parse().map_err(|_| bad("Integer"))?),
+        "Real" => Value::Real(
+            raw.trim()
+                .parse()
+                .ok()
+                .filter(|x: &f64| x.is_finite())
+                .ok_or_else(|| bad("a finite Real"))?,
+        ),
+        "Integer" | "Enumeration" => Value::Integer(raw.trim().parse().map_err(|_| bad("an Integer"))?),
         "Boolean" => Value::Boolean(match raw.trim() {
             "true" | "1" => true,
             "false" | "0" => false,
-            _ => return Err(bad("Boolean")),
+            _ => return Err(bad("a Boolean")),
         }),
         "String" => Value::String(raw.to_string()),
         other => {
             return Err(at(
                 file,
                 element.line,
-                format!("unsupported parameter type <{other}>"),
+                format!("unsupported parameter type <{}>", cap(other)),
             ));
         }
     })
@@ -90,7 +178,7 @@ fn parse_value(element: &Element, file: &Path) -> Result<Value, String> {
 /// is given (a binding on a component names its variables directly).
 fn parameter_set(
     set: &Element,
-    file: &Path,
+    file: &str,
     component: Option<&str>,
     prefix: &str,
 ) -> Result<Vec<Parameter>, String> {
@@ -108,7 +196,13 @@ fn parameter_set(
                         "Real" | "Integer" | "Boolean" | "String" | "Enumeration"
                     )
                 })
-                .ok_or_else(|| at(file, p.line, format!("parameter `{full}` has no value element")))?;
+                .ok_or_else(|| {
+                    at(
+                        file,
+                        p.line,
+                        format!("parameter `{}` has no value element", cap(full)),
+                    )
+                })?;
             let value = parse_value(typed, file)?;
             let (component, variable) = match component {
                 Some(c) => (c.to_string(), name.to_string()),
@@ -117,7 +211,7 @@ fn parameter_set(
                         at(
                             file,
                             p.line,
-                            format!("parameter `{full}` is not of the form component.variable"),
+                            format!("parameter `{}` is not of the form component.variable", cap(full)),
                         )
                     })?;
                     (c.to_string(), v.to_string())
@@ -127,56 +221,101 @@ fn parameter_set(
                 component,
                 variable,
                 value,
+                origin: file.to_string(),
             });
         }
     }
     Ok(out)
 }
 
-/// Reads a stand-alone `.ssv` file whose names are `component.variable`.
-pub fn read_ssv(path: &Path) -> Result<Vec<Parameter>, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: cannot read ({e})", path.display()))?;
-    let root = xml::parse(&text).map_err(|e| format!("{}: {e}", path.display()))?;
-    if root.name != "ParameterSet" {
-        return Err(at(
-            path,
-            root.line,
-            format!("the root is <{}>, expected <ssv:ParameterSet>", root.name),
-        ));
-    }
-    parameter_set(&root, path, None, "")
+fn read_text(path: &Path, shown: &str) -> Result<String, String> {
+    archive::read_limited(path, Limits::default().max_text_bytes)
+        .map_err(|e| format!("{shown}: cannot read ({e})"))
 }
 
-fn bindings(
-    element: &Element,
-    ssd: &Path,
-    root: &Path,
-    component: Option<&str>,
-) -> Result<Vec<Parameter>, String> {
-    let mut out = Vec::new();
-    for list in element.children_named("ParameterBindings") {
-        for binding in list.children_named("ParameterBinding") {
-            let prefix = binding.attr("prefix").unwrap_or("");
-            if let Some(source) = binding.attr("source") {
-                let path = root.join(source);
-                let text = std::fs::read_to_string(&path).map_err(|e| {
-                    at(
-                        ssd,
-                        binding.line,
-                        format!("parameter binding `{source}` cannot be read ({e})"),
-                    )
-                })?;
-                let set = xml::parse(&text).map_err(|e| format!("{}: {e}", path.display()))?;
-                out.extend(parameter_set(&set, &path, component, prefix)?);
-            }
-            for values in binding.children_named("ParameterValues") {
-                for set in values.children_named("ParameterSet") {
-                    out.extend(parameter_set(set, ssd, component, prefix)?);
+/// Reads a stand-alone `.ssv` file whose names are `component.variable`; `shown` names it.
+pub fn read_ssv(path: &Path, shown: &str) -> Result<Vec<Parameter>, String> {
+    let text = read_text(path, shown)?;
+    let root = xml::parse(&text).map_err(|e| format!("{shown} {e}"))?;
+    if root.name != "ParameterSet" {
+        return Err(at(
+            shown,
+            root.line,
+            format!("the root is <{}>, expected <ssv:ParameterSet>", cap(&root.name)),
+        ));
+    }
+    parameter_set(&root, shown, None, "")
+}
+
+/// Where the SSD's parts are read from, and how they are named in messages.
+struct Source<'a> {
+    root: &'a Path,
+    ssd: &'a str,
+}
+
+impl Source<'_> {
+    fn bindings(&self, element: &Element, component: Option<&str>) -> Result<Vec<Parameter>, String> {
+        let mut out = Vec::new();
+        for list in element.children_named("ParameterBindings") {
+            for binding in list.children_named("ParameterBinding") {
+                let prefix = binding.attr("prefix").unwrap_or("");
+                if let Some(source) = binding.attr("source") {
+                    let path = inside(self.root, source)
+                        .map_err(|e| at(self.ssd, binding.line, format!("parameter binding {e}")))?;
+                    let shown = cap(source);
+                    let text = read_text(&path, &shown)
+                        .map_err(|e| at(self.ssd, binding.line, format!("parameter binding {e}")))?;
+                    let set = xml::parse(&text).map_err(|e| format!("{shown} {e}"))?;
+                    out.extend(parameter_set(&set, &shown, component, prefix)?);
+                }
+                for values in binding.children_named("ParameterValues") {
+                    for set in values.children_named("ParameterSet") {
+                        let origin = format!("{} line {}", self.ssd, set.line);
+                        let mut inline = parameter_set(set, self.ssd, component, prefix)?;
+                        for p in &mut inline {
+                            p.origin = origin.clone();
+                        }
+                        out.extend(inline);
+                    }
                 }
             }
         }
+        Ok(out)
     }
-    Ok(out)
+
+    fn component(&self, element: &Element) -> Result<(Component, Vec<Parameter>), String> {
+        let ssd = self.ssd;
+        let name = element
+            .required("name")
+            .map_err(|e| at(ssd, element.line, e.message))?
+            .to_string();
+        let source = element
+            .required("source")
+            .map_err(|e| at(ssd, element.line, e.message))?;
+        let path = inside(self.root, source).map_err(|e| {
+            at(
+                ssd,
+                element.line,
+                format!("component `{}`: source {e}", cap(&name)),
+            )
+        })?;
+        let mut connectors = Vec::new();
+        for list in element.children_named("Connectors") {
+            for c in list.children_named("Connector") {
+                let cname = c.required("name").map_err(|e| at(ssd, c.line, e.message))?;
+                let kind = c.required("kind").map_err(|e| at(ssd, c.line, e.message))?;
+                connectors.push((cname.to_string(), kind.to_string()));
+            }
+        }
+        let parameters = self.bindings(element, Some(&name))?;
+        let component = Component {
+            name,
+            source: path,
+            shown: source.to_string(),
+            connectors,
+        };
+        Ok((component, parameters))
+    }
 }
 
 impl System {
@@ -185,55 +324,129 @@ impl System {
         let root = component.source.parent().unwrap_or(Path::new(".")).to_path_buf();
         System {
             name: component.name.clone(),
+            origin: component.shown.clone(),
             components: vec![component],
             connections: Vec::new(),
             parameters: Vec::new(),
             start_time: None,
             stop_time: None,
             root,
+            archived: false,
             _unpacked: None,
         }
     }
 
-    /// Loads an `.ssp` archive (unpacked safely to a temporary folder), an `.ssd` file, or a
-    /// folder holding `SystemStructure.ssd`.
+    /// How an entry of the system is named in messages (`resources/X.fmu inside Y.ssp`).
+    pub fn entry(&self, relative: &str) -> String {
+        if self.archived {
+            format!("{} inside {}", cap(relative), self.origin)
+        } else {
+            cap(relative)
+        }
+    }
+
+    /// The system's name as a file name: the SSD cannot choose a path, only a plain name.
+    pub fn file_stem(&self) -> String {
+        let stem: String = self
+            .name
+            .chars()
+            .map(|c| {
+                if c.is_ascii_alphanumeric() || "-_".contains(c) {
+                    c
+                } else {
+                    '_'
+                }
+            })
+            .take(100)
+            .collect();
+        if stem.trim_matches('_').is_empty() {
+            "results".into()
+        } else {
+            stem
+        }
+    }
+
+    /// The parameter sets (`.ssv`) shipped under `resources/`.
+    pub fn parameter_sets(&self) -> Vec<String> {
+        let mut sets: Vec<String> = std::fs::read_dir(self.root.join("resources"))
+            .map(|dir| {
+                dir.flatten()
+                    .map(|e| e.file_name().to_string_lossy().into_owned())
+                    .filter(|n| n.ends_with(".ssv"))
+                    .map(|n| format!("resources/{}", cap(&n)))
+                    .collect()
+            })
+            .unwrap_or_default();
+        sets.sort();
+        sets
+    }
+
+    /// Loads an `.ssp` archive (unpacked safely, once), an `.ssd` file, or a folder holding
+    /// `SystemStructure.ssd`.
     pub fn load(path: &Path) -> Result<System, String> {
+        let origin = fmi_import::text::path(path);
         let (ssd, unpacked) = if path.is_dir() {
             (path.join("SystemStructure.ssd"), None)
         } else if path.extension().is_some_and(|e| e == "ssd") {
             (path.to_path_buf(), None)
         } else {
-            let dir = tempfile::Builder::new()
-                .prefix("ssp-")
-                .tempdir()
+            let dir = fmi_import::scratch::folder("ssp-")
                 .map_err(|e| format!("cannot create a folder to unpack into: {e}"))?;
             archive::extract(path, dir.path(), Limits::default()).map_err(|e| e.to_string())?;
             (dir.path().join("SystemStructure.ssd"), Some(dir))
         };
+        let archived = unpacked.is_some();
+        let ssd_name = if archived {
+            "SystemStructure.ssd".to_string()
+        } else {
+            fmi_import::text::path(&ssd)
+        };
+        let within = |message: String| {
+            if archived {
+                format!("{origin}: {message}")
+            } else {
+                message
+            }
+        };
         let root = ssd.parent().unwrap_or(Path::new(".")).to_path_buf();
-        let text = std::fs::read_to_string(&ssd)
-            .map_err(|e| format!("{}: cannot read SystemStructure.ssd ({e})", path.display()))?;
-        let doc = xml::parse(&text).map_err(|e| format!("{}: {e}", ssd.display()))?;
+        let text = read_text(&ssd, &ssd_name).map_err(within)?;
+        let doc = xml::parse(&text).map_err(|e| within(format!("{ssd_name} {e}")))?;
+        let source = Source {
+            root: &root,
+            ssd: &ssd_name,
+        };
+        let mut system = Self::parse(&doc, &source).map_err(within)?;
+        system.root = root;
+        system.origin = origin;
+        system.archived = archived;
+        system._unpacked = unpacked;
+        Ok(system)
+    }
+
+    /// The system described by `doc`; the caller fills in where it lives.
+    fn parse(doc: &Element, source: &Source<'_>) -> Result<System, String> {
+        let ssd = source.ssd;
         if doc.name != "SystemStructureDescription" {
             return Err(at(
-                &ssd,
+                ssd,
                 doc.line,
                 format!(
                     "the root is <{}>, expected <ssd:SystemStructureDescription>",
-                    doc.name
+                    cap(&doc.name)
                 ),
             ));
         }
         let system = doc
             .child("System")
-            .ok_or_else(|| at(&ssd, doc.line, "no <ssd:System>"))?;
-        let mut components = Vec::new();
+            .ok_or_else(|| at(ssd, doc.line, "no <ssd:System>"))?;
+        let mut components: Vec<Component> = Vec::new();
+        let mut index: HashMap<String, usize> = HashMap::new();
         let mut parameters = Vec::new();
         if let Some(elements) = system.child("Elements") {
             for element in &elements.children {
                 if element.name == "System" {
                     return Err(at(
-                        &ssd,
+                        ssd,
                         element.line,
                         "nested systems are not supported; flatten the system",
                     ));
@@ -241,90 +454,81 @@ impl System {
                 if element.name != "Component" {
                     continue;
                 }
-                let name = element
-                    .required("name")
-                    .map_err(|e| at(&ssd, element.line, e.message))?
-                    .to_string();
-                let source = element
-                    .required("source")
-                    .map_err(|e| at(&ssd, element.line, e.message))?;
-                if components.iter().any(|c: &Component| c.name == name) {
+                let (component, bound) = source.component(element)?;
+                if index.insert(component.name.clone(), components.len()).is_some() {
                     return Err(at(
-                        &ssd,
+                        ssd,
                         element.line,
-                        format!("component `{name}` is declared twice"),
+                        format!("component `{}` is declared twice", cap(&component.name)),
                     ));
                 }
-                let mut connectors = Vec::new();
-                for list in element.children_named("Connectors") {
-                    for c in list.children_named("Connector") {
-                        let cname = c.required("name").map_err(|e| at(&ssd, c.line, e.message))?;
-                        let kind = c.required("kind").map_err(|e| at(&ssd, c.line, e.message))?;
-                        connectors.push((cname.to_string(), kind.to_string()));
-                    }
-                }
-                parameters.extend(bindings(element, &ssd, &root, Some(&name))?);
-                components.push(Component {
-                    name,
-                    source: root.join(source),
-                    connectors,
-                });
+                parameters.extend(bound);
+                components.push(component);
             }
         }
         // Bindings on the system come after the components': the enclosing level overrides.
-        parameters.extend(bindings(system, &ssd, &root, None)?);
+        parameters.extend(source.bindings(system, None)?);
+        let connectors: Vec<HashSet<&str>> = components
+            .iter()
+            .map(|c| c.connectors.iter().map(|(n, _)| n.as_str()).collect())
+            .collect();
         let mut connections = Vec::new();
         if let Some(list) = system.child("Connections") {
             for c in list.children_named("Connection") {
-                let end = |element: &str, connector: &str| -> Result<(String, String), String> {
+                let end = |element: &str, connector: &str| -> Result<Endpoint, String> {
                     let e = c.attr(element).ok_or_else(|| {
                         at(
-                            &ssd,
+                            ssd,
                             c.line,
                             format!(
                                 "a connection without `{element}` (system-level connectors are not supported)"
                             ),
                         )
                     })?;
-                    let k = c.required(connector).map_err(|e| at(&ssd, c.line, e.message))?;
-                    Ok((e.to_string(), k.to_string()))
-                };
-                let connection = Connection {
-                    from: end("startElement", "startConnector")?,
-                    to: end("endElement", "endConnector")?,
-                };
-                for (element, connector) in [&connection.from, &connection.to] {
-                    let Some(component) = components.iter().find(|k| &k.name == element) else {
+                    let k = c.required(connector).map_err(|e| at(ssd, c.line, e.message))?;
+                    let Some(&i) = index.get(e) else {
                         return Err(at(
-                            &ssd,
+                            ssd,
                             c.line,
-                            format!("dangling connection: there is no component `{element}`"),
+                            format!("dangling connection: there is no component `{}`", cap(e)),
                         ));
                     };
-                    if !component.connectors.iter().any(|(n, _)| n == connector) {
+                    if !connectors[i].contains(k) {
                         return Err(at(
-                            &ssd,
+                            ssd,
                             c.line,
                             format!(
-                                "dangling connection: component `{element}` declares no connector `{connector}`"
+                                "dangling connection: component `{}` declares no connector `{}`",
+                                cap(e),
+                                cap(k)
                             ),
                         ));
                     }
-                }
-                connections.push(connection);
+                    Ok(Endpoint::new(e, k))
+                };
+                connections.push(Connection {
+                    from: end("startElement", "startConnector")?,
+                    to: end("endElement", "endConnector")?,
+                });
             }
         }
         let experiment = doc.child("DefaultExperiment");
         let time = |name: &str| -> Result<Option<f64>, String> {
             match experiment.and_then(|e| e.attr(name)) {
                 None => Ok(None),
-                Some(t) => t.trim().parse().map(Some).map_err(|_| {
-                    at(
-                        &ssd,
-                        experiment.map_or(0, |e| e.line),
-                        format!("{name} `{t}` is not a number"),
-                    )
-                }),
+                Some(t) => t
+                    .trim()
+                    .parse::<f64>()
+                    .ok()
+                    .filter(|x| x.is_finite())
+                    .map(Some)
+                    .ok_or_else(|| {
+                        at(
+                            ssd,
+                            experiment.map_or(0, |e| e.line),
+                            format!("{name} `{}` is not a finite number", cap(t)),
+                        )
+                    }),
             }
         };
         Ok(System {
@@ -334,8 +538,32 @@ impl System {
             parameters,
             start_time: time("startTime")?,
             stop_time: time("stopTime")?,
-            root,
-            _unpacked: unpacked,
+            root: PathBuf::new(),
+            origin: String::new(),
+            archived: false,
+            _unpacked: None,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn references_stay_inside_the_folder() {
+        let root = Path::new("/tmp");
+        assert!(inside(root, "resources/A.fmu").is_ok());
+        assert!(inside(root, "./resources/A.fmu").is_ok());
+        for bad in [
+            "/etc/passwd",
+            "../x.fmu",
+            "resources/../../x",
+            "file:///x",
+            "a\\b",
+            "",
+        ] {
+            assert!(inside(root, bad).unwrap_err().contains("points outside"), "{bad}");
+        }
     }
 }

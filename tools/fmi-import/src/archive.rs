@@ -16,6 +16,8 @@ pub struct Limits {
     pub max_total_bytes: u64,
     /// Largest unpacked/packed ratio of one entry (binaries pack about 3:1, XML about 10:1).
     pub max_ratio: u64,
+    /// Largest text file read whole (modelDescription.xml, SystemStructure.ssd, .ssv).
+    pub max_text_bytes: u64,
 }
 
 impl Default for Limits {
@@ -24,12 +26,70 @@ impl Default for Limits {
             max_entries: 10_000,
             max_total_bytes: 2 << 30,
             max_ratio: 200,
+            max_text_bytes: 256 << 20,
         }
     }
 }
 
 fn refuse(archive: &Path, message: String) -> Error {
-    Error::new(ErrorKind::Archive, format!("{}: {message}", archive.display()))
+    Error::new(
+        ErrorKind::Archive,
+        format!("{}: {message}", crate::text::path(archive)),
+    )
+}
+
+/// Reads a whole text file of at most `limit` bytes (a device or a huge file is refused, not read).
+pub fn read_limited(path: &Path, limit: u64) -> io::Result<String> {
+    let file = fs::File::open(path)?;
+    let meta = file.metadata()?;
+    if !meta.is_file() {
+        return Err(io::Error::other("not a regular file"));
+    }
+    if meta.len() > limit {
+        return Err(io::Error::other(format!(
+            "{} bytes, more than the limit of {limit}",
+            meta.len()
+        )));
+    }
+    let mut text = String::new();
+    file.take(limit + 1).read_to_string(&mut text)?;
+    if text.len() as u64 > limit {
+        return Err(io::Error::other(format!("more than the limit of {limit} bytes")));
+    }
+    Ok(text)
+}
+
+/// Refuses an archive whose entries declare more than the limits allow, before anything is written.
+fn check_declared(archive: &Path, zip: &mut zip::ZipArchive<fs::File>, limits: Limits) -> Result<()> {
+    let mut declared_total: u64 = 0;
+    for index in 0..zip.len() {
+        let entry = zip
+            .by_index_raw(index)
+            .map_err(|e| refuse(archive, format!("entry #{index} cannot be read ({e})")))?;
+        let (packed, declared) = (entry.compressed_size().max(1), entry.size());
+        if declared / packed > limits.max_ratio {
+            return Err(refuse(
+                archive,
+                format!(
+                    "entry `{}` would expand {}-fold (limit {}): a zip bomb?",
+                    entry.name().map(|n| crate::text::cap(&n)).unwrap_or_default(),
+                    declared / packed,
+                    limits.max_ratio
+                ),
+            ));
+        }
+        declared_total = declared_total.saturating_add(declared);
+    }
+    if declared_total > limits.max_total_bytes {
+        return Err(refuse(
+            archive,
+            format!(
+                "declares {declared_total} bytes unpacked, more than the limit of {}; nothing was unpacked",
+                limits.max_total_bytes
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// The relative path an entry may be written to, or why it may not.
@@ -72,16 +132,18 @@ pub fn extract(archive: &Path, target: &Path, limits: Limits) -> Result<()> {
             ),
         ));
     }
+    check_declared(archive, &mut zip, limits)?;
     let mut total: u64 = 0;
     for index in 0..zip.len() {
         let mut entry = zip
             .by_index(index)
             .map_err(|e| refuse(archive, format!("entry #{index} cannot be read ({e})")))?;
-        let name = entry
+        let raw = entry
             .name()
             .map_err(|e| refuse(archive, format!("entry #{index} has an unreadable name ({e})")))?
             .into_owned();
-        let relative = safe_relative_path(&name)
+        let name = crate::text::cap(&raw);
+        let relative = safe_relative_path(&raw)
             .map_err(|why| refuse(archive, format!("entry `{name}` {why}; refused")))?;
         if entry.is_symlink() {
             return Err(refuse(

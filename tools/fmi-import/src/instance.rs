@@ -1,6 +1,7 @@
 //! A typed, `Send` FMI 2.0 Co-Simulation instance: every call returns its status as a `Result`.
 
 use std::ffi::{CStr, CString, c_char, c_int, c_void};
+use std::mem::ManuallyDrop;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::ptr::NonNull;
 use std::sync::Arc;
@@ -17,6 +18,19 @@ pub enum Status {
     Error,
     Fatal,
     Pending,
+}
+
+impl std::fmt::Display for Status {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Status::Ok => "OK",
+            Status::Warning => "Warning",
+            Status::Discard => "Discard",
+            Status::Error => "Error",
+            Status::Fatal => "Fatal",
+            Status::Pending => "Pending",
+        })
+    }
 }
 
 impl Status {
@@ -44,6 +58,22 @@ pub struct LogRecord {
     pub category: String,
     /// The formatted message.
     pub message: String,
+}
+
+impl std::fmt::Display for LogRecord {
+    /// One line: `[instance] Warning category: message`, the FMU's text capped and escaped.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let status = self
+            .status
+            .map_or("illegal status".to_string(), |s| s.to_string());
+        write!(
+            f,
+            "[{}] {status} {}: {}",
+            crate::text::cap(&self.instance),
+            crate::text::cap(&self.category),
+            crate::text::cap(&self.message)
+        )
+    }
 }
 
 /// Where log records go; called synchronously from inside the FMU call that logs.
@@ -125,9 +155,12 @@ pub struct Instance {
     loaded: Arc<Loaded>,
     component: NonNull<c_void>,
     name: String,
-    _sink: Box<SinkData>,
-    _env: Box<LogEnv>,
-    _callbacks: Box<CallbackFunctions>,
+    /// Set once a call returned fmi2Fatal: FMI 2.0 (2.1.3) then forbids any further call,
+    /// fmi2FreeInstance included, so the instance is leaked rather than freed.
+    fatal: std::cell::Cell<bool>,
+    _sink: ManuallyDrop<Box<SinkData>>,
+    _env: ManuallyDrop<Box<LogEnv>>,
+    _callbacks: ManuallyDrop<Box<CallbackFunctions>>,
 }
 
 // SAFETY: FMI 2.0 lets an instance be called from any thread as long as calls do not overlap,
@@ -199,6 +232,7 @@ impl Instance {
                 .last_error
                 .borrow_mut()
                 .take()
+                .map(|r| crate::text::cap(&r))
                 .unwrap_or_else(|| "the FMU logged no reason".into());
             Error::new(
                 ErrorKind::Call(Status::Error),
@@ -209,15 +243,21 @@ impl Instance {
             loaded,
             component,
             name: how.name.to_string(),
-            _sink: sink,
-            _env: env,
-            _callbacks: callbacks,
+            fatal: Default::default(),
+            _sink: ManuallyDrop::new(sink),
+            _env: ManuallyDrop::new(env),
+            _callbacks: ManuallyDrop::new(callbacks),
         })
     }
 
     /// The instance name.
     pub fn name(&self) -> &str {
         &self.name
+    }
+
+    /// Whether a call returned fmi2Fatal (no further call is made; dropping it frees nothing).
+    pub fn is_fatal(&self) -> bool {
+        self.fatal.get()
     }
 
     fn c(&self) -> Component {
@@ -242,8 +282,11 @@ impl Instance {
             .last_error
             .borrow_mut()
             .take()
-            .map(|r| format!(": {r}"))
+            .map(|r| format!(": {}", crate::text::cap(&r)))
             .unwrap_or_default();
+        if code == 4 {
+            self.fatal.set(true);
+        }
         match Status::from_c(code) {
             Some(status @ (Status::Ok | Status::Warning)) => Ok(status),
             Some(Status::Pending) => Err(Error::new(
@@ -255,7 +298,7 @@ impl Instance {
             )),
             Some(status) => Err(Error::new(
                 ErrorKind::Call(status),
-                format!("{}: {function} returned {status:?}{because}", self.name),
+                format!("{}: {function} returned {status}{because}", self.name),
             )),
             None => Err(Error::new(
                 ErrorKind::Call(Status::Error),
@@ -587,7 +630,17 @@ impl Instance {
 
 impl Drop for Instance {
     fn drop(&mut self) {
+        if self.fatal.get() {
+            // Never freed, so its callbacks and their environment stay alive (leaked) for it.
+            return;
+        }
         // SAFETY: the component is live and freed exactly once, before its callbacks are dropped.
         unsafe { (self.loaded.api.free_instance)(self.c()) };
+        // SAFETY: the component that used them is gone, and each is dropped once, here.
+        unsafe {
+            ManuallyDrop::drop(&mut self._callbacks);
+            ManuallyDrop::drop(&mut self._env);
+            ManuallyDrop::drop(&mut self._sink);
+        }
     }
 }

@@ -6,6 +6,8 @@ pub mod archive;
 mod error;
 mod instance;
 mod library;
+pub mod scratch;
+pub mod text;
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -35,10 +37,7 @@ impl Default for Options {
         Options {
             limits: Limits::default(),
             python: PythonPreload::default(),
-            sink: Arc::new(|r: &LogRecord| {
-                let status = r.status.map_or("?".to_string(), |s| format!("{s:?}"));
-                eprintln!("[{}] {status} {}: {}", r.instance, r.category, r.message);
-            }),
+            sink: Arc::new(|r: &LogRecord| eprintln!("{r}")),
         }
     }
 }
@@ -74,59 +73,104 @@ fn static_text(text: *const std::ffi::c_char) -> String {
         .into_owned()
 }
 
+/// Unpacks (or finds) an FMU and parses its description; loads nothing.
+struct Unpacked {
+    root: PathBuf,
+    folder: Option<tempfile::TempDir>,
+    description: ModelDescription,
+    model_identifier: String,
+}
+
+fn unpack_and_describe(path: &Path, shown: &str, limits: Limits) -> Result<Unpacked> {
+    let (root, unpacked) = if path.is_dir() {
+        (path.to_path_buf(), None)
+    } else {
+        let dir = scratch::folder("fmu-").map_err(|e| {
+            Error::new(
+                ErrorKind::Archive,
+                format!("cannot create a folder to unpack into: {e}"),
+            )
+        })?;
+        archive::extract(path, dir.path(), limits)?;
+        (dir.path().to_path_buf(), Some(dir))
+    };
+    let md_path = root.join("modelDescription.xml");
+    let xml = archive::read_limited(&md_path, limits.max_text_bytes).map_err(|e| {
+        Error::new(
+            ErrorKind::Description,
+            format!("{shown}: no readable modelDescription.xml at its root ({e})"),
+        )
+    })?;
+    let description = model_description::parse(&xml).map_err(|e| {
+        Error::new(
+            ErrorKind::Description,
+            format!("{shown}: modelDescription.xml {e}"),
+        )
+    })?;
+    let cs = description.co_simulation.as_ref().ok_or_else(|| {
+        Error::new(
+            ErrorKind::Description,
+            format!("{shown}: it has no <CoSimulation>; this importer runs Co-Simulation FMUs"),
+        )
+    })?;
+    // FMI 2.0: the identifier prefixes C functions and names the library file, so it is a plain name.
+    let id = &cs.model_identifier;
+    if id.is_empty()
+        || !id.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
+        || id.starts_with(|c: char| c.is_ascii_digit())
+    {
+        return Err(Error::new(
+            ErrorKind::Description,
+            format!(
+                "{shown}: modelIdentifier `{}` is not a plain C name (letters, digits, `_`); refused",
+                text::cap(id)
+            ),
+        ));
+    }
+    let model_identifier = id.clone();
+    Ok(Unpacked {
+        root,
+        folder: unpacked,
+        description,
+        model_identifier,
+    })
+}
+
+/// Reads an FMU's `modelDescription.xml` (unpacking the archive safely) without loading its
+/// binary; `shown` names the FMU in messages.
+pub fn read_description(path: &Path, shown: &str, limits: Limits) -> Result<ModelDescription> {
+    unpack_and_describe(path, shown, limits).map(|u| u.description)
+}
+
 impl Fmu {
     /// Opens an `.fmu` archive (or an unpacked FMU folder) and loads its Co-Simulation binary.
     pub fn open(path: &Path, options: &Options) -> Result<Fmu> {
-        let (root, unpacked) = if path.is_dir() {
-            (path.to_path_buf(), None)
-        } else {
-            let dir = tempfile::Builder::new().prefix("fmu-").tempdir().map_err(|e| {
-                Error::new(
-                    ErrorKind::Archive,
-                    format!("cannot create a folder to unpack into: {e}"),
-                )
-            })?;
-            archive::extract(path, dir.path(), options.limits)?;
-            (dir.path().to_path_buf(), Some(dir))
-        };
-        let md_path = root.join("modelDescription.xml");
-        let text = std::fs::read_to_string(&md_path).map_err(|e| {
-            Error::new(
-                ErrorKind::Description,
-                format!(
-                    "{}: no readable modelDescription.xml at its root ({e})",
-                    path.display()
-                ),
-            )
-        })?;
-        let description = model_description::parse(&text)
-            .map_err(|e| Error::new(ErrorKind::Description, format!("{}: {e}", path.display())))?;
-        let cs = description.co_simulation.as_ref().ok_or_else(|| {
-            Error::new(
-                ErrorKind::Description,
-                format!(
-                    "{}: it has no <CoSimulation>; this importer runs Co-Simulation FMUs",
-                    path.display()
-                ),
-            )
-        })?;
+        Fmu::open_as(path, &text::path(path), options)
+    }
+
+    /// [`Fmu::open`], naming the FMU `shown` in messages (an archive entry, say).
+    pub fn open_as(path: &Path, shown: &str, options: &Options) -> Result<Fmu> {
+        let Unpacked {
+            root,
+            folder: unpacked,
+            description,
+            model_identifier,
+        } = unpack_and_describe(path, shown, options.limits)?;
         let binary = root
             .join("binaries/linux64")
-            .join(format!("{}.so", cs.model_identifier));
+            .join(format!("{model_identifier}.so"));
         if !binary.is_file() {
             let platforms: Vec<String> = std::fs::read_dir(root.join("binaries"))
                 .map(|d| {
                     d.filter_map(|e| e.ok())
-                        .map(|e| e.file_name().to_string_lossy().into_owned())
+                        .map(|e| text::cap(&e.file_name().to_string_lossy()))
                         .collect()
                 })
                 .unwrap_or_default();
             return Err(Error::new(
                 ErrorKind::Library,
                 format!(
-                    "{}: missing binary binaries/linux64/{}.so (the FMU has binaries for: {})",
-                    path.display(),
-                    cs.model_identifier,
+                    "{shown}: missing binary binaries/linux64/{model_identifier}.so (the FMU has binaries for: {})",
                     if platforms.is_empty() {
                         "none".to_string()
                     } else {
@@ -135,7 +179,11 @@ impl Fmu {
                 ),
             ));
         }
-        let mut loaded = library::load(&binary, options.python)?;
+        let mut loaded = library::load(
+            &binary,
+            &format!("binaries/linux64/{model_identifier}.so inside {shown}"),
+            options.python,
+        )?;
         loaded.unpacked = unpacked;
         Ok(Fmu {
             description,

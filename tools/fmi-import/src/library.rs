@@ -158,8 +158,14 @@ fn open(path: &Path) -> std::result::Result<Library, String> {
 }
 
 /// Loads `path` and resolves the FMI 2.0 functions.
-pub(crate) fn load(path: &Path, python: PythonPreload) -> Result<Loaded> {
-    let fail = |message: String| Error::new(ErrorKind::Library, format!("{}: {message}", path.display()));
+/// `shown` names the binary for messages (an archive entry, not a temporary path).
+pub(crate) fn load(path: &Path, shown: &str, python: PythonPreload) -> Result<Loaded> {
+    let fail = |message: String| {
+        Error::new(
+            ErrorKind::Library,
+            format!("{shown}: {}", crate::text::cap(&message)),
+        )
+    };
     if python == PythonPreload::Always {
         preload_libpython().map_err(fail)?;
     }

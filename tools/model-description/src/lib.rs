@@ -31,7 +31,7 @@ impl Error {
 impl fmt::Display for Error {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         if self.line > 0 {
-            write!(f, "modelDescription.xml line {}: {}", self.line, self.message)
+            write!(f, "line {}: {}", self.line, self.message)
         } else {
             write!(f, "modelDescription.xml: {}", self.message)
         }
@@ -101,6 +101,19 @@ macro_rules! keyword_enum {
             }
         }
     };
+}
+
+impl Type {
+    /// The element name in the XML: `Real`, `Integer`, `Boolean`, `String`, `Enumeration`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Type::Real => "Real",
+            Type::Integer => "Integer",
+            Type::Boolean => "Boolean",
+            Type::String => "String",
+            Type::Enumeration => "Enumeration",
+        }
+    }
 }
 
 keyword_enum!(Causality, "causality", {

@@ -56,13 +56,33 @@ fn local_name(qualified: &str) -> String {
     }
 }
 
-fn line_of(text: &str, offset: u64) -> usize {
-    let end = (offset as usize).min(text.len());
-    text.as_bytes()[..end].iter().filter(|&&b| b == b'\n').count() + 1
+/// Deepest element nesting accepted (FMI and SSP files need fewer than ten levels).
+pub const MAX_DEPTH: usize = 256;
+
+/// Line numbers of byte offsets that only grow: each byte is counted once.
+struct Lines<'a> {
+    text: &'a [u8],
+    offset: usize,
+    line: usize,
 }
 
-fn element(text: &str, start: &BytesStart, offset: u64) -> Result<Element, Error> {
-    let line = line_of(text, offset);
+impl Lines<'_> {
+    fn at(&mut self, offset: u64) -> usize {
+        let end = (offset as usize).min(self.text.len());
+        if end < self.offset {
+            // Not expected (quick-xml positions grow), but stay correct if it happens.
+            return self.text[..end].iter().filter(|&&b| b == b'\n').count() + 1;
+        }
+        self.line += self.text[self.offset..end]
+            .iter()
+            .filter(|&&b| b == b'\n')
+            .count();
+        self.offset = end;
+        self.line
+    }
+}
+
+fn element(start: &BytesStart, line: usize) -> Result<Element, Error> {
     let mut attributes = Vec::new();
     for attribute in start.attributes() {
         let attribute = attribute.map_err(|e| Error::at(line, format!("malformed attribute: {e}")))?;
@@ -87,20 +107,35 @@ fn element(text: &str, start: &BytesStart, offset: u64) -> Result<Element, Error
 pub fn parse(text: &str) -> Result<Element, Error> {
     let mut reader = Reader::from_str(text);
     reader.config_mut().trim_text(true);
+    let mut lines = Lines {
+        text: text.as_bytes(),
+        offset: 0,
+        line: 1,
+    };
     let mut stack: Vec<Element> = Vec::new();
     let mut root: Option<Element> = None;
     loop {
         let offset = reader.buffer_position();
-        let event = reader.read_event().map_err(|e| {
-            Error::at(
-                line_of(text, reader.error_position()),
-                format!("malformed XML: {e}"),
-            )
-        })?;
+        let line = lines.at(offset);
+        let event = match reader.read_event() {
+            Ok(event) => event,
+            Err(e) => {
+                let line = lines.at(reader.error_position());
+                return Err(Error::at(line, format!("malformed XML: {e}")));
+            }
+        };
         match event {
-            Event::Start(start) => stack.push(element(text, &start, offset)?),
+            Event::Start(start) => {
+                if stack.len() >= MAX_DEPTH {
+                    return Err(Error::at(
+                        line,
+                        format!("elements nest deeper than {MAX_DEPTH} levels; refused"),
+                    ));
+                }
+                stack.push(element(&start, line)?)
+            }
             Event::Empty(start) => {
-                let leaf = element(text, &start, offset)?;
+                let leaf = element(&start, line)?;
                 match stack.last_mut() {
                     Some(parent) => parent.children.push(leaf),
                     None if root.is_none() => root = Some(leaf),
@@ -109,7 +144,7 @@ pub fn parse(text: &str) -> Result<Element, Error> {
             }
             Event::End(_) => {
                 let Some(done) = stack.pop() else {
-                    return Err(Error::at(line_of(text, offset), "an end tag without a start tag"));
+                    return Err(Error::at(line, "an end tag without a start tag"));
                 };
                 match stack.last_mut() {
                     Some(parent) => parent.children.push(done),

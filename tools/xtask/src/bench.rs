@@ -42,12 +42,32 @@ fn peer_seconds(json: &str, key: &str) -> Result<f64, String> {
     number.parse().map_err(|e| format!("bad {key} time: {e}"))
 }
 
+/// The best of three whole `cosim run`s of the paper case writing its CSV, in seconds.
+fn whole_process() -> Result<f64, String> {
+    let binary = root().join("target/release/cosim");
+    let mut best = f64::INFINITY;
+    for _ in 0..3 {
+        let start = std::time::Instant::now();
+        run(Command::new(&binary).args([
+            "run",
+            "target/fmu/Teleoperation.ssp",
+            "--quiet",
+            "--out",
+            "target/bench-build/whole",
+        ]))?;
+        best = best.min(start.elapsed().as_secs_f64());
+    }
+    Ok(best)
+}
+
 /// Runs everything and prints (and writes) the table.
 pub fn bench() -> Result<(), String> {
     package::package_all()?;
     run(cargo()
         .args(["bench", "--quiet", "--manifest-path", "tools/bench/Cargo.toml"])
         .env("CARGO_TARGET_DIR", root().join("target/bench-build")))?;
+    run(cargo().args(["build", "--release", "-p", "cosim"]))?;
+    let whole = whole_process()?;
     let python = python::venv()?;
     let output = Command::new(python)
         .args(["tools/scripts/peers_bench.py", "target/fmu/Teleoperation.ssp"])
@@ -64,6 +84,7 @@ pub fn bench() -> Result<(), String> {
     let ours = criterion_mean("cosim master")?;
     let floor = criterion_mean("floor (model code, no FMI)")?;
     let (libcosim, fmpy) = (peer_seconds(&peers, "libcosim")?, peer_seconds(&peers, "fmpy")?);
+    let fmpy_csv = peer_seconds(&peers, "fmpy_csv")?;
     let per_step = |s: f64| s / 20_000.0 * 1e6;
     let report = format!(
         "paper case, 20 s at 1 ms (20000 steps, 7 FMUs), this machine, one run:\n\n\
@@ -72,7 +93,9 @@ pub fn bench() -> Result<(), String> {
          | cosim (ours) | {ours:.4} s | {:.2} us | 1 |\n\
          | libcosim 0.0.6 | {libcosim:.3} s | {:.1} us | {:.0} |\n\
          | FMPy 0.3.32 simulate_ssp | {fmpy:.3} s | {:.1} us | {:.0} |\n\n\
-         ours is {:.0}x faster than libcosim and {:.0}x faster than FMPy, and {:.2}x the floor.\n",
+         ours is {:.0}x faster than libcosim and {:.0}x faster than FMPy, and {:.2}x the floor.\n\n\
+         whole process, the paper case with its CSV written: `cosim run` {whole:.3} s \
+         ({:.1}x its stepping), FMPy simulate_ssp + write_csv {fmpy_csv:.2} s ({:.0}x ours).\n",
         per_step(floor),
         floor / ours,
         per_step(ours),
@@ -82,7 +105,9 @@ pub fn bench() -> Result<(), String> {
         fmpy / ours,
         libcosim / ours,
         fmpy / ours,
-        ours / floor
+        ours / floor,
+        whole / ours,
+        fmpy_csv / whole
     );
     print!("{report}");
     let path = root().join("target/bench-build/report.md");

@@ -1,0 +1,115 @@
+//! The command line of `cosim`, as clap definitions (resolved into a run by [`crate::setup`]).
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+
+/// `cosim`.
+#[derive(Parser)]
+#[command(
+    name = "cosim",
+    version,
+    about = "Co-simulation master for FMI 2.0 Co-Simulation FMUs and SSP 1.0 systems",
+    after_help = "Exit status: 0 when the run reaches its stop time or an FMU asks to terminate; \
+                  1 on an error (one `error:` line); 130 / 143 when SIGINT / SIGTERM stopped it \
+                  (the rows up to then are in the CSV)."
+)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// How libpython is made available to FMUs built with pythonfmu.
+#[derive(Clone, Copy, ValueEnum)]
+pub enum Python {
+    /// Make libpython global only when an FMU fails for lack of it (pythonfmu FMUs).
+    Auto,
+    /// Always, before loading any FMU.
+    Always,
+    /// Never.
+    Never,
+}
+
+/// The subcommands.
+#[derive(Subcommand)]
+pub enum Command {
+    /// Show an FMU's variables and capabilities, or an SSP system's components, connections,
+    /// bound parameters and parameter sets (no FMU binary is loaded).
+    Info {
+        /// An .fmu, an .ssp, an .ssd or a folder holding SystemStructure.ssd.
+        path: PathBuf,
+    },
+    /// Simulate an SSP system (or a single FMU) and write a CSV of its outputs.
+    Run(RunArgs),
+    /// Run the teleoperation system of docs/INTERFACE.md and write its CSV, metrics.json and the
+    /// paper's Fig. 2-8 as PNG files, with a summary on the terminal.
+    Demo(RunArgs),
+    /// Run a teleoperation system many times in parallel, varying parameters; writes one
+    /// metrics row per case (sweep.csv) and the tracking error against the value (sweep.png).
+    Sweep {
+        /// The run every case starts from.
+        #[command(flatten)]
+        run: RunArgs,
+        /// What to vary: `component.variable[,component.variable]=start:stop:step` (stop
+        /// included) or `=v1,v2,...`; e.g. `fwd_delay.delay,bwd_delay.delay=0:5:0.5`.
+        #[arg(long, required = true, allow_hyphen_values = true)]
+        vary: String,
+    },
+}
+
+/// The options of `cosim run` (and of `demo` and `sweep`).
+#[derive(Args, Clone)]
+pub struct RunArgs {
+    /// An .ssp, an .ssd, a folder holding SystemStructure.ssd, or an .fmu.
+    pub path: PathBuf,
+    /// Stop time in s [default: the DefaultExperiment's, else start + 1].
+    #[arg(long, allow_hyphen_values = true)]
+    pub stop: Option<f64>,
+    /// Communication step in s [default: the FMU's DefaultExperiment stepSize, else 0.001].
+    #[arg(long, allow_hyphen_values = true)]
+    pub step: Option<f64>,
+    /// Write a row every DT seconds (a multiple of the step) instead of every step; the row at
+    /// the stop time is always written.
+    #[arg(long, value_name = "DT", allow_hyphen_values = true)]
+    pub output_interval: Option<f64>,
+    /// Write only the columns matching these patterns (`*` any text, `?` one character), e.g.
+    /// `--outputs 'slave_arm.*' 'master_arm.q[?]'`.
+    #[arg(long, value_name = "PATTERN", num_args = 1..)]
+    pub outputs: Vec<String>,
+    /// Set a parameter or an unconnected input, e.g. `--param fwd_delay.delay=1.5`; may be
+    /// repeated, applied last.
+    #[arg(
+        long = "param",
+        value_name = "COMPONENT.VARIABLE=VALUE",
+        allow_hyphen_values = true
+    )]
+    pub params: Vec<String>,
+    /// Apply a parameter set (.ssv with component.variable names); a path inside the SSP
+    /// (e.g. resources/paper_noiseless.ssv) works too.
+    #[arg(long = "parameter-set", value_name = "FILE.ssv")]
+    pub parameter_sets: Vec<PathBuf>,
+    /// Folder for the results.
+    #[arg(long, default_value = "out")]
+    pub out: PathBuf,
+    /// Step like FMPy's simulate_ssp (Jacobi, connectors starting at 0, rows labelled with
+    /// the step's start and holding the values after it, no row at the stop time).
+    #[arg(long)]
+    pub jacobi: bool,
+    /// How to treat libpython for FMUs built with pythonfmu.
+    #[arg(long, value_enum, default_value = "auto")]
+    pub python: Python,
+    /// Treat COMPONENT's outputs as independent of its inputs at the same instant, for FMUs
+    /// whose ModelStructure omits dependencies (pythonfmu FMUs); may be repeated.
+    #[arg(long = "no-feedthrough", value_name = "COMPONENT")]
+    pub no_feedthrough: Vec<String>,
+    /// Write NaN and infinite outputs instead of stopping the run at the first one.
+    #[arg(long)]
+    pub allow_non_finite: bool,
+    /// Print every message the FMUs log (errors always come with the error).
+    #[arg(long, short)]
+    pub verbose: bool,
+    /// No progress reports.
+    #[arg(long, short)]
+    pub quiet: bool,
+}

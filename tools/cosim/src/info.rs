@@ -1,0 +1,143 @@
+//! `cosim info`: what an FMU or an SSP system holds, read from its XML alone (no FMU binary is
+//! ever loaded here).
+
+use std::fmt::Write;
+use std::path::Path;
+
+use fmi_import::ModelDescription;
+use fmi_import::text::cap;
+
+use crate::error::Result;
+use crate::setup::{is_fmu, load};
+use crate::ssp::System;
+
+fn describe_fmu(md: &ModelDescription, out: &mut String) {
+    let cs = md.co_simulation.clone().unwrap_or_default();
+    let _ = writeln!(
+        out,
+        "{} (FMI {}, GUID {})",
+        cap(&md.model_name),
+        cap(&md.fmi_version),
+        cap(&md.guid)
+    );
+    let _ = writeln!(out, "binary: binaries/linux64/{}.so", cs.model_identifier);
+    let yes = |b: bool| if b { "yes" } else { "no" };
+    let _ = writeln!(
+        out,
+        "capabilities: variable step {}, get/set state {}, serialize state {}",
+        yes(cs.can_handle_variable_communication_step_size),
+        yes(cs.can_get_and_set_fmu_state),
+        yes(cs.can_serialize_fmu_state)
+    );
+    if let Some(e) = md.default_experiment {
+        let show = |x: Option<f64>| x.map_or("-".to_string(), |v| v.to_string());
+        let _ = writeln!(
+            out,
+            "default experiment: start {}, stop {}, step {}",
+            show(e.start_time),
+            show(e.stop_time),
+            show(e.step_size)
+        );
+    }
+    let _ = writeln!(
+        out,
+        "{:<16} {:<12} {:<11} {:<11} {:<8} {:<6} depends on",
+        "variable", "causality", "variability", "type", "start", "unit"
+    );
+    let dependencies: std::collections::HashMap<usize, &Option<Vec<usize>>> =
+        md.outputs.iter().map(|u| (u.index, &u.dependencies)).collect();
+    for (i, v) in md.variables.iter().enumerate() {
+        let deps = dependencies.get(&(i + 1)).map(|d| match d {
+            None => "all inputs".to_string(),
+            Some(d) if d.is_empty() => "no input".to_string(),
+            Some(d) => d
+                .iter()
+                .filter_map(|&j| md.variables.get(j.wrapping_sub(1)))
+                .map(|v| cap(&v.name))
+                .collect::<Vec<_>>()
+                .join(" "),
+        });
+        let _ = writeln!(
+            out,
+            "{:<16} {:<12} {:<11} {:<11} {:<8} {:<6} {}",
+            cap(&v.name),
+            v.causality.as_str(),
+            v.variability.as_str(),
+            v.kind.as_str(),
+            cap(v.start.as_deref().unwrap_or("")),
+            cap(v.unit.as_deref().unwrap_or("")),
+            deps.unwrap_or_default()
+        );
+    }
+}
+
+fn describe_system(system: &System, out: &mut String) {
+    let _ = writeln!(
+        out,
+        "system {}: {} components, {} connections",
+        cap(&system.name),
+        system.components.len(),
+        system.connections.len()
+    );
+    for c in &system.components {
+        let missing = if c.source.is_file() || c.source.is_dir() {
+            ""
+        } else {
+            "   (warning: missing)"
+        };
+        let _ = writeln!(out, "  {:<14} {}{missing}", cap(&c.name), cap(&c.shown));
+    }
+    let _ = writeln!(out, "connections:");
+    for c in &system.connections {
+        let _ = writeln!(out, "  {c}");
+    }
+    // Each parameter once: the value that applies last, and every place that sets it.
+    let mut names: Vec<String> = Vec::new();
+    let mut seen: std::collections::HashMap<String, (String, Vec<String>)> = Default::default();
+    for p in &system.parameters {
+        let name = p.endpoint().to_string();
+        let origin = if p.origin.starts_with("SystemStructure.ssd") || p.origin.ends_with(".ssd") {
+            "inline in the SSD".to_string()
+        } else {
+            p.origin.clone()
+        };
+        let entry = seen.entry(name.clone()).or_insert_with(|| {
+            names.push(name);
+            (String::new(), Vec::new())
+        });
+        entry.0 = p.value.to_string();
+        if !entry.1.contains(&origin) {
+            entry.1.push(origin);
+        }
+    }
+    let _ = writeln!(out, "bound parameters: {}", names.len());
+    for name in &names {
+        let (value, origins) = &seen[name];
+        let _ = writeln!(out, "  {name:<28} = {value:<10} ({})", origins.join(", "));
+    }
+    let sets = system.parameter_sets();
+    if !sets.is_empty() {
+        let _ = writeln!(
+            out,
+            "parameter sets (apply one with --parameter-set): {}",
+            sets.join(", ")
+        );
+    }
+    if let (Some(start), Some(stop)) = (system.start_time, system.stop_time) {
+        let _ = writeln!(out, "default experiment: {start} to {stop} s");
+    }
+}
+
+/// The text `cosim info` prints for `path`.
+pub fn text(path: &Path) -> Result<String> {
+    let mut out = String::new();
+    let system = load(path)?;
+    if is_fmu(path) {
+        let md =
+            fmi_import::read_description(path, &fmi_import::text::path(path), fmi_import::Limits::default())?;
+        describe_fmu(&md, &mut out);
+    } else {
+        describe_system(&system, &mut out);
+    }
+    Ok(out)
+}

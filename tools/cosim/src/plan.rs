@@ -1,0 +1,649 @@
+//! The checked plan of a run: every connection and parameter resolved once against the FMUs'
+//! descriptions into typed slots and value references, and the step order that input-dependent
+//! outputs require. Nothing is instantiated here; a plan that exists can be run.
+
+use std::collections::HashMap;
+use std::fmt;
+use std::sync::Arc;
+
+use fmi_import::Fmu;
+use fmi_import::description::{Causality, ModelDescription, ScalarVariable, Type, Variability};
+use fmi_import::text::cap;
+
+use crate::error::{Error, Result};
+use crate::ssp::{Connection, Parameter, System, Value};
+
+/// `component.variable`: one variable of one component, printed the way users write it.
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub struct Endpoint {
+    /// The component's name.
+    pub component: String,
+    /// The variable's name in that component.
+    pub variable: String,
+}
+
+impl Endpoint {
+    /// The endpoint `component.variable`.
+    pub fn new(component: &str, variable: &str) -> Endpoint {
+        Endpoint {
+            component: component.to_string(),
+            variable: variable.to_string(),
+        }
+    }
+}
+
+impl fmt::Display for Endpoint {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}.{}", cap(&self.component), cap(&self.variable))
+    }
+}
+
+/// How the master stores a variable's values (Enumeration values are Integers in FMI 2.0).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kind {
+    /// `fmi2Real`.
+    Real,
+    /// `fmi2Integer`, for Integer and Enumeration variables.
+    Integer,
+    /// `fmi2Boolean`.
+    Boolean,
+    /// `fmi2String`.
+    String,
+}
+
+impl Kind {
+    /// The storage of a variable of FMI type `t`.
+    pub fn of(t: Type) -> Kind {
+        match t {
+            Type::Real => Kind::Real,
+            Type::Integer | Type::Enumeration => Kind::Integer,
+            Type::Boolean => Kind::Boolean,
+            Type::String => Kind::String,
+        }
+    }
+}
+
+/// One thing per variable kind.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct PerKind<T> {
+    /// For Real variables.
+    pub real: T,
+    /// For Integer and Enumeration variables.
+    pub integer: T,
+    /// For Boolean variables.
+    pub boolean: T,
+    /// For String variables.
+    pub string: T,
+}
+
+impl<T> PerKind<T> {
+    /// The one for `kind`.
+    pub fn get_mut(&mut self, kind: Kind) -> &mut T {
+        match kind {
+            Kind::Real => &mut self.real,
+            Kind::Integer => &mut self.integer,
+            Kind::Boolean => &mut self.boolean,
+            Kind::String => &mut self.string,
+        }
+    }
+
+    /// The one for `kind`, shared.
+    pub fn get(&self, kind: Kind) -> &T {
+        match kind {
+            Kind::Real => &self.real,
+            Kind::Integer => &self.integer,
+            Kind::Boolean => &self.boolean,
+            Kind::String => &self.string,
+        }
+    }
+}
+
+/// A connected input: its value reference and the output slot it reads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Input {
+    /// The input's value reference.
+    pub vr: u32,
+    /// The slot of the output that drives it.
+    pub slot: usize,
+    /// Whether that output depends on its producer's inputs (read after the producer stepped).
+    pub fresh: bool,
+}
+
+/// A value ready for its setter.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Scalar {
+    /// For `fmi2SetReal`.
+    Real(f64),
+    /// For `fmi2SetInteger`.
+    Integer(i32),
+    /// For `fmi2SetBoolean`.
+    Boolean(bool),
+    /// For `fmi2SetString`.
+    String(String),
+}
+
+/// A parameter or unconnected input to set before initialization.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Setting {
+    /// What it sets, for messages.
+    pub endpoint: Endpoint,
+    /// Its value reference.
+    pub vr: u32,
+    /// The value.
+    pub value: Scalar,
+}
+
+/// One component of the plan.
+pub struct ComponentPlan {
+    /// Its name in the system.
+    pub name: String,
+    /// Its FMU, opened once for every run of the plan.
+    pub fmu: Arc<Fmu>,
+    /// The value references of its outputs, by kind, in description order.
+    pub outputs: PerKind<Vec<u32>>,
+    /// The slot of its first output of each kind.
+    pub first_slot: PerKind<usize>,
+    /// Its connected inputs, by kind.
+    pub inputs: PerKind<Vec<Input>>,
+    /// Inputs the SSD declares as connectors but leaves unconnected (Jacobi stepping sets them
+    /// to zero, as FMPy does).
+    pub open_inputs: PerKind<Vec<u32>>,
+    /// What to set before initialization, in order.
+    pub settings: Vec<Setting>,
+}
+
+/// One output column of the results.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Column {
+    /// `component.variable`.
+    pub name: String,
+    /// Its storage kind.
+    pub kind: Kind,
+    /// Its slot among the outputs of that kind.
+    pub slot: usize,
+    /// Its declared unit, if any.
+    pub unit: Option<String>,
+}
+
+/// A system resolved against its FMUs: ready to instantiate and step.
+pub struct Plan {
+    /// The components, in SSD order.
+    pub components: Vec<ComponentPlan>,
+    /// Every output of every component, in SSD and description order.
+    pub columns: Vec<Column>,
+    /// The number of output slots of each kind.
+    pub slots: PerKind<usize>,
+    /// The slots, of each kind, of outputs that depend on inputs.
+    pub dependent: PerKind<Vec<usize>>,
+    /// Connections from input-dependent outputs: (producer, consumer, the connection).
+    feedthrough: Vec<(usize, usize, String)>,
+}
+
+/// A component's variables by name, and its outputs' dependencies by variable index.
+struct Lookup<'a> {
+    md: &'a ModelDescription,
+    by_name: HashMap<&'a str, usize>,
+    dependencies: HashMap<usize, Option<&'a [usize]>>,
+}
+
+impl<'a> Lookup<'a> {
+    fn new(md: &'a ModelDescription) -> Lookup<'a> {
+        Lookup {
+            md,
+            by_name: md
+                .variables
+                .iter()
+                .enumerate()
+                .map(|(i, v)| (v.name.as_str(), i))
+                .collect(),
+            dependencies: md
+                .outputs
+                .iter()
+                .map(|u| (u.index, u.dependencies.as_deref()))
+                .collect(),
+        }
+    }
+
+    fn variable(&self, name: &str) -> Option<&'a ScalarVariable> {
+        self.by_name.get(name).map(|&i| &self.md.variables[i])
+    }
+
+    /// Whether output `name` depends on inputs: an absent `dependencies` attribute, or an
+    /// output missing from `ModelStructure`, counts as depending on all of them.
+    fn depends_on_inputs(&self, name: &str) -> bool {
+        let Some(&index) = self.by_name.get(name) else {
+            return true;
+        };
+        match self.dependencies.get(&(index + 1)) {
+            None | Some(None) => true,
+            Some(Some(on)) => on.iter().any(|&i| {
+                self.md
+                    .variables
+                    .get(i.wrapping_sub(1))
+                    .is_some_and(|v| v.causality == Causality::Input)
+            }),
+        }
+    }
+}
+
+/// What a causality is called in a sentence.
+fn causality_words(c: Causality) -> &'static str {
+    match c {
+        Causality::Parameter => "a parameter",
+        Causality::CalculatedParameter => "a calculated parameter",
+        Causality::Input => "an input",
+        Causality::Output => "an output",
+        Causality::Local => "a local variable",
+        Causality::Independent => "the independent variable (time)",
+    }
+}
+
+/// An article and a type name: `a Real`, `an Integer`.
+fn a_type(t: Type) -> String {
+    let name = t.as_str();
+    let article = if matches!(t, Type::Integer | Type::Enumeration) {
+        "an"
+    } else {
+        "a"
+    };
+    format!("{article} {name}")
+}
+
+/// `value` as the setter of variable `v` needs it, or why it does not fit.
+fn convert(value: &Value, v: &ScalarVariable) -> std::result::Result<Scalar, String> {
+    let not = || format!("{value} is not {}", a_type(v.kind));
+    let finite = |x: f64| {
+        if x.is_finite() {
+            Ok(x)
+        } else {
+            Err(format!("{value}: must be finite"))
+        }
+    };
+    let integral = |x: f64| {
+        (x.fract() == 0.0 && x.abs() <= f64::from(i32::MAX))
+            .then_some(x as i32)
+            .ok_or_else(not)
+    };
+    Ok(match (v.kind, value) {
+        (Type::Real, Value::Real(x)) => Scalar::Real(finite(*x)?),
+        (Type::Real, Value::Integer(i)) => Scalar::Real(f64::from(*i)),
+        (Type::Real, Value::Text(t)) => Scalar::Real(finite(
+            t.trim()
+                .parse::<f64>()
+                .map_err(|_| format!("`{}` is not a number (a Real)", cap(t)))?,
+        )?),
+        (Type::Integer | Type::Enumeration, Value::Integer(i)) => Scalar::Integer(*i),
+        (Type::Integer | Type::Enumeration, Value::Real(x)) => Scalar::Integer(integral(*x)?),
+        (Type::Integer | Type::Enumeration, Value::Text(t)) => {
+            Scalar::Integer(t.trim().parse::<i32>().map_err(|_| not())?)
+        }
+        (Type::Boolean, Value::Boolean(b)) => Scalar::Boolean(*b),
+        (Type::Boolean, Value::Integer(i @ (0 | 1))) => Scalar::Boolean(*i == 1),
+        (Type::Boolean, Value::Text(t)) => match t.trim() {
+            "true" | "1" => Scalar::Boolean(true),
+            "false" | "0" => Scalar::Boolean(false),
+            _ => return Err(not()),
+        },
+        (Type::String, Value::String(s) | Value::Text(s)) => Scalar::String(s.clone()),
+        _ => return Err(not()),
+    })
+}
+
+/// The order in which components must step so that every input-dependent output is read after
+/// its producer stepped; an algebraic loop is reported with the connections that close it.
+fn step_order(names: &[&str], feedthrough: &[(usize, usize, String)]) -> Result<Vec<usize>> {
+    let n = names.len();
+    let mut indegree = vec![0usize; n];
+    let mut consumers = vec![Vec::new(); n];
+    for (from, to, _) in feedthrough {
+        indegree[*to] += 1;
+        consumers[*from].push(*to);
+    }
+    // Among the components that are ready, the first in SSD order steps first.
+    let mut ready = std::collections::BTreeSet::new();
+    ready.extend((0..n).filter(|&i| indegree[i] == 0));
+    let mut order = Vec::with_capacity(n);
+    while let Some(i) = ready.pop_first() {
+        order.push(i);
+        for &to in &consumers[i] {
+            indegree[to] -= 1;
+            if indegree[to] == 0 {
+                ready.insert(to);
+            }
+        }
+    }
+    if order.len() == n {
+        return Ok(order);
+    }
+    let stuck: Vec<usize> = (0..n).filter(|&i| indegree[i] > 0).collect();
+    let links: Vec<&str> = feedthrough
+        .iter()
+        .filter(|(a, b, _)| stuck.contains(a) && stuck.contains(b))
+        .map(|(_, _, text)| text.as_str())
+        .collect();
+    Err(Error::Invalid(format!(
+        "algebraic loop: {} feed inputs through to outputs in a cycle ({}); break it with a component whose output does not depend on its inputs, or use --jacobi",
+        stuck
+            .iter()
+            .map(|&i| cap(names[i]))
+            .collect::<Vec<_>>()
+            .join(", "),
+        links.join("; ")
+    )))
+}
+
+impl Plan {
+    /// Resolves `system` (its components opened as `fmus`, in order) with the extra
+    /// `parameters` applied after the system's own bindings; `no_feedthrough` names components
+    /// whose outputs are taken as independent of their inputs at the same instant.
+    pub fn new(
+        system: &System,
+        fmus: &[Arc<Fmu>],
+        parameters: &[Parameter],
+        no_feedthrough: &[String],
+    ) -> Result<Plan> {
+        let index: HashMap<&str, usize> = system
+            .components
+            .iter()
+            .enumerate()
+            .map(|(i, c)| (c.name.as_str(), i))
+            .collect();
+        if let Some(unknown) = no_feedthrough.iter().find(|n| !index.contains_key(n.as_str())) {
+            return Err(Error::Invalid(format!(
+                "--no-feedthrough {}: there is no such component",
+                cap(unknown)
+            )));
+        }
+        let lookups: Vec<Lookup<'_>> = fmus.iter().map(|f| Lookup::new(f.description())).collect();
+        let component_of = |e: &crate::plan::Endpoint| -> Result<usize> {
+            index.get(e.component.as_str()).copied().ok_or_else(|| {
+                Error::Invalid(format!(
+                    "dangling connection: there is no component `{}`",
+                    cap(&e.component)
+                ))
+            })
+        };
+
+        // Output slots: every output of every component, by kind, in SSD and description order.
+        let mut slots = PerKind::<usize>::default();
+        let mut dependent = PerKind::<Vec<usize>>::default();
+        let mut columns = Vec::new();
+        let mut slot_of: HashMap<(usize, &str), (Kind, usize, bool)> = HashMap::new();
+        let mut components = Vec::with_capacity(fmus.len());
+        for (i, (component, fmu)) in system.components.iter().zip(fmus).enumerate() {
+            let mut outputs = PerKind::<Vec<u32>>::default();
+            let first_slot = slots.clone();
+            let free = no_feedthrough.contains(&component.name);
+            for v in fmu
+                .description()
+                .variables
+                .iter()
+                .filter(|v| v.causality == Causality::Output)
+            {
+                let kind = Kind::of(v.kind);
+                let slot = *slots.get(kind);
+                let depends = !free && lookups[i].depends_on_inputs(&v.name);
+                if depends {
+                    dependent.get_mut(kind).push(slot);
+                }
+                slot_of.insert((i, v.name.as_str()), (kind, slot, depends));
+                outputs.get_mut(kind).push(v.value_reference);
+                columns.push(Column {
+                    name: format!("{}.{}", component.name, v.name),
+                    kind,
+                    slot,
+                    unit: v.unit.clone(),
+                });
+                *slots.get_mut(kind) += 1;
+            }
+            components.push(ComponentPlan {
+                name: component.name.clone(),
+                fmu: fmu.clone(),
+                outputs,
+                first_slot,
+                inputs: PerKind::default(),
+                open_inputs: PerKind::default(),
+                settings: Vec::new(),
+            });
+        }
+
+        // Connections: both ends exist with the right causality and the same type; each input
+        // is driven once.
+        let mut driven: HashMap<(usize, &str), &Connection> = HashMap::new();
+        let mut feedthrough = Vec::new();
+        for c in &system.connections {
+            let (from, to) = (component_of(&c.from)?, component_of(&c.to)?);
+            let src = lookups[from].variable(&c.from.variable).ok_or_else(|| {
+                Error::Invalid(format!(
+                    "connection from {}: the FMU of `{}` has no variable `{}`",
+                    c.from,
+                    cap(&c.from.component),
+                    cap(&c.from.variable)
+                ))
+            })?;
+            let dst = lookups[to].variable(&c.to.variable).ok_or_else(|| {
+                Error::Invalid(format!(
+                    "connection to {}: the FMU of `{}` has no variable `{}`",
+                    c.to,
+                    cap(&c.to.component),
+                    cap(&c.to.variable)
+                ))
+            })?;
+            if src.causality != Causality::Output {
+                return Err(Error::Invalid(format!(
+                    "causality mismatch: {} is {}, a connection must start at an output",
+                    c.from,
+                    src.causality.as_str()
+                )));
+            }
+            if dst.causality != Causality::Input {
+                return Err(Error::Invalid(format!(
+                    "causality mismatch: {} is {}, a connection must end at an input",
+                    c.to,
+                    dst.causality.as_str()
+                )));
+            }
+            if src.kind != dst.kind {
+                return Err(Error::Invalid(format!(
+                    "type mismatch in the connection {c}: {} is {} but {} is {}",
+                    c.from,
+                    a_type(src.kind),
+                    c.to,
+                    a_type(dst.kind)
+                )));
+            }
+            if let Some(first) = driven.insert((to, c.to.variable.as_str()), c) {
+                return Err(Error::Invalid(format!(
+                    "input {} is driven twice: by {} and by {}",
+                    c.to, first.from, c.from
+                )));
+            }
+            let (kind, slot, fresh) = slot_of[&(from, c.from.variable.as_str())];
+            if fresh {
+                feedthrough.push((from, to, c.to_string()));
+            }
+            components[to].inputs.get_mut(kind).push(Input {
+                vr: dst.value_reference,
+                slot,
+                fresh,
+            });
+        }
+
+        // Declared input connectors left unconnected.
+        for (i, component) in system.components.iter().enumerate() {
+            for (name, kind) in &component.connectors {
+                if kind == "input"
+                    && !driven.contains_key(&(i, name.as_str()))
+                    && let Some(v) = lookups[i].variable(name)
+                    && v.causality == Causality::Input
+                {
+                    components[i]
+                        .open_inputs
+                        .get_mut(Kind::of(v.kind))
+                        .push(v.value_reference);
+                }
+            }
+        }
+
+        // Parameters: the system's bindings, then the caller's, each checked against its variable.
+        for p in system.parameters.iter().chain(parameters) {
+            let endpoint = p.endpoint();
+            let Some(&i) = index.get(p.component.as_str()) else {
+                let names: Vec<String> = system.components.iter().map(|c| cap(&c.name)).collect();
+                return Err(Error::Invalid(format!(
+                    "parameter {endpoint} ({}): there is no component `{}` (components: {})",
+                    p.origin,
+                    cap(&p.component),
+                    names.join(", ")
+                )));
+            };
+            let v = lookups[i].variable(&p.variable).ok_or_else(|| {
+                Error::Invalid(format!(
+                    "parameter {endpoint} ({}): component `{}` has no variable `{}`",
+                    p.origin,
+                    cap(&p.component),
+                    cap(&p.variable)
+                ))
+            })?;
+            let settable = match v.causality {
+                Causality::Parameter => v.variability != Variability::Constant,
+                Causality::Input => true,
+                _ => false,
+            };
+            if !settable {
+                let what = if v.variability == Variability::Constant {
+                    "a constant"
+                } else {
+                    causality_words(v.causality)
+                };
+                return Err(Error::Invalid(format!(
+                    "{endpoint} ({}): `{}` is {what} of `{}`; only parameters and unconnected inputs can be set",
+                    p.origin,
+                    cap(&p.variable),
+                    cap(&p.component)
+                )));
+            }
+            if let Some(connection) = driven.get(&(i, p.variable.as_str())) {
+                return Err(Error::Invalid(format!(
+                    "{endpoint} ({}): this input is driven by the connection {connection}, so a value set here would be overwritten at once; set a parameter of `{}` instead, or remove the connection",
+                    p.origin,
+                    cap(&connection.from.component)
+                )));
+            }
+            let value = convert(&p.value, v)
+                .map_err(|why| Error::Invalid(format!("parameter {endpoint} ({}): {why}", p.origin)))?;
+            components[i].settings.push(Setting {
+                endpoint,
+                vr: v.value_reference,
+                value,
+            });
+        }
+        Ok(Plan {
+            components,
+            columns,
+            slots,
+            dependent,
+            feedthrough,
+        })
+    }
+
+    /// The order in which the components step so that each input-dependent output is read after
+    /// its producer stepped (an algebraic loop is an error naming its connections).
+    pub fn step_order(&self) -> Result<Vec<usize>> {
+        let names: Vec<&str> = self.components.iter().map(|c| c.name.as_str()).collect();
+        step_order(&names, &self.feedthrough)
+    }
+
+    /// Whether every component accepts a step of another length than the others.
+    pub fn variable_step_refusers(&self) -> Vec<&str> {
+        self.components
+            .iter()
+            .filter(|c| {
+                c.fmu
+                    .description()
+                    .co_simulation
+                    .as_ref()
+                    .is_some_and(|cs| !cs.can_handle_variable_communication_step_size)
+            })
+            .map(|c| c.name.as_str())
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const NAMES: [&str; 4] = ["c0", "c1", "c2", "c3"];
+
+    #[test]
+    fn producers_of_input_dependent_outputs_step_first() {
+        // c2 -> c0 -> c1 by feedthrough: c2, c0, c1, with c3 free (kept in SSD order).
+        let links = vec![(2, 0, "a".into()), (0, 1, "b".into())];
+        assert_eq!(step_order(&NAMES, &links).unwrap(), vec![2, 0, 1, 3]);
+    }
+
+    #[test]
+    fn a_feedthrough_cycle_is_an_algebraic_loop_named_by_its_connections() {
+        let links = vec![
+            (0, 1, "c0.y -> c1.u".into()),
+            (1, 0, "c1.y -> c0.u".into()),
+            (2, 0, "c2.y -> c0.v".into()),
+        ];
+        let err = step_order(&NAMES[..3], &links).unwrap_err().to_string();
+        assert!(err.contains("algebraic loop") && err.contains("c0, c1"), "{err}");
+        assert!(
+            err.contains("c0.y -> c1.u") && err.contains("c1.y -> c0.u") && !err.contains("c2.y"),
+            "{err}"
+        );
+    }
+
+    fn variable(kind: Type) -> ScalarVariable {
+        ScalarVariable {
+            name: "v".into(),
+            value_reference: 0,
+            causality: Causality::Parameter,
+            variability: Variability::Fixed,
+            initial: None,
+            kind,
+            start: None,
+            unit: None,
+            description: None,
+            line: 1,
+        }
+    }
+
+    #[test]
+    fn values_are_typed_by_their_variable_and_refused_in_fmi_words() {
+        let text = |t: &str| Value::Text(t.into());
+        assert_eq!(convert(&text("2"), &variable(Type::Real)), Ok(Scalar::Real(2.0)));
+        assert_eq!(
+            convert(&text("3"), &variable(Type::Enumeration)),
+            Ok(Scalar::Integer(3))
+        );
+        assert_eq!(
+            convert(&text("true"), &variable(Type::Boolean)),
+            Ok(Scalar::Boolean(true))
+        );
+        assert_eq!(
+            convert(&text("hi"), &variable(Type::String)),
+            Ok(Scalar::String("hi".into()))
+        );
+        assert_eq!(
+            convert(&Value::Real(1.5), &variable(Type::Integer)).unwrap_err(),
+            "1.5 is not an Integer"
+        );
+        assert_eq!(
+            convert(&text("fast"), &variable(Type::Real)).unwrap_err(),
+            "`fast` is not a number (a Real)"
+        );
+        assert_eq!(
+            convert(&text("inf"), &variable(Type::Real)).unwrap_err(),
+            "inf: must be finite"
+        );
+        assert_eq!(
+            convert(&Value::Boolean(true), &variable(Type::Real)).unwrap_err(),
+            "true is not a Real"
+        );
+    }
+}

@@ -1,0 +1,97 @@
+//! `cosim run`: one run streamed to its CSV (and to any other sinks), reported in one line.
+
+use std::path::{Path, PathBuf};
+
+use crate::csv::CsvSink;
+use crate::error::{Error, Result};
+use crate::interrupt;
+use crate::master::{End, Master, Watch};
+use crate::progress::Progress;
+use crate::setup::Prepared;
+use crate::sink::{Sink, Tee};
+
+/// How a finished run is reported to the user.
+pub enum Finish {
+    /// It reached its stop time or a component asked to end it: exit 0.
+    Done,
+    /// A signal stopped it: exit 128 + the signal.
+    Interrupted(usize),
+}
+
+fn rows(n: u64) -> String {
+    if n == 1 {
+        "1 row".into()
+    } else {
+        format!("{n} rows")
+    }
+}
+
+/// The CSV file of a system's run in `out` (a plain name: the SSD cannot choose the path).
+pub fn csv_path(prepared: &Prepared, out: &Path) -> PathBuf {
+    out.join(format!("{}.csv", prepared.system.file_stem()))
+}
+
+/// Runs `master` with its CSV (`--outputs`, `--output-interval`) and `extra` sinks; prints what
+/// was written, or returns the error that stopped it (the rows so far stay in the file).
+pub fn simulate(
+    prepared: &Prepared,
+    mut master: Master,
+    out: &Path,
+    patterns: &[String],
+    quiet: bool,
+    extra: Vec<&mut (dyn Sink + 'static)>,
+) -> Result<Finish> {
+    let path = csv_path(prepared, out);
+    let mut csv = CsvSink::create(&path, patterns, prepared.every)?;
+    let mut progress = Progress::new(master.grid().steps(), "steps", quiet);
+    let outcome = {
+        let mut sinks: Vec<&mut (dyn Sink + 'static)> = vec![&mut csv];
+        sinks.extend(extra);
+        let mut tee = Tee(sinks);
+        let mut update = |done, total| progress.update(done, total);
+        master.run(
+            &mut tee,
+            &mut Watch {
+                interrupt: interrupt::flag(),
+                progress: &mut update,
+            },
+        )
+    };
+    progress.finish();
+    drop(master);
+    let shown = fmi_import::text::path(&path);
+    let written = rows(csv.rows());
+    match outcome.end {
+        End::Completed => {
+            crate::say(&format!("wrote {shown} ({written})"));
+            Ok(Finish::Done)
+        }
+        End::Terminated { component, time } => {
+            crate::say(&format!(
+                "{component} asked to end the simulation at t = {time}; wrote {shown} ({written})"
+            ));
+            Ok(Finish::Done)
+        }
+        End::Interrupted { signal, time } => {
+            eprintln!("interrupted at t = {time}; {written} in {shown}");
+            Ok(Finish::Interrupted(signal))
+        }
+        End::Failed(error) => Err(Error::Invalid(format!(
+            "the run stopped early, {error}; the {written} up to then are in {shown}"
+        ))),
+    }
+}
+
+/// `cosim run`.
+pub fn command(args: &crate::cli::RunArgs) -> Result<Finish> {
+    let prepared = crate::setup::prepare(args)?;
+    let master = prepared.master(&[])?;
+    simulate(
+        &prepared,
+        master,
+        &args.out,
+        &args.outputs,
+        args.quiet,
+        Vec::new(),
+    )
+}

@@ -1,0 +1,226 @@
+//! The paper's Fig. 2-8 from one run, recorded as the rows stream past: at most
+//! [`MAX_POINTS`] points a curve, so a run of any length draws in bounded memory.
+
+use std::collections::VecDeque;
+use std::path::Path;
+
+use crate::error::{Error, Result};
+use crate::plan::{Column, Kind};
+use crate::plot::{Series, line_chart};
+use crate::sink::{Row, Sink};
+
+/// Most points kept per curve.
+pub const MAX_POINTS: u64 = 4000;
+
+/// The columns the figures draw.
+const DRAWN: [&str; 22] = [
+    "operator.F[1]",
+    "operator.F[2]",
+    "master_ctrl.u[1]",
+    "master_ctrl.u[2]",
+    "slave_ctrl.u[1]",
+    "slave_ctrl.u[2]",
+    "master_arm.tau_ext[1]",
+    "master_arm.tau_ext[2]",
+    "master_ctrl.k_hat[1]",
+    "master_ctrl.k_hat[2]",
+    "slave_ctrl.k_hat[1]",
+    "slave_ctrl.k_hat[2]",
+    "master_ctrl.s[1]",
+    "master_ctrl.s[2]",
+    "slave_ctrl.s[1]",
+    "slave_ctrl.s[2]",
+    "master_arm.x[1]",
+    "master_arm.x[2]",
+    "slave_arm.x[1]",
+    "slave_arm.x[2]",
+    "master_arm.q[1]",
+    "master_arm.q[2]",
+];
+
+/// Records thinned curves of a teleoperation run, and the tracking error of Fig. 6.
+pub struct Figures {
+    every: u64,
+    lag: usize,
+    delay: f64,
+    slots: Vec<usize>,
+    slave_q: [usize; 2],
+    time: Vec<f64>,
+    curves: Vec<Vec<f64>>,
+    history: VecDeque<[f64; 2]>,
+    tracking: [Vec<(f64, f64)>; 2],
+}
+
+impl Figures {
+    /// For a run of `points` rows at `step`, with the forward `delay`.
+    pub fn new(points: u64, step: f64, delay: f64) -> Figures {
+        Figures {
+            every: points.div_ceil(MAX_POINTS).max(1),
+            lag: (delay / step).round().max(0.0) as usize,
+            delay,
+            slots: Vec::new(),
+            slave_q: [0; 2],
+            time: Vec::new(),
+            curves: vec![Vec::new(); DRAWN.len()],
+            history: VecDeque::new(),
+            tracking: [Vec::new(), Vec::new()],
+        }
+    }
+
+    fn curve(&self, name: &str, legend: String) -> Series {
+        let i = DRAWN.iter().position(|d| *d == name).unwrap_or(0);
+        Series {
+            name: legend,
+            points: self
+                .time
+                .iter()
+                .copied()
+                .zip(self.curves[i].iter().copied())
+                .collect(),
+            markers: false,
+        }
+    }
+
+    fn joints(&self, prefix: &str, legend: &str) -> Vec<Series> {
+        (1..=2)
+            .map(|j| self.curve(&format!("{prefix}[{j}]"), format!("{legend} {j}")))
+            .collect()
+    }
+
+    fn both_sides(&self, variable: &str) -> Vec<Series> {
+        let mut series = self.joints(&format!("master_ctrl.{variable}"), &format!("master {variable}"));
+        series.extend(self.joints(&format!("slave_ctrl.{variable}"), &format!("slave {variable}")));
+        series
+    }
+
+    fn path_of(&self, arm: &str) -> Series {
+        let x = &self.curves[DRAWN
+            .iter()
+            .position(|d| *d == format!("{arm}.x[1]"))
+            .unwrap_or(0)];
+        let y = &self.curves[DRAWN
+            .iter()
+            .position(|d| *d == format!("{arm}.x[2]"))
+            .unwrap_or(0)];
+        Series {
+            name: arm.replace('_', " "),
+            points: y.iter().copied().zip(x.iter().map(|v| -v)).collect(),
+            markers: false,
+        }
+    }
+
+    /// Writes `fig2_force.png` ... `fig8_sliding_surfaces.png` into `dir`; returns their names.
+    pub fn write(&self, dir: &Path) -> Result<Vec<String>> {
+        let time_charts: [(&str, &str, &str, Vec<Series>); 5] = [
+            (
+                "fig2_force.png",
+                "Fig. 2  Operator force on the master's end effector",
+                "force (N)",
+                vec![
+                    self.curve("operator.F[1]", "F x (down)".into()),
+                    self.curve("operator.F[2]", "F y (horizontal)".into()),
+                ],
+            ),
+            (
+                "fig4_torques.png",
+                "Fig. 4  Input torques",
+                "torque (N.m)",
+                self.both_sides("u"),
+            ),
+            (
+                "fig5_human_torque.png",
+                "Fig. 5  Human torque on the master, J(q)^T F",
+                "torque (N.m)",
+                self.joints("master_arm.tau_ext", "tau_h"),
+            ),
+            (
+                "fig7_adaptive_gains.png",
+                "Fig. 7  Adaptive gains",
+                "k_hat (1)",
+                self.both_sides("k_hat"),
+            ),
+            (
+                "fig8_sliding_surfaces.png",
+                "Fig. 8  Sliding surfaces",
+                "s (rad/s)",
+                self.both_sides("s"),
+            ),
+        ];
+        let mut written = Vec::new();
+        for (file, title, y, series) in &time_charts {
+            line_chart(&dir.join(file), title, "time (s)", y, series).map_err(Error::Invalid)?;
+            written.push(file.to_string());
+        }
+        line_chart(
+            &dir.join("fig3_end_effector.png"),
+            "Fig. 3  End-effector paths",
+            "y (m, horizontal)",
+            "-x (m, up)",
+            &[self.path_of("master_arm"), self.path_of("slave_arm")],
+        )
+        .map_err(Error::Invalid)?;
+        written.push("fig3_end_effector.png".into());
+        let errors: Vec<Series> = (0..2)
+            .map(|j| Series {
+                name: format!("joint {}", j + 1),
+                points: self.tracking[j].clone(),
+                markers: false,
+            })
+            .collect();
+        line_chart(
+            &dir.join("fig6_tracking_error.png"),
+            &format!("Fig. 6  Tracking error q_m(t - {} s) - q_s(t)", self.delay),
+            "time (s)",
+            "error (rad)",
+            &errors,
+        )
+        .map_err(Error::Invalid)?;
+        written.push("fig6_tracking_error.png".into());
+        written.sort();
+        Ok(written)
+    }
+}
+
+impl Sink for Figures {
+    fn start(&mut self, columns: &[Column]) -> Result<()> {
+        let find = |name: &str| {
+            columns
+                .iter()
+                .find(|c| c.name == name && c.kind == Kind::Real)
+                .map(|c| c.slot)
+                .ok_or_else(|| {
+                    Error::Invalid(format!(
+                        "the run has no Real column `{name}`; is this docs/INTERFACE.md's teleoperation system?"
+                    ))
+                })
+        };
+        self.slots = DRAWN.iter().map(|n| find(n)).collect::<Result<_>>()?;
+        self.slave_q = [find("slave_arm.q[1]")?, find("slave_arm.q[2]")?];
+        Ok(())
+    }
+
+    fn row(&mut self, row: &Row<'_>) -> Result<()> {
+        let n = DRAWN.len();
+        let master_q = [row.real[self.slots[n - 2]], row.real[self.slots[n - 1]]];
+        self.history.push_back(master_q);
+        if self.history.len() > self.lag + 1 {
+            self.history.pop_front();
+        }
+        let drawn = row.last || row.index.is_multiple_of(self.every);
+        if !drawn {
+            return Ok(());
+        }
+        self.time.push(row.time);
+        for (curve, &slot) in self.curves.iter_mut().zip(&self.slots) {
+            curve.push(row.real[slot]);
+        }
+        if row.index as usize >= self.lag
+            && let Some(back) = self.history.front()
+        {
+            for ((curve, &q_m), &slot) in self.tracking.iter_mut().zip(back).zip(&self.slave_q) {
+                curve.push((row.time, q_m - row.real[slot]));
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,98 @@
+//! Where unpacked archives live: one folder per user under the temp folder, one subfolder per
+//! running process named after it (`run-<pid>-<start>`), so that the folders of a run that was
+//! killed or crashed are recognised and removed by the next run.
+
+use std::fs;
+use std::os::unix::fs::{DirBuilderExt, MetadataExt};
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+/// The process's start time in clock ticks since boot (field 22 of `/proc/<pid>/stat`): with
+/// the pid it names a process uniquely, even when pids are reused.
+fn start_ticks(pid: &str) -> Option<String> {
+    let stat = fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    // The command name (field 2) is in parentheses and may hold spaces: count after the last `)`.
+    let rest = &stat[stat.rfind(')')? + 1..];
+    rest.split_whitespace().nth(19).map(str::to_string)
+}
+
+/// The per-user parent folder: created private, refused if another user owns it.
+fn user_folder() -> std::io::Result<PathBuf> {
+    let uid = fs::metadata("/proc/self")?.uid();
+    let folder = std::env::temp_dir().join(format!("teleop-fmi-{uid}"));
+    match fs::DirBuilder::new().mode(0o700).create(&folder) {
+        Ok(()) => {}
+        Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {}
+        Err(e) => return Err(e),
+    }
+    let owner = fs::symlink_metadata(&folder)?;
+    if !owner.is_dir() || owner.uid() != uid {
+        return Err(std::io::Error::other(format!(
+            "{} is not a folder of this user",
+            folder.display()
+        )));
+    }
+    Ok(folder)
+}
+
+/// Removes the run folders of processes that no longer exist.
+fn sweep(parent: &Path) {
+    let Ok(entries) = fs::read_dir(parent) else {
+        return;
+    };
+    for entry in entries.flatten() {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        let Some(rest) = name.strip_prefix("run-") else {
+            continue;
+        };
+        let Some((pid, ticks)) = rest.split_once('-') else {
+            continue;
+        };
+        if start_ticks(pid).as_deref() != Some(ticks) {
+            let _ = fs::remove_dir_all(entry.path());
+        }
+    }
+}
+
+/// This process's run folder (created, and stale siblings swept, on first use).
+pub fn run_folder() -> std::io::Result<&'static Path> {
+    static FOLDER: OnceLock<Result<PathBuf, String>> = OnceLock::new();
+    let made = FOLDER.get_or_init(|| {
+        let parent = user_folder().map_err(|e| e.to_string())?;
+        sweep(&parent);
+        let pid = std::process::id().to_string();
+        let ticks = start_ticks(&pid).unwrap_or_else(|| "0".into());
+        let folder = parent.join(format!("run-{pid}-{ticks}"));
+        fs::DirBuilder::new()
+            .mode(0o700)
+            .recursive(true)
+            .create(&folder)
+            .map_err(|e| e.to_string())?;
+        Ok(folder)
+    });
+    made.as_deref().map_err(|e| std::io::Error::other(e.clone()))
+}
+
+/// A new private folder inside the run folder, removed when dropped.
+pub fn folder(prefix: &str) -> std::io::Result<tempfile::TempDir> {
+    tempfile::Builder::new().prefix(prefix).tempdir_in(run_folder()?)
+}
+
+/// Removes this process's run folder and everything in it (call once, at exit).
+pub fn remove_run_folder() {
+    if let Ok(folder) = run_folder() {
+        let _ = fs::remove_dir_all(folder);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn this_process_is_recognised_and_a_dead_one_is_not() {
+        let me = std::process::id().to_string();
+        assert!(start_ticks(&me).is_some());
+        assert_eq!(start_ticks("999999999"), None);
+    }
+}
