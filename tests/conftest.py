@@ -171,3 +171,35 @@ def python_env():
     import sys
 
     return dict(os.environ, PYTHON=sys.executable)
+
+
+FIXTURES = ROOT / "tests" / "fixtures"
+
+
+def build_fixture(root, folder, source, xml="modelDescription.xml", identifier=None):
+    """Compiles tests/fixtures/<folder>/<source> with cc into an FMU whose modelDescription is
+    <xml>; returns the .fmu path (named after the model identifier)."""
+    import os
+    import shutil
+    import subprocess
+
+    identifier = identifier or source.rsplit(".", 1)[0]
+    build = root / f"build-{identifier}"
+    (build / "binaries" / "linux64").mkdir(parents=True)
+    shutil.copy(FIXTURES / folder / xml, build / "modelDescription.xml")
+    subprocess.run(["cc", "-shared", "-fPIC", "-O1", "-fvisibility=hidden", "-o",
+                    build / "binaries" / "linux64" / f"{identifier}.so", FIXTURES / folder / source, "-lm"],
+                   check=True)
+    fmu = shutil.make_archive(str(root / identifier), "zip", build)
+    os.replace(fmu, root / f"{identifier}.fmu")
+    shutil.rmtree(build)
+    return root / f"{identifier}.fmu"
+
+
+def one_error(done):
+    """The single `error:` line of a failed run (exit 1, no panic)."""
+    assert done.returncode == 1, (done.returncode, done.stderr)
+    assert "panicked" not in done.stderr and "internal error" not in done.stderr, done.stderr
+    errors = [line for line in done.stderr.splitlines() if line.startswith("error:")]
+    assert len(errors) == 1, done.stderr
+    return errors[0]

@@ -21,7 +21,7 @@ def test_the_demo_writes_csv_metrics_and_seven_figures(tmp_path):
     out = cosim("demo", SSP, "--stop", "4", "--out", tmp_path).stdout
     assert "tracking_rms_rad" in out and "metrics.json" in out
     rows = read_csv(tmp_path / "Teleoperation.csv")
-    assert len(rows) == 4000
+    assert len(rows) == 4001 and rows["time"][-1] == 4.0
     metrics = json.loads((tmp_path / "metrics.json").read_text())
     assert metrics["delay_s"] == 2.5
     # Recomputed here from the CSV: RMS of q_m(t - 2.5) - q_s(t) over t > 2.5 s.

@@ -29,7 +29,9 @@ def test_jacobi_mode_equals_fmpy_simulate_ssp(tmp_path):
 def test_ordered_run_reproduces_the_sampled_data_loop(tmp_path):
     ours = run_ours(tmp_path, "--parameter-set", "resources/paper_noiseless.ssv")
     reference = loop_reference.simulate(stop=20.0)
-    assert len(ours) == len(reference) == 20_000
+    # Rows t_0 .. t_20000: the reference loop's 20 000 rows, then the row at the stop time.
+    assert len(ours) == len(reference) + 1 == 20_001 and ours["time"][-1] == 20.0
+    ours = ours[:-1]
     assert np.allclose(ours["time"], reference[:, 0], rtol=0, atol=1e-12)
     worst = {}
     for arm, offset in (("master_arm", 1), ("slave_arm", 5)):

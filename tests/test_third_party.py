@@ -18,7 +18,7 @@ def test_the_pythonfmu_arm_runs_in_our_master_like_ours(python_arm, tmp_path):
           "--no-feedthrough", "PyTwoLinkArm", env=python_env())
     cosim("run", fmu_path("TwoLinkArm"), *args, "--param", "TwoLinkArm.q0[1]=0.5", "--param", "TwoLinkArm.qd0[2]=1")
     theirs, ours = read_csv(tmp_path / "PyTwoLinkArm.csv"), read_csv(tmp_path / "TwoLinkArm.csv")
-    assert len(theirs) == len(ours) == 3000
+    assert len(theirs) == len(ours) == 3001 and ours["time"][-1] == 3.0
     for k in (1, 2):
         # Both integrate the same equations with RK4 (8 vs 1 sub-steps per millisecond).
         assert np.max(np.abs(theirs[f"PyTwoLinkArm.q[{k}]"] - ours[f"TwoLinkArm.q[{k}]"])) < 1e-8
@@ -60,7 +60,8 @@ def test_an_fmpy_container_fmu_runs_in_our_master(tmp_path):
           "--no-feedthrough", "ArmWithHand")
     ours = read_csv(tmp_path / "out" / "ArmWithHand.csv")
     theirs = simulate_fmu(tmp_path / "ArmWithHand.fmu", stop_time=2.0, output_interval=0.01)
-    assert len(ours) == 200
-    # FMPy's rows include the start, ours are t_0 .. t_199: the same values at the same times.
-    assert np.allclose(ours["ArmWithHand.elbow"], theirs["elbow"][:200], rtol=0, atol=1e-12)
+    # Both write t_0 .. t_200, the stop time included: the same values at the same times.
+    assert len(ours) == len(theirs) == 201
+    assert np.array_equal(ours["time"], theirs["time"])
+    assert np.allclose(ours["ArmWithHand.elbow"], theirs["elbow"], rtol=0, atol=1e-12)
     assert np.max(np.abs(ours["ArmWithHand.elbow"])) > 1e-3  # the hand's force moved the arm

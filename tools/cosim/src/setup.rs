@@ -29,6 +29,7 @@ pub fn parse_param(text: &str) -> Result<Parameter> {
             cap(name)
         ))
     })?;
+    // Numbers and Booleans may have spaces around them; other text is kept as written.
     let value = match value.trim() {
         "true" => Value::Boolean(true),
         "false" => Value::Boolean(false),
@@ -36,7 +37,8 @@ pub fn parse_param(text: &str) -> Result<Parameter> {
             Ok(x) if !x.is_finite() => {
                 return Err(Error::Invalid(format!("--param `{shown}`: must be finite")));
             }
-            _ => Value::Text(number.to_string()),
+            Ok(_) => Value::Text(number.to_string()),
+            Err(_) => Value::Text(value.to_string()),
         },
     };
     Ok(Parameter {

@@ -82,6 +82,10 @@ pub fn folder(prefix: &str) -> std::io::Result<tempfile::TempDir> {
 pub fn remove_run_folder() {
     if let Ok(folder) = run_folder() {
         let _ = fs::remove_dir_all(folder);
+        // The per-user folder goes too once no other run uses it (this fails while one does).
+        if let Some(parent) = folder.parent() {
+            let _ = fs::remove_dir(parent);
+        }
     }
 }
 

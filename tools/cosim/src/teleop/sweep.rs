@@ -41,7 +41,7 @@ pub fn parse_vary(text: &str) -> Result<Vary> {
             .parse::<f64>()
             .ok()
             .filter(|x| x.is_finite())
-            .ok_or_else(|| fail(format!("`{}` is not a finite number", s.trim())))
+            .ok_or_else(|| fail(format!("`{}` is not a number", s.trim())))
     };
     let values = if spec.contains(':') {
         let parts: Vec<&str> = spec.split(':').collect();
