@@ -47,7 +47,7 @@ fn cargo() -> Command {
 
 fn test() -> Result<(), String> {
     package::package_all()?;
-    run(cargo().args(["build", "--release", "--quiet", "-p", "cosim"]))?;
+    run(cargo().args(["build", "--release", "-p", "cosim"]))?;
     run(cargo().args(["test", "--workspace", "--quiet"]))?;
     let python = python::venv()?;
     run(Command::new(python).args(["-m", "pytest", "tests", "-q", "-p", "no:cacheprovider"]))
@@ -58,7 +58,6 @@ fn demo() -> Result<(), String> {
     run(cargo().args([
         "run",
         "--release",
-        "--quiet",
         "-p",
         "cosim",
         "--",

@@ -21,7 +21,7 @@ pub const FMUS: &[(&str, &str)] = &[
 /// Builds every FMU crate in release mode and writes `target/fmu/<model>.fmu`.
 pub fn package_all() -> Result<(), String> {
     let mut build = cargo();
-    build.args(["build", "--release", "--quiet"]);
+    build.args(["build", "--release"]);
     for (krate, _) in FMUS {
         build.args(["-p", krate]);
     }

@@ -1,0 +1,37 @@
+"""The front door works as written: every `cosim` command in the README's and docs' shell
+blocks runs, after the README's install line (here: target/release on PATH)."""
+
+import os
+import re
+import shlex
+import subprocess
+
+import pytest
+
+from conftest import COSIM, ROOT
+
+DOCUMENTS = ["README.md", "docs/RESULTS.md"]
+
+
+def commands(document):
+    text = (ROOT / document).read_text()
+    found = []
+    for block in re.findall(r"```sh\n(.*?)```", text, re.S):
+        for line in block.replace("\\\n", " ").splitlines():
+            line = line.split("  #")[0].strip()
+            if line.startswith("cosim "):
+                found.append(line)
+    return found
+
+
+def test_the_documents_have_examples():
+    assert len(commands("README.md")) >= 8 and len(commands("docs/RESULTS.md")) >= 1
+
+
+@pytest.mark.parametrize("document", DOCUMENTS)
+def test_every_documented_command_runs_as_written(document, tmp_path):
+    (tmp_path / "target").symlink_to(ROOT / "target")
+    env = dict(os.environ, PATH=f"{COSIM.parent}{os.pathsep}{os.environ['PATH']}")
+    for line in commands(document):
+        done = subprocess.run(shlex.split(line), cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600)
+        assert done.returncode == 0, f"{line}\n{done.stderr}"
