@@ -1,0 +1,106 @@
+"""Untrusted archives through our importer and master (issue: nothing escapes, nothing blows
+up): one regression test per defect, each asserting on the message."""
+
+import os
+import time
+import zipfile
+
+from conftest import cosim, fmu_path, one_error
+from system import SSP
+
+
+def edited_ssp(path, edit_ssd=None, extra=None):
+    with zipfile.ZipFile(SSP) as src, zipfile.ZipFile(path, "w") as dst:
+        for name in src.namelist():
+            data = src.read(name)
+            if name == "SystemStructure.ssd" and edit_ssd:
+                data = edit_ssd(data)
+            dst.writestr(name, data)
+        for name, data in (extra or {}).items():
+            dst.writestr(name, data)
+    return path
+
+
+def test_the_system_name_cannot_choose_a_path_outside_out(tmp_path):
+    ssp = edited_ssp(tmp_path / "escape.ssp",
+                     lambda d: d.replace(b'<ssd:System name="Teleoperation"', b'<ssd:System name="../escaped_dir/new/results"', 1))
+    done = cosim("run", ssp, "--stop", "0.01", "--out", tmp_path / "out")
+    assert not (tmp_path / "escaped_dir").exists()
+    written = list((tmp_path / "out").iterdir())
+    assert len(written) == 1 and written[0].parent == tmp_path / "out" and ".." not in done.stdout
+
+
+def test_references_outside_the_archive_are_refused(tmp_path):
+    outside = tmp_path / "outside.fmu"
+    outside.write_bytes(fmu_path("OperatorForce").read_bytes())
+    for source, name in [(str(outside), "absolute"), ("../outside.fmu", "climbing")]:
+        ssp = edited_ssp(tmp_path / f"{name}.ssp", lambda d: d.replace(b'source="resources/OperatorForce.fmu"',
+                                                                       f'source="{source}"'.encode(), 1))
+        message = one_error(cosim("run", ssp, "--stop", "0.01", "--out", tmp_path, check=False))
+        assert "points outside the system's folder" in message and "SystemStructure.ssd line" in message
+
+
+def test_a_binding_to_a_device_is_refused_not_read(tmp_path):
+    ssp = edited_ssp(tmp_path / "zero.ssp", lambda d: d.replace(b'source="resources/paper.ssv"', b'source="/dev/zero"', 1))
+    start = time.monotonic()
+    message = one_error(cosim("run", ssp, "--stop", "0.01", "--out", tmp_path, check=False))
+    assert "/dev/zero" in message and "points outside" in message and time.monotonic() - start < 10
+
+
+def fmu_with(tmp_path, name, replace):
+    with zipfile.ZipFile(fmu_path("TwoLinkArm")) as z:
+        entries = {n: z.read(n) for n in z.namelist()}
+    entries["modelDescription.xml"] = replace(entries["modelDescription.xml"])
+    path = tmp_path / name
+    with zipfile.ZipFile(path, "w") as z:
+        for n, data in entries.items():
+            z.writestr(n, data)
+    return path
+
+
+def test_a_model_identifier_with_a_path_is_refused_and_info_loads_no_binary(tmp_path):
+    fmu = fmu_with(tmp_path, "path.fmu", lambda x: x.replace(b'modelIdentifier="TwoLinkArm"',
+                                                            b'modelIdentifier="/some/where/TwoLinkArm"'))
+    for command in ("run", "info"):
+        message = one_error(cosim(command, fmu, "--out", tmp_path, check=False) if command == "run"
+                            else cosim(command, fmu, check=False))
+        assert "modelIdentifier `/some/where/TwoLinkArm` is not a plain C name" in message
+
+
+def test_untrusted_text_in_messages_is_capped_and_escaped(tmp_path):
+    guid = "{" + "x" * 5_000_000 + "}"
+    fmu = fmu_with(tmp_path, "guid.fmu", lambda x: x.replace(b"{5b0e7c52-3f1a-4d8e-9a61-2c7f0b4e8d13}", guid.encode()))
+    done = cosim("run", fmu, "--stop", "0.01", "--out", tmp_path, check=False)
+    message = one_error(done)
+    assert len(done.stderr) < 2000 and "characters in all" in message
+    named = fmu_with(tmp_path, "named.fmu", lambda x: x.replace(b'name="q0[1]"', b'name="q0&#27;[31m' + b"y" * 3000 + b'"', 1))
+    out = cosim("info", named).stdout
+    assert "\x1b" not in out and "\\u{1b}" in out and "y" * 300 not in out
+
+
+def test_large_descriptions_parse_in_linear_time_and_deep_nesting_is_refused(tmp_path):
+    variables = "".join(f'<ScalarVariable name="v{i}" valueReference="{i}" causality="local" variability="continuous">'
+                        f'<Real/></ScalarVariable>\n' for i in range(100_000))
+    big = fmu_with(tmp_path, "big.fmu", lambda x: x.replace(b"<ModelVariables>", b"<ModelVariables>\n" + variables.encode(), 1)
+                   .replace(b'index="', b'index="1000').replace(b'dependencies="', b'dependencies="1000'))
+    start = time.monotonic()
+    done = cosim("info", big, check=False)
+    assert time.monotonic() - start < 10 and "panicked" not in done.stderr
+    deep = fmu_with(tmp_path, "deep.fmu", lambda x: x.replace(b"<ModelVariables>", b"<ModelVariables>" + b"<a>" * 300_000 + b"</a>" * 300_000, 1))
+    message = one_error(cosim("info", deep, check=False))
+    assert "nest deeper than 256 levels" in message
+
+
+def test_an_archive_declaring_too_much_is_refused_before_anything_is_written(tmp_path):
+    import zipfile as z
+    path = tmp_path / "huge.fmu"
+    with z.ZipFile(fmu_path("TwoLinkArm")) as src, z.ZipFile(path, "w", z.ZIP_DEFLATED) as dst:
+        for n in src.namelist():
+            dst.writestr(n, src.read(n))
+        for k in range(3):
+            dst.writestr(f"resources/zeros{k}.bin", bytes(150 << 20))  # 1000:1 each
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    done = cosim("run", path, "--out", tmp_path, env=dict(os.environ, TMPDIR=str(tmp)), check=False)
+    assert "zip bomb" in one_error(done)
+    assert sum(f.stat().st_size for f in tmp.rglob("*") if f.is_file()) == 0
