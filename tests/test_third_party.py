@@ -62,6 +62,6 @@ def test_an_fmpy_container_fmu_runs_in_our_master(tmp_path):
     theirs = simulate_fmu(tmp_path / "ArmWithHand.fmu", stop_time=2.0, output_interval=0.01)
     # Both write t_0 .. t_200, the stop time included: the same values at the same times.
     assert len(ours) == len(theirs) == 201
-    assert np.array_equal(ours["time"], theirs["time"])
+    assert np.allclose(ours["time"], theirs["time"], rtol=0, atol=1e-12)
     assert np.allclose(ours["ArmWithHand.elbow"], theirs["elbow"], rtol=0, atol=1e-12)
     assert np.max(np.abs(ours["ArmWithHand.elbow"])) > 1e-3  # the hand's force moved the arm

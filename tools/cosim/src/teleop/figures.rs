@@ -5,9 +5,10 @@ use std::collections::VecDeque;
 use std::path::Path;
 
 use crate::error::{Error, Result};
-use crate::plan::{Column, Kind};
+use crate::plan::Column;
 use crate::plot::{Series, line_chart};
 use crate::sink::{Row, Sink};
+use crate::teleop::metrics::real_slot;
 
 /// Most points kept per curve.
 pub const MAX_POINTS: u64 = 4000;
@@ -183,17 +184,7 @@ impl Figures {
 
 impl Sink for Figures {
     fn start(&mut self, columns: &[Column]) -> Result<()> {
-        let find = |name: &str| {
-            columns
-                .iter()
-                .find(|c| c.name == name && c.kind == Kind::Real)
-                .map(|c| c.slot)
-                .ok_or_else(|| {
-                    Error::Invalid(format!(
-                        "the run has no Real column `{name}`; is this docs/INTERFACE.md's teleoperation system?"
-                    ))
-                })
-        };
+        let find = |name: &str| real_slot(columns, name);
         self.slots = DRAWN.iter().map(|n| find(n)).collect::<Result<_>>()?;
         self.slave_q = [find("slave_arm.q[1]")?, find("slave_arm.q[2]")?];
         Ok(())

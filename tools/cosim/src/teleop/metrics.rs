@@ -66,7 +66,8 @@ struct Slots {
     k_hat: [[usize; 2]; 2],
 }
 
-fn find(columns: &[Column], name: &str) -> Result<usize> {
+/// The slot of the Real column `name`, or an error saying the system is not the expected one.
+pub fn real_slot(columns: &[Column], name: &str) -> Result<usize> {
     columns
         .iter()
         .find(|c| c.name == name && c.kind == Kind::Real)
@@ -80,8 +81,8 @@ fn find(columns: &[Column], name: &str) -> Result<usize> {
 
 fn joints(columns: &[Column], prefix: &str) -> Result<[usize; 2]> {
     Ok([
-        find(columns, &format!("{prefix}[1]"))?,
-        find(columns, &format!("{prefix}[2]"))?,
+        real_slot(columns, &format!("{prefix}[1]"))?,
+        real_slot(columns, &format!("{prefix}[2]"))?,
     ])
 }
 
