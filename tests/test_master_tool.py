@@ -125,7 +125,7 @@ def test_a_terminate_request_ends_the_run_normally_with_its_last_values(fixtures
     assert "stopper asked to end the simulation at t = 0.55" in done.stdout
     rows = read_csv(tmp_path / "stopper.csv")
     assert list(rows["time"]) == pytest.approx([0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.55])
-    assert rows["y"][-1] == 0.55 if "y" in rows.dtype.names else rows["stopper.y"][-1] == 0.55
+    assert rows["stopper.y"][-1] == 0.55
     # On a communication point: the run ends there, its row written.
     cosim("run", fixtures["stopper"], "--stop", "1", "--step", "0.1", "--out", tmp_path / "on")
     assert list(read_csv(tmp_path / "on" / "stopper.csv")["time"]) == pytest.approx([0, 0.1, 0.2, 0.3, 0.4, 0.5])

@@ -79,13 +79,14 @@ def test_untrusted_text_in_messages_is_capped_and_escaped(tmp_path):
 
 
 def test_large_descriptions_parse_in_linear_time_and_deep_nesting_is_refused(tmp_path):
-    variables = "".join(f'<ScalarVariable name="v{i}" valueReference="{i}" causality="local" variability="continuous">'
-                        f'<Real/></ScalarVariable>\n' for i in range(100_000))
-    big = fmu_with(tmp_path, "big.fmu", lambda x: x.replace(b"<ModelVariables>", b"<ModelVariables>\n" + variables.encode(), 1)
-                   .replace(b'index="', b'index="1000').replace(b'dependencies="', b'dependencies="1000'))
+    # Appended after the arm's own variables, so that ModelStructure's indices stay valid.
+    variables = "".join(f'<ScalarVariable name="v{i}" valueReference="{1000 + i}" causality="local" '
+                        f'variability="continuous"><Real/></ScalarVariable>\n' for i in range(100_000))
+    big = fmu_with(tmp_path, "big.fmu", lambda x: x.replace(b"</ModelVariables>", variables.encode() + b"</ModelVariables>", 1))
     start = time.monotonic()
-    done = cosim("info", big, check=False)
-    assert time.monotonic() - start < 10 and "panicked" not in done.stderr
+    out = cosim("info", big).stdout
+    # The README's "well under a second" is measured by this line's elapsed time (generous bound for CI).
+    assert time.monotonic() - start < 10 and "v99999" in out
     deep = fmu_with(tmp_path, "deep.fmu", lambda x: x.replace(b"<ModelVariables>", b"<ModelVariables>" + b"<a>" * 300_000 + b"</a>" * 300_000, 1))
     message = one_error(cosim("info", deep, check=False))
     assert "nest deeper than 256 levels" in message
@@ -104,3 +105,11 @@ def test_an_archive_declaring_too_much_is_refused_before_anything_is_written(tmp
     done = cosim("run", path, "--out", tmp_path, env=dict(os.environ, TMPDIR=str(tmp)), check=False)
     assert "zip bomb" in one_error(done)
     assert sum(f.stat().st_size for f in tmp.rglob("*") if f.is_file()) == 0
+
+
+def test_no_call_reaches_an_fmu_after_it_returned_fatal(tmp_path):
+    from conftest import build_fixture
+    fmu = build_fixture(tmp_path, "failing", "failing.c")
+    done = cosim("run", fmu, "--step", "0.01", "--param", "failing.status=4", "--out", tmp_path, check=False)
+    assert "failing: fmi2DoStep returned Fatal" in one_error(done)
+    assert "called after fmi2Fatal" not in done.stderr

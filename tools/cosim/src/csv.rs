@@ -58,11 +58,6 @@ impl CsvSink {
         self.rows
     }
 
-    /// The file.
-    pub fn path(&self) -> &Path {
-        &self.path
-    }
-
     fn write_line(&mut self) -> Result<()> {
         self.line.push('\n');
         self.out
@@ -112,7 +107,7 @@ impl Sink for CsvSink {
         }
         let line = &mut self.line;
         line.clear();
-        line.push_str(row.label);
+        row.label.write(line);
         for column in &self.selected {
             line.push(',');
             let _ = match column.kind {

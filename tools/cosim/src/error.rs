@@ -37,15 +37,6 @@ impl Error {
     pub fn context(self, context: impl Into<String>) -> Error {
         Error::Context(context.into(), Box::new(self))
     }
-
-    /// The importer's error underneath, if any.
-    pub fn fmu_error(&self) -> Option<&fmi_import::Error> {
-        match self {
-            Error::Fmu(e) => Some(e),
-            Error::Context(_, inner) => inner.fmu_error(),
-            _ => None,
-        }
-    }
 }
 
 impl fmt::Display for Error {

@@ -157,10 +157,10 @@ impl Grid {
         self.partial
     }
 
-    /// The time of point `k`.
+    /// The time of point `k` (the last point is the stop time itself).
     #[inline]
     pub fn time(&self, k: u64) -> f64 {
-        if k > self.full_steps {
+        if k + 1 >= self.points() {
             self.stop
         } else {
             self.start + k as f64 * self.step
@@ -177,9 +177,8 @@ impl Grid {
         }
     }
 
-    /// Writes the time of point `k` as the shortest decimal of the intended grid point.
-    pub fn label(&self, k: u64, out: &mut String) {
-        out.clear();
+    /// Appends the time of point `k` as the shortest decimal of the intended grid point.
+    pub fn write_label(&self, k: u64, out: &mut String) {
         let last = k + 1 >= self.points();
         let exact = if last {
             self.stop_decimal
@@ -203,7 +202,7 @@ impl Grid {
     /// The time of point `k` as text.
     pub fn label_of(&self, k: u64) -> String {
         let mut out = String::new();
-        self.label(k, &mut out);
+        self.write_label(k, &mut out);
         out
     }
 }

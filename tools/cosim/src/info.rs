@@ -96,11 +96,7 @@ fn describe_system(system: &System, out: &mut String) {
     let mut seen: std::collections::HashMap<String, (String, Vec<String>)> = Default::default();
     for p in &system.parameters {
         let name = p.endpoint().to_string();
-        let origin = if p.origin.starts_with("SystemStructure.ssd") || p.origin.ends_with(".ssd") {
-            "inline in the SSD".to_string()
-        } else {
-            p.origin.clone()
-        };
+        let origin = p.origin.split(" line ").next().unwrap_or_default().to_string();
         let entry = seen.entry(name.clone()).or_insert_with(|| {
             names.push(name);
             (String::new(), Vec::new())

@@ -15,7 +15,7 @@ use fmi_import::{ErrorKind, Instance, Status};
 use crate::error::{Error, Result};
 use crate::grid::Grid;
 use crate::plan::{Column, ComponentPlan, Kind, Plan, Scalar};
-use crate::sink::{Row, Sink};
+use crate::sink::{Label, Row, Sink};
 use crate::stepping::Stepping;
 
 /// `fmi2StatusKind` `fmi2LastSuccessfulTime`.
@@ -167,17 +167,17 @@ impl<T: Value> Port<T> {
     fn set_initial_inputs(
         &mut self,
         instance: &mut Instance,
-        plan: &[crate::plan::Input],
+        inputs: &[crate::plan::Input],
         bank: &Bank<T>,
     ) -> fmi_import::Result<()> {
-        if plan.is_empty() {
+        if inputs.is_empty() {
             return Ok(());
         }
-        let values: Vec<T> = plan
+        let values: Vec<T> = inputs
             .iter()
             .map(|i| bank.values[bank.slots + i.slot].clone())
             .collect();
-        let vrs: Vec<u32> = plan.iter().map(|i| i.vr).collect();
+        let vrs: Vec<u32> = inputs.iter().map(|i| i.vr).collect();
         T::set(instance, &vrs, &values)
     }
 
@@ -203,6 +203,7 @@ impl<T: Value> Port<T> {
 
 /// A component being simulated.
 struct Unit {
+    name: String,
     instance: Instance,
     real: Port<f64>,
     integer: Port<i32>,
@@ -220,6 +221,14 @@ struct Banks {
 }
 
 impl Banks {
+    /// The values at the start are both "previous" and "current" before the first step.
+    fn seed(&mut self) {
+        self.real.seed();
+        self.integer.seed();
+        self.boolean.seed();
+        self.string.seed();
+    }
+
     fn advance(&mut self) {
         self.real.advance();
         self.integer.advance();
@@ -312,14 +321,12 @@ pub struct Outcome {
 /// A system instantiated and initialized, ready to step.
 pub struct Master {
     units: Vec<Unit>,
-    names: Vec<String>,
     banks: Banks,
     columns: Vec<Column>,
     real_names: Vec<String>,
     stepping: Stepping,
     grid: Grid,
     allow_non_finite: bool,
-    label: String,
 }
 
 fn apply(instance: &mut Instance, setting: &crate::plan::Setting) -> fmi_import::Result<()> {
@@ -352,7 +359,6 @@ impl Master {
         }
         let slots = &plan.slots;
         let mut units = Vec::with_capacity(order.len());
-        let mut names = Vec::with_capacity(order.len());
         for &i in &order {
             let component = &plan.components[i];
             let mut instance = component.fmu.instantiate(&component.name, false)?;
@@ -363,6 +369,7 @@ impl Master {
                     .map_err(|e| Error::from(e).context(format!("parameter {}", setting.endpoint)))?;
             }
             units.push(Unit {
+                name: component.name.clone(),
                 instance,
                 real: Port::new(component, Kind::Real, stepping, slots.real),
                 integer: Port::new(component, Kind::Integer, stepping, slots.integer),
@@ -370,7 +377,6 @@ impl Master {
                 string: Port::new(component, Kind::String, stepping, slots.string),
                 inputs: component.inputs.clone(),
             });
-            names.push(component.name.clone());
         }
         let mut real_names = vec![String::new(); slots.real];
         for column in plan.columns.iter().filter(|c| c.kind == Kind::Real) {
@@ -378,7 +384,6 @@ impl Master {
         }
         let mut master = Master {
             units,
-            names,
             banks: Banks {
                 real: Bank::new(slots.real, &plan.dependent.real),
                 integer: Bank::new(slots.integer, &plan.dependent.integer),
@@ -390,15 +395,9 @@ impl Master {
             stepping,
             grid,
             allow_non_finite,
-            label: String::new(),
         };
         master.initialize()?;
         Ok(master)
-    }
-
-    /// The columns every row holds values for.
-    pub fn columns(&self) -> &[Column] {
-        &self.columns
     }
 
     /// The grid the run steps on.
@@ -429,18 +428,13 @@ impl Master {
                 unit.get_outputs(&mut self.banks, false)?;
             }
             self.check_finite(None)?;
-            // The values at the start are both "previous" and "current" before the first step.
-            let b = &mut self.banks;
-            b.real.seed();
-            b.integer.seed();
-            b.boolean.seed();
-            b.string.seed();
+            self.banks.seed();
         }
         Ok(())
     }
 
     /// A non-finite Real output is an error naming the variable and the time.
-    fn check_finite(&self, after: Option<&str>) -> Result<()> {
+    fn check_finite(&self, after: Option<Label<'_>>) -> Result<()> {
         if self.allow_non_finite {
             return Ok(());
         }
@@ -482,7 +476,14 @@ impl Master {
         Ok(terminated)
     }
 
-    fn emit(&mut self, sink: &mut dyn Sink, index: u64, last: bool, time: f64, current: bool) -> Result<()> {
+    fn emit(
+        &mut self,
+        sink: &mut dyn Sink,
+        index: u64,
+        last: bool,
+        time: Label<'_>,
+        current: bool,
+    ) -> Result<()> {
         let b = &mut self.banks;
         let (real, integer, boolean, string) = if current {
             (
@@ -502,8 +503,7 @@ impl Master {
         sink.row(&Row {
             index,
             last,
-            time,
-            label: &self.label,
+            label: time,
             real,
             integer,
             boolean,
@@ -530,28 +530,28 @@ impl Master {
     }
 
     fn run_ordered(&mut self, sink: &mut dyn Sink, watch: &mut Watch<'_>, rows: &mut u64) -> End {
-        let steps = self.grid.steps();
+        let grid = self.grid.clone();
+        let steps = grid.steps();
         for k in 0..steps {
-            self.grid.label(k, &mut self.label);
             let signal = watch.interrupt.load(Ordering::Relaxed);
             if signal != 0 {
                 return End::Interrupted {
                     signal,
-                    time: self.label.clone(),
+                    time: grid.label_of(k),
                 };
             }
-            let (t, h) = (self.grid.time(k), self.grid.step_from(k));
+            let (t, h) = (grid.time(k), grid.step_from(k));
+            let at = Label::Grid(&grid, k);
             let stepped = self.step(t, h).and_then(|terminated| {
-                let label = self.label.clone();
-                self.check_finite(Some(&label))?;
+                self.check_finite(Some(at))?;
                 Ok(terminated)
             });
             match stepped {
                 Ok(None) => {}
-                Ok(Some(unit)) => return self.end_on_request(sink, rows, k, t, unit),
-                Err(e) => return End::Failed(e.context(format!("at t = {}", self.label))),
+                Ok(Some(unit)) => return self.end_on_request(sink, rows, k, t, at, unit),
+                Err(e) => return End::Failed(e.context(format!("at t = {at}"))),
             }
-            if let Err(e) = self.emit(sink, k, false, t, false) {
+            if let Err(e) = self.emit(sink, k, false, at, false) {
                 return End::Failed(e);
             }
             *rows += 1;
@@ -561,8 +561,7 @@ impl Master {
             }
         }
         // The stop time: every output as the last step left it.
-        self.grid.label(steps, &mut self.label);
-        if let Err(e) = self.emit(sink, steps, true, self.grid.stop, true) {
+        if let Err(e) = self.emit(sink, steps, true, Label::Grid(&grid, steps), true) {
             return End::Failed(e);
         }
         *rows += 1;
@@ -570,28 +569,35 @@ impl Master {
         End::Completed
     }
 
-    /// A component asked to terminate in the step from point `k`: the row at `t_k` is written,
-    /// then, if the FMU says how far it got, a row there with the values it left.
-    fn end_on_request(&mut self, sink: &mut dyn Sink, rows: &mut u64, k: u64, t: f64, unit: usize) -> End {
+    /// A component asked to terminate in the step from point `k` at `t`: the row at `t` is
+    /// written, then, if the FMU says how far it got, a row there with the values it left.
+    fn end_on_request(
+        &mut self,
+        sink: &mut dyn Sink,
+        rows: &mut u64,
+        k: u64,
+        t: f64,
+        at: Label<'_>,
+        unit: usize,
+    ) -> End {
         let reached = self.units[unit]
             .instance
             .get_real_status(LAST_SUCCESSFUL_TIME)
             .ok()
             .filter(|&s| s.is_finite() && s > t);
-        let written = self.emit(sink, k, reached.is_none(), t, false).and_then(|()| {
+        let written = self.emit(sink, k, reached.is_none(), at, false).and_then(|()| {
             *rows += 1;
             if let Some(time) = reached {
                 self.banks.advance();
-                self.label = format!("{time:?}");
-                self.emit(sink, k + 1, true, time, true)?;
+                self.emit(sink, k + 1, true, Label::Exact(time), true)?;
                 *rows += 1;
             }
             Ok(())
         });
         match written {
             Ok(()) => End::Terminated {
-                component: self.names[unit].clone(),
-                time: self.label.clone(),
+                component: self.units[unit].name.clone(),
+                time: reached.map_or_else(|| at.to_string(), |time| Label::Exact(time).to_string()),
             },
             Err(e) => End::Failed(e),
         }
@@ -606,33 +612,31 @@ impl Master {
         let mut k = 0;
         // FMPy adds the step to a running sum and stops once it reaches the stop time.
         while t < stop {
-            self.label.clear();
-            self.label.push_str(&format!("{t:?}"));
+            let at = Label::Exact(t);
             let signal = watch.interrupt.load(Ordering::Relaxed);
             if signal != 0 {
                 return End::Interrupted {
                     signal,
-                    time: self.label.clone(),
+                    time: at.to_string(),
                 };
             }
             let stepped = self.step(t, step).and_then(|terminated| {
-                let label = self.label.clone();
-                self.check_finite(Some(&label))?;
+                self.check_finite(Some(at))?;
                 Ok(terminated)
             });
             let terminated = match stepped {
                 Ok(terminated) => terminated,
-                Err(e) => return End::Failed(e.context(format!("at t = {}", self.label))),
+                Err(e) => return End::Failed(e.context(format!("at t = {at}"))),
             };
             let last = terminated.is_some() || t + step >= stop;
-            if let Err(e) = self.emit(sink, k, last, t, true) {
+            if let Err(e) = self.emit(sink, k, last, at, true) {
                 return End::Failed(e);
             }
             *rows += 1;
             if let Some(unit) = terminated {
                 return End::Terminated {
-                    component: self.names[unit].clone(),
-                    time: self.label.clone(),
+                    component: self.units[unit].name.clone(),
+                    time: at.to_string(),
                 };
             }
             self.banks.advance();

@@ -355,7 +355,7 @@ impl Plan {
             )));
         }
         let lookups: Vec<Lookup<'_>> = fmus.iter().map(|f| Lookup::new(f.description())).collect();
-        let component_of = |e: &crate::plan::Endpoint| -> Result<usize> {
+        let component_of = |e: &Endpoint| -> Result<usize> {
             index.get(e.component.as_str()).copied().ok_or_else(|| {
                 Error::Invalid(format!(
                     "dangling connection: there is no component `{}`",
@@ -413,22 +413,16 @@ impl Plan {
         let mut feedthrough = Vec::new();
         for c in &system.connections {
             let (from, to) = (component_of(&c.from)?, component_of(&c.to)?);
-            let src = lookups[from].variable(&c.from.variable).ok_or_else(|| {
-                Error::Invalid(format!(
-                    "connection from {}: the FMU of `{}` has no variable `{}`",
-                    c.from,
-                    cap(&c.from.component),
-                    cap(&c.from.variable)
-                ))
-            })?;
-            let dst = lookups[to].variable(&c.to.variable).ok_or_else(|| {
-                Error::Invalid(format!(
-                    "connection to {}: the FMU of `{}` has no variable `{}`",
-                    c.to,
-                    cap(&c.to.component),
-                    cap(&c.to.variable)
-                ))
-            })?;
+            let variable = |i: usize, end: &Endpoint, direction: &str| {
+                lookups[i].variable(&end.variable).ok_or_else(|| {
+                    Error::Invalid(format!(
+                        "connection {direction} {end}: the FMU of `{}` has no variable `{}`",
+                        cap(&end.component),
+                        cap(&end.variable)
+                    ))
+                })
+            };
+            let (src, dst) = (variable(from, &c.from, "from")?, variable(to, &c.to, "to")?);
             if src.causality != Causality::Output {
                 return Err(Error::Invalid(format!(
                     "causality mismatch: {} is {}, a connection must start at an output",
@@ -554,7 +548,8 @@ impl Plan {
         step_order(&names, &self.feedthrough)
     }
 
-    /// Whether every component accepts a step of another length than the others.
+    /// The components that cannot take a step of another length than the others
+    /// (`canHandleVariableCommunicationStepSize="false"`).
     pub fn variable_step_refusers(&self) -> Vec<&str> {
         self.components
             .iter()

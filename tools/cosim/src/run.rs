@@ -58,7 +58,6 @@ pub fn simulate(
         )
     };
     progress.finish();
-    drop(master);
     let shown = fmi_import::text::path(&path);
     let written = rows(csv.rows());
     match outcome.end {

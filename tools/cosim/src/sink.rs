@@ -1,8 +1,50 @@
 //! Where results go: the master hands every row to a [`Sink`] as it is produced, so that
 //! nothing needs all rows in memory (a CSV file, metrics, figures, or several at once).
 
+use std::fmt;
+
 use crate::error::Result;
-use crate::plan::{Column, Kind};
+use crate::grid::Grid;
+use crate::plan::Column;
+
+/// A row's time, printed only by the sinks that write it (never on the stepping path).
+#[derive(Debug, Clone, Copy)]
+pub enum Label<'a> {
+    /// Point `k` of a grid: the shortest decimal of the intended grid point (`0.009`).
+    Grid(&'a Grid, u64),
+    /// A time of its own (FMPy's running sum, an FMU's last successful time), printed as the
+    /// shortest text that reads back to the same f64.
+    Exact(f64),
+}
+
+impl Label<'_> {
+    /// The time, s.
+    pub fn time(&self) -> f64 {
+        match *self {
+            Label::Grid(grid, k) => grid.time(k),
+            Label::Exact(t) => t,
+        }
+    }
+
+    /// Appends the time's text to `out`.
+    pub fn write(&self, out: &mut String) {
+        match *self {
+            Label::Grid(grid, k) => grid.write_label(k, out),
+            Label::Exact(t) => {
+                use std::fmt::Write;
+                let _ = write!(out, "{t:?}");
+            }
+        }
+    }
+}
+
+impl fmt::Display for Label<'_> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let mut text = String::new();
+        self.write(&mut text);
+        f.write_str(&text)
+    }
+}
 
 /// One row of results: the values at one communication point, indexed by output slot.
 pub struct Row<'a> {
@@ -10,10 +52,8 @@ pub struct Row<'a> {
     pub index: u64,
     /// Whether it is the run's last row.
     pub last: bool,
-    /// The time, s.
-    pub time: f64,
-    /// The time as the shortest decimal of the intended grid point.
-    pub label: &'a str,
+    /// The time.
+    pub label: Label<'a>,
     /// Real outputs by slot.
     pub real: &'a [f64],
     /// Integer and Enumeration outputs by slot.
@@ -25,11 +65,9 @@ pub struct Row<'a> {
 }
 
 impl Row<'_> {
-    /// The value of a Real column.
-    #[inline]
-    pub fn real(&self, column: &Column) -> f64 {
-        debug_assert_eq!(column.kind, Kind::Real);
-        self.real[column.slot]
+    /// The time, s.
+    pub fn time(&self) -> f64 {
+        self.label.time()
     }
 }
 

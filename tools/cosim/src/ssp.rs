@@ -49,7 +49,8 @@ pub struct Parameter {
     pub variable: String,
     /// The value.
     pub value: Value,
-    /// Where it comes from: `SystemStructure.ssd line 12`, `resources/paper.ssv`, `--param`.
+    /// Where it comes from: `inline in SystemStructure.ssd line 12`, `resources/paper.ssv`,
+    /// `--param`.
     pub origin: String,
 }
 
@@ -270,7 +271,7 @@ impl Source<'_> {
                 }
                 for values in binding.children_named("ParameterValues") {
                     for set in values.children_named("ParameterSet") {
-                        let origin = format!("{} line {}", self.ssd, set.line);
+                        let origin = format!("inline in {} line {}", self.ssd, set.line);
                         let mut inline = parameter_set(set, self.ssd, component, prefix)?;
                         for p in &mut inline {
                             p.origin = origin.clone();

@@ -255,11 +255,6 @@ impl Instance {
         &self.name
     }
 
-    /// Whether a call returned fmi2Fatal (no further call is made; dropping it frees nothing).
-    pub fn is_fatal(&self) -> bool {
-        self.fatal.get()
-    }
-
     fn c(&self) -> Component {
         self.component.as_ptr()
     }
@@ -284,10 +279,11 @@ impl Instance {
             .take()
             .map(|r| format!(": {}", crate::text::cap(&r)))
             .unwrap_or_default();
-        if code == 4 {
+        let status = Status::from_c(code);
+        if status == Some(Status::Fatal) {
             self.fatal.set(true);
         }
-        match Status::from_c(code) {
+        match status {
             Some(status @ (Status::Ok | Status::Warning)) => Ok(status),
             Some(Status::Pending) => Err(Error::new(
                 ErrorKind::Call(Status::Pending),

@@ -73,7 +73,7 @@ fn static_text(text: *const std::ffi::c_char) -> String {
         .into_owned()
 }
 
-/// Unpacks (or finds) an FMU and parses its description; loads nothing.
+/// An FMU unpacked (or found unpacked) with its description read.
 struct Unpacked {
     root: PathBuf,
     folder: Option<tempfile::TempDir>,
@@ -81,6 +81,7 @@ struct Unpacked {
     model_identifier: String,
 }
 
+/// Unpacks (or finds) an FMU and parses its description; loads nothing.
 fn unpack_and_describe(path: &Path, shown: &str, limits: Limits) -> Result<Unpacked> {
     let (root, unpacked) = if path.is_dir() {
         (path.to_path_buf(), None)

@@ -201,7 +201,7 @@ impl Sink for Figures {
         if !drawn {
             return Ok(());
         }
-        self.time.push(row.time);
+        self.time.push(row.time());
         for (curve, &slot) in self.curves.iter_mut().zip(&self.slots) {
             curve.push(row.real[slot]);
         }
@@ -209,7 +209,7 @@ impl Sink for Figures {
             && let Some(back) = self.history.front()
         {
             for ((curve, &q_m), &slot) in self.tracking.iter_mut().zip(back).zip(&self.slave_q) {
-                curve.push((row.time, q_m - row.real[slot]));
+                curve.push((row.time(), q_m - row.real[slot]));
             }
         }
         Ok(())

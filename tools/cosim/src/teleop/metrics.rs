@@ -183,9 +183,9 @@ impl Sink for MetricsSink {
         let value = |slot: usize| row.real[slot];
         let k = self.rows;
         if k == 0 {
-            self.times.0 = row.time;
+            self.times.0 = row.time();
         }
-        self.times.1 = row.time;
+        self.times.1 = row.time();
         // q_m(t - delay), linear between rows when the delay is not a whole number of steps.
         self.history.push_back(slots.master_q.map(value));
         let keep = self.lag.max(0.0).floor() as usize + 2;
