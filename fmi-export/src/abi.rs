@@ -22,9 +22,9 @@ pub type Boolean = c_int;
 /// `fmi2ValueReference`.
 pub type ValueReference = u32;
 
-/// `fmi2Status`.
+/// `fmi2Status`, ordered by severity.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
 pub enum Status {
     Ok = 0,
     Warning = 1,
@@ -399,42 +399,14 @@ pub unsafe fn no_strings<M: Model>(
     })
 }
 
-/// A snapshot behind an `fmi2FMUstate`, tagged so that a state of another model is refused.
-struct Snapshot<M: Model> {
-    guid: &'static str,
-    sim: Simulation<M>,
-}
-
-fn snapshot_ref<'a, M: Model>(state: FmuState) -> Result<&'a Snapshot<M>, Failure> {
-    // SAFETY: a non-NULL FMU state comes from fmi2GetFMUstate/fmi2DeSerializeFMUstate of this model.
-    let snapshot = unsafe { (state as *const Snapshot<M>).as_ref() }
-        .ok_or_else(|| Failure::error("argument `FMUstate` is NULL"))?;
-    if snapshot.guid != M::DESCRIPTION.guid {
-        return Err(Failure::error("the FMU state belongs to another model"));
-    }
-    Ok(snapshot)
-}
-
-/// Stores `sim` in `*out`, reusing the snapshot already there (FMI 2.0 allows either).
-fn store_snapshot<M: Model>(out: &mut FmuState, sim: Simulation<M>) {
-    let fresh = Snapshot {
-        guid: M::DESCRIPTION.guid,
-        sim,
-    };
-    // SAFETY: a non-NULL `*out` is a snapshot of this model that the master hands back to us.
-    match unsafe { (*out as *mut Snapshot<M>).as_mut() } {
-        Some(existing) if existing.guid == M::DESCRIPTION.guid => *existing = fresh,
-        _ => *out = Box::into_raw(Box::new(fresh)) as FmuState,
-    }
-}
-
 /// `fmi2GetFMUstate`.
 ///
 /// # Safety
 /// `state` is a writable `fmi2FMUstate*`; checked for NULL.
 pub unsafe fn get_fmu_state<M: Model>(c: Component, state: *mut FmuState) -> Status {
     call::<M>(c, "fmi2GetFMUstate", Function::GetFmuState, |inst| {
-        store_snapshot(try_out!(state, "FMUstate"), inst.sim.clone());
+        let sim = inst.sim.clone();
+        inst.snapshots.store(try_out!(state, "FMUstate"), sim)?;
         Ok(Status::Ok)
     })
 }
@@ -445,7 +417,7 @@ pub unsafe fn get_fmu_state<M: Model>(c: Component, state: *mut FmuState) -> Sta
 /// `state` from fmi2GetFMUstate or fmi2DeSerializeFMUstate of this model.
 pub unsafe fn set_fmu_state<M: Model>(c: Component, state: FmuState) -> Status {
     call::<M>(c, "fmi2SetFMUstate", Function::SetFmuState, |inst| {
-        inst.sim = snapshot_ref::<M>(state)?.sim.clone();
+        inst.sim = inst.snapshots.get(state)?.clone();
         Ok(Status::Ok)
     })
 }
@@ -455,14 +427,8 @@ pub unsafe fn set_fmu_state<M: Model>(c: Component, state: FmuState) -> Status {
 /// # Safety
 /// `state` is a writable `fmi2FMUstate*` holding NULL or a state of this model.
 pub unsafe fn free_fmu_state<M: Model>(c: Component, state: *mut FmuState) -> Status {
-    call::<M>(c, "fmi2FreeFMUstate", Function::FreeFmuState, |_| {
-        let state = try_out!(state, "FMUstate");
-        if !state.is_null() {
-            snapshot_ref::<M>(*state)?;
-            // SAFETY: checked above to be a snapshot of this model; freed once, then cleared.
-            drop(unsafe { Box::from_raw(*state as *mut Snapshot<M>) });
-            *state = std::ptr::null_mut();
-        }
+    call::<M>(c, "fmi2FreeFMUstate", Function::FreeFmuState, |inst| {
+        inst.snapshots.free(try_out!(state, "FMUstate"))?;
         Ok(Status::Ok)
     })
 }
@@ -501,8 +467,8 @@ pub unsafe fn serialized_fmu_state_size<M: Model>(c: Component, state: FmuState,
         c,
         "fmi2SerializedFMUstateSize",
         Function::SerializedFmuStateSize,
-        |_| {
-            let bytes = serialize(&snapshot_ref::<M>(state)?.sim)?;
+        |inst| {
+            let bytes = serialize(inst.snapshots.get(state)?)?;
             *try_out!(size, "size") = bytes.len();
             Ok(Status::Ok)
         },
@@ -519,8 +485,8 @@ pub unsafe fn serialize_fmu_state<M: Model>(
     out: *mut u8,
     size: usize,
 ) -> Status {
-    call::<M>(c, "fmi2SerializeFMUstate", Function::SerializeFmuState, |_| {
-        let bytes = serialize(&snapshot_ref::<M>(state)?.sim)?;
+    call::<M>(c, "fmi2SerializeFMUstate", Function::SerializeFmuState, |inst| {
+        let bytes = serialize(inst.snapshots.get(state)?)?;
         let out = try_slice_mut!(out, size, "serializedState");
         if out.len() < bytes.len() {
             return Err(Failure::error(format!(
@@ -547,7 +513,7 @@ pub unsafe fn deserialize_fmu_state<M: Model>(
         c,
         "fmi2DeSerializeFMUstate",
         Function::DeserializeFmuState,
-        |_| {
+        |inst| {
             let bytes = try_slice!(bytes, size, "serializedState");
             let refuse = |why: &str| Failure::error(format!("fmi2DeSerializeFMUstate: {why}"));
             let body = verified_payload(bytes).map_err(refuse)?;
@@ -559,10 +525,9 @@ pub unsafe fn deserialize_fmu_state<M: Model>(
                     M::DESCRIPTION.guid
                 )));
             }
-            if !sim.is_consistent() {
-                return Err(refuse("the state is corrupt (its values do not fit this model)"));
-            }
-            store_snapshot(try_out!(state, "FMUstate"), sim);
+            sim.validate()
+                .map_err(|why| refuse(&format!("the state is refused: {why}")))?;
+            inst.snapshots.store(try_out!(state, "FMUstate"), sim)?;
             Ok(Status::Ok)
         },
     )

@@ -6,6 +6,7 @@ use crate::abi::Status;
 use crate::logger::Logger;
 use crate::machine::State;
 use crate::model::{Kind, Model, ValueReference, Values, Variable};
+use crate::snapshots::Snapshots;
 
 /// A refused or failed call: the status to return and what to log.
 #[derive(Debug)]
@@ -61,10 +62,47 @@ impl<M: Model> Simulation<M> {
         }
     }
 
-    /// Whether a deserialized snapshot fits this model.
-    pub(crate) fn is_consistent(&self) -> bool {
-        self.values.as_slice().len() == M::DESCRIPTION.variables.len()
-            && (self.model.is_some() || matches!(self.state, State::Instantiated | State::InitializationMode))
+    /// Checks a deserialized snapshot as `fmi2ExitInitializationMode` checks a fresh one: the
+    /// values fit this model and are finite, the parameters are valid, and the model's own
+    /// state has those parameters and finite states. A checksum says nothing of validity.
+    pub(crate) fn validate(&self) -> Result<(), String> {
+        let values = self.values.as_slice();
+        if values.len() != M::DESCRIPTION.variables.len() {
+            return Err(format!(
+                "it holds {} values, this model has {} variables",
+                values.len(),
+                M::DESCRIPTION.variables.len()
+            ));
+        }
+        if let Some(vr) = values.iter().position(|v| !v.is_finite()) {
+            return Err(format!(
+                "{} is {}",
+                M::DESCRIPTION.name(vr as ValueReference),
+                values[vr]
+            ));
+        }
+        if !(self.time.is_finite() && self.start_time.is_finite() && self.time >= self.start_time) {
+            return Err(format!(
+                "its time {} is not finite or before its start time {}",
+                self.time, self.start_time
+            ));
+        }
+        if let Some(stop) = self.stop_time
+            && !(stop.is_finite() && stop >= self.start_time)
+        {
+            return Err(format!("its stop time {stop} is not valid"));
+        }
+        match (&self.model, self.state) {
+            (None, State::Instantiated | State::InitializationMode) => Ok(()),
+            (None, state) => Err(format!("it is in state {} without a model", state.name())),
+            (Some(_), State::Instantiated | State::InitializationMode) => {
+                Err("it holds a model before initialization ended".into())
+            }
+            (Some(model), _) => {
+                let built = M::new(&self.values, self.start_time).map_err(|e| e.to_string())?;
+                model.validate(&built)
+            }
+        }
     }
 }
 
@@ -72,6 +110,8 @@ impl<M: Model> Simulation<M> {
 pub(crate) struct Instance<M: Model> {
     pub(crate) log: Logger,
     pub(crate) sim: Simulation<M>,
+    /// The FMU states handed out, freed with the instance at the latest.
+    pub(crate) snapshots: Snapshots<M>,
 }
 
 fn kind_name(kind: Kind) -> &'static str {
@@ -93,6 +133,7 @@ impl<M: Model> Instance<M> {
         Instance {
             log,
             sim: Simulation::new(),
+            snapshots: Snapshots::new(),
         }
     }
 
@@ -287,6 +328,13 @@ impl<M: Model> Instance<M> {
         if !(h.is_finite() && h > 0.0) {
             return Err(Failure::error(format!(
                 "fmi2DoStep: communicationStepSize = {h} must be > 0"
+            )));
+        }
+        if h > M::MAX_STEP {
+            return Err(Failure::error(format!(
+                "fmi2DoStep: communicationStepSize = {h} is longer than the {} s one call of {} may take (it bounds the work of a step); nothing was done, split the step",
+                M::MAX_STEP,
+                M::DESCRIPTION.model_identifier
             )));
         }
         if let Some(stop) = self.sim.stop_time

@@ -12,6 +12,7 @@ mod instance;
 mod logger;
 mod machine;
 mod model;
+mod snapshots;
 
 pub use logger::CATEGORIES as LOG_CATEGORIES;
 pub use machine::{Function, State};

@@ -78,10 +78,11 @@ impl Logger {
         }
     }
 
-    /// Passes `message` to the master's logger if its category is switched on.
+    /// Passes `message` to the master's logger if its category is switched on; a Discard,
+    /// an Error or a Fatal always carries its reason, whatever `loggingOn` says.
     pub(crate) fn log(&self, status: Status, category: Category, message: &str) {
         let Some(callback) = self.callback else { return };
-        if !self.enabled(category) {
+        if status < Status::Discard && !self.enabled(category) {
             return;
         }
         let name = match category {

@@ -248,11 +248,20 @@ pub trait Model: Clone + Serialize + DeserializeOwned + Send + 'static {
     /// The table generated from the model's `modelDescription.xml`.
     const DESCRIPTION: &'static Description;
 
+    /// The longest `communicationStepSize` one `fmi2DoStep` accepts, so that every call
+    /// returns in bounded time (a model that sub-steps sets it from its sub-step limit).
+    const MAX_STEP: f64 = f64::INFINITY;
+
     /// Checks the parameters and builds the state at `start_time`.
     fn new(values: &Values, start_time: f64) -> Result<Self, ParameterError>;
 
     /// Writes every output at the current instant from the state and the inputs in `values`.
     fn outputs(&self, values: &mut Values);
+
+    /// Checks a state restored from serialized bytes, whose values already passed `new`:
+    /// `built` is `new` on those values, so the restored state must hold the same parameters
+    /// (and only finite states, bounded buffers); the reason otherwise.
+    fn validate(&self, built: &Self) -> Result<(), String>;
 
     /// Advances from `t` to `t + h` with the inputs in `values` held, and writes the outputs by
     /// the stepping convention: input-dependent outputs at `t`, all others at `t + h`.

@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 use crate::variables::{DESCRIPTION, vr};
 
 /// Gains of the control law (the same on both joints).
-#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 struct Gains {
     c1: f64,
     c2: f64,
@@ -108,6 +108,16 @@ impl Model for AdaptiveSmc {
             integral: Vector2::zeros(),
             k_hat: Vector2::repeat(k0),
         })
+    }
+
+    fn validate(&self, built: &Self) -> Result<(), String> {
+        if self.gains != built.gains || self.adaptive != built.adaptive || self.nominal != built.nominal {
+            return Err("the controller's gains or nominal model differ from its parameter values".into());
+        }
+        if !self.integral.iter().chain(&self.k_hat).all(|x| x.is_finite()) {
+            return Err("the controller's integral or adaptive gain is not finite".into());
+        }
+        Ok(())
     }
 
     fn outputs(&self, values: &mut Values) {

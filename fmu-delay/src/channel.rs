@@ -79,6 +79,25 @@ impl Model for TransportDelay {
         })
     }
 
+    fn validate(&self, built: &Self) -> Result<(), String> {
+        if self.delay != built.delay {
+            return Err("the delay differs from its parameter value".into());
+        }
+        let finite = self
+            .samples
+            .iter()
+            .all(|s| s.t.is_finite() && s.u.iter().all(|u| u.is_finite()));
+        let ordered = self
+            .samples
+            .iter()
+            .zip(self.samples.iter().skip(1))
+            .all(|(a, b)| a.t < b.t);
+        if !(finite && ordered) {
+            return Err("the channel's samples are not finite and in time order".into());
+        }
+        Ok(())
+    }
+
     /// At the start time `y` is the input's start value: `t - delay` is before the start.
     fn outputs(&self, values: &mut Values) {
         values.set_reals(vr::Y, values.reals(vr::U));

@@ -88,6 +88,19 @@ impl Model for OperatorForce {
         })
     }
 
+    fn validate(&self, built: &Self) -> Result<(), String> {
+        let same = self.profile == built.profile
+            && self.amplitude == built.amplitude
+            && self.frequency == built.frequency;
+        if !same {
+            return Err("the force profile differs from its parameter values".into());
+        }
+        if !self.time.is_finite() {
+            return Err("the hand's time is not finite".into());
+        }
+        Ok(())
+    }
+
     fn outputs(&self, values: &mut Values) {
         values.set_reals(vr::F, self.force(self.time));
     }

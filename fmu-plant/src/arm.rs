@@ -15,6 +15,10 @@ use crate::variables::{DESCRIPTION, vr};
 /// and four evaluations of eq. (1) per millisecond keep a step well under a microsecond.
 const MAX_SUBSTEP: f64 = 1e-3;
 
+/// The most sub-steps one communication step may take (a few tenths of a second of work), so
+/// that a huge step is refused at once instead of running for minutes or forever.
+const MAX_SUBSTEPS: f64 = 1e6;
+
 /// The state of one arm: true joint angles and velocities, and its measurement noise.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct TwoLinkArm {
@@ -105,6 +109,7 @@ impl TwoLinkArm {
 
 impl Model for TwoLinkArm {
     const DESCRIPTION: &'static Description = &DESCRIPTION;
+    const MAX_STEP: f64 = MAX_SUBSTEP * MAX_SUBSTEPS;
 
     fn new(values: &Values, _start_time: f64) -> Result<Self, ParameterError> {
         let check = Check::new(values, &DESCRIPTION);
@@ -127,6 +132,20 @@ impl Model for TwoLinkArm {
         };
         arm.draw_noise();
         Ok(arm)
+    }
+
+    fn validate(&self, built: &Self) -> Result<(), String> {
+        if self.arm != built.arm || self.noise != built.noise {
+            return Err("the arm's parameters differ from the parameter values it holds".into());
+        }
+        let states = self.q.iter().chain(&self.qd).chain(&self.q_noise);
+        if !states.into_iter().all(|x| x.is_finite()) {
+            return Err("the arm's state is not finite".into());
+        }
+        if self.q_noise.iter().any(|x| x.abs() > self.noise) {
+            return Err("the measurement noise exceeds its amplitude".into());
+        }
+        Ok(())
     }
 
     fn outputs(&self, values: &mut Values) {
