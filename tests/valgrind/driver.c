@@ -1,0 +1,209 @@
+/* Drives our FMUs through their C ABI for valgrind: many instantiate/step/free cycles, wrong
+ * calls, foreign and corrupted FMU states. Every call's status is checked; the exit code is the
+ * number of unexpected statuses (valgrind adds its own with --error-exitcode).
+ *
+ *   driver CYCLES LIB GUID NVARS [LIB GUID NVARS ...]
+ */
+#include <dlfcn.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+typedef void *Component;
+typedef void *State;
+
+typedef struct {
+    void (*logger)(void *, const char *, int, const char *, const char *, ...);
+    void *(*allocate)(size_t, size_t);
+    void (*free)(void *);
+    void (*step_finished)(void *, int);
+    void *environment;
+} Callbacks;
+
+enum { OK = 0, DISCARD = 2, ERROR = 3 };
+
+typedef struct {
+    const char *path;
+    const char *guid;
+    unsigned nvars;
+    void *lib;
+    Component (*instantiate)(const char *, int, const char *, const char *, const Callbacks *, int, int);
+    void (*free_instance)(Component);
+    int (*setup)(Component, int, double, double, int, double);
+    int (*enter)(Component);
+    int (*exit_init)(Component);
+    int (*terminate)(Component);
+    int (*reset)(Component);
+    int (*get_real)(Component, const unsigned *, size_t, double *);
+    int (*set_real)(Component, const unsigned *, size_t, const double *);
+    int (*do_step)(Component, double, double, int);
+    int (*get_state)(Component, State *);
+    int (*set_state)(Component, State);
+    int (*free_state)(Component, State *);
+    int (*state_size)(Component, State, size_t *);
+    int (*serialize)(Component, State, char *, size_t);
+    int (*deserialize)(Component, const char *, size_t, State *);
+} Fmu;
+
+static unsigned long messages;
+static int failures;
+
+static void logger(void *env, const char *name, int status, const char *category, const char *format, ...) {
+    char text[4096];
+    va_list args;
+    (void)env; (void)name; (void)status; (void)category;
+    va_start(args, format);
+    vsnprintf(text, sizeof text, format, args);
+    va_end(args);
+    messages += strlen(text) > 0;
+}
+
+static const Callbacks callbacks = {logger, calloc, free, NULL, NULL};
+
+#define EXPECT(call, status)                                                                   \
+    do {                                                                                       \
+        int got_ = (call);                                                                     \
+        if (got_ != (status)) {                                                                \
+            fprintf(stderr, "%s:%d %s: %s returned %d, expected %d\n", __FILE__, __LINE__,     \
+                    fmu->path, #call, got_, (status));                                         \
+            failures++;                                                                        \
+        }                                                                                      \
+    } while (0)
+
+static void *symbol(Fmu *fmu, const char *name) {
+    void *f = dlsym(fmu->lib, name);
+    if (!f) {
+        fprintf(stderr, "%s: no symbol %s\n", fmu->path, name);
+        exit(100);
+    }
+    return f;
+}
+
+static void load(Fmu *fmu) {
+    fmu->lib = dlopen(fmu->path, RTLD_NOW | RTLD_LOCAL);
+    if (!fmu->lib) {
+        fprintf(stderr, "%s\n", dlerror());
+        exit(100);
+    }
+    *(void **)&fmu->instantiate = symbol(fmu, "fmi2Instantiate");
+    *(void **)&fmu->free_instance = symbol(fmu, "fmi2FreeInstance");
+    *(void **)&fmu->setup = symbol(fmu, "fmi2SetupExperiment");
+    *(void **)&fmu->enter = symbol(fmu, "fmi2EnterInitializationMode");
+    *(void **)&fmu->exit_init = symbol(fmu, "fmi2ExitInitializationMode");
+    *(void **)&fmu->terminate = symbol(fmu, "fmi2Terminate");
+    *(void **)&fmu->reset = symbol(fmu, "fmi2Reset");
+    *(void **)&fmu->get_real = symbol(fmu, "fmi2GetReal");
+    *(void **)&fmu->set_real = symbol(fmu, "fmi2SetReal");
+    *(void **)&fmu->do_step = symbol(fmu, "fmi2DoStep");
+    *(void **)&fmu->get_state = symbol(fmu, "fmi2GetFMUstate");
+    *(void **)&fmu->set_state = symbol(fmu, "fmi2SetFMUstate");
+    *(void **)&fmu->free_state = symbol(fmu, "fmi2FreeFMUstate");
+    *(void **)&fmu->state_size = symbol(fmu, "fmi2SerializedFMUstateSize");
+    *(void **)&fmu->serialize = symbol(fmu, "fmi2SerializeFMUstate");
+    *(void **)&fmu->deserialize = symbol(fmu, "fmi2DeSerializeFMUstate");
+}
+
+static Component started(Fmu *fmu) {
+    Component c = fmu->instantiate("driver", 1, fmu->guid, "file:///nonexistent", &callbacks, 0, 0);
+    if (!c) {
+        fprintf(stderr, "%s: fmi2Instantiate returned NULL\n", fmu->path);
+        exit(100);
+    }
+    EXPECT(fmu->setup(c, 0, 0.0, 0.0, 0, 0.0), OK);
+    EXPECT(fmu->enter(c), OK);
+    EXPECT(fmu->exit_init(c), OK);
+    return c;
+}
+
+/* One life of an instance: steps, values, a state round trip, wrong calls, the end. */
+static void cycle(Fmu *fmu, int k) {
+    unsigned vrs[512];
+    double values[512];
+    unsigned n = fmu->nvars < 512 ? fmu->nvars : 512;
+    for (unsigned i = 0; i < n; i++) vrs[i] = i;
+    Component c = started(fmu);
+    for (int s = 0; s < 10; s++) EXPECT(fmu->do_step(c, s * 1e-3, 1e-3, 1), OK);
+    /* Integer and Boolean variables refuse fmi2GetReal, so ask one value at a time. */
+    for (unsigned i = 0; i < n; i++) fmu->get_real(c, &vrs[i], 1, &values[i]);
+    unsigned unknown = 100000;
+    double nan = NAN;
+    EXPECT(fmu->get_real(c, &unknown, 1, values), ERROR);
+    EXPECT(fmu->set_real(c, vrs, 1, &nan), ERROR);
+    EXPECT(fmu->get_real(c, NULL, 1, values), ERROR);
+    EXPECT(fmu->do_step(c, 5.0, 1e-3, 1), ERROR);
+    EXPECT(fmu->enter(c), ERROR);
+
+    State state = NULL, copy = NULL;
+    size_t size = 0;
+    EXPECT(fmu->get_state(c, &state), OK);
+    EXPECT(fmu->get_state(c, &state), OK); /* reused in place */
+    EXPECT(fmu->state_size(c, state, &size), OK);
+    char *bytes = malloc(size);
+    EXPECT(fmu->serialize(c, state, bytes, size), OK);
+    EXPECT(fmu->serialize(c, state, bytes, size / 2), ERROR);
+    EXPECT(fmu->deserialize(c, bytes, size, &copy), OK);
+    EXPECT(fmu->set_state(c, copy), OK);
+    EXPECT(fmu->do_step(c, 10e-3, 1e-3, 1), OK);
+    /* Corrupted bytes: one byte flipped, truncated, garbage. */
+    bytes[(size_t)k % size] ^= 0x5a;
+    State junk = NULL;
+    EXPECT(fmu->deserialize(c, bytes, size, &junk), ERROR);
+    EXPECT(fmu->deserialize(c, bytes, size / 3, &junk), ERROR);
+    EXPECT(fmu->deserialize(c, "TELEOPS1garbage!", 16, &junk), ERROR);
+    free(bytes);
+    EXPECT(fmu->free_state(c, &copy), OK);
+    EXPECT(fmu->set_state(c, copy), ERROR); /* NULL */
+    if (k % 2) EXPECT(fmu->free_state(c, &state), OK); /* else left for fmi2FreeInstance */
+    if (k % 3 == 0) {
+        EXPECT(fmu->reset(c), OK);
+    } else {
+        EXPECT(fmu->terminate(c), OK);
+    }
+    fmu->free_instance(c);
+    fmu->free_instance(NULL);
+}
+
+/* States of `other` (another model, or another instance of the same) given to `fmu`. */
+static void foreign(Fmu *fmu, Fmu *other) {
+    Component mine = started(fmu), theirs = started(other);
+    State state = NULL;
+    size_t size = 0;
+    EXPECT(other->get_state(theirs, &state), OK);
+    EXPECT(fmu->set_state(mine, state), ERROR);
+    EXPECT(fmu->state_size(mine, state, &size), ERROR);
+    State prefilled = state;
+    EXPECT(fmu->get_state(mine, &prefilled), ERROR);
+    EXPECT(fmu->free_state(mine, &prefilled), ERROR);
+    State stale = state;
+    EXPECT(other->free_state(theirs, &state), OK);
+    EXPECT(other->set_state(theirs, stale), ERROR); /* freed */
+    other->free_instance(theirs);
+    fmu->free_instance(mine);
+}
+
+int main(int argc, char **argv) {
+    if (argc < 5 || (argc - 2) % 3 != 0) {
+        fprintf(stderr, "usage: driver CYCLES LIB GUID NVARS [LIB GUID NVARS ...]\n");
+        return 100;
+    }
+    int cycles = atoi(argv[1]);
+    int count = (argc - 2) / 3;
+    Fmu *fmus = calloc((size_t)count, sizeof(Fmu));
+    for (int i = 0; i < count; i++) {
+        fmus[i].path = argv[2 + 3 * i];
+        fmus[i].guid = argv[3 + 3 * i];
+        fmus[i].nvars = (unsigned)atoi(argv[4 + 3 * i]);
+        load(&fmus[i]);
+    }
+    for (int i = 0; i < count; i++) {
+        Fmu *fmu = &fmus[i];
+        for (int k = 0; k < cycles; k++) cycle(fmu, k);
+        for (int j = 0; j < count; j++) foreign(fmu, &fmus[j]);
+    }
+    for (int i = 0; i < count; i++) dlclose(fmus[i].lib);
+    free(fmus);
+    printf("%d unexpected statuses, %lu messages logged\n", failures, messages);
+    return failures ? 1 : 0;
+}
