@@ -6,6 +6,7 @@ use std::time::Duration;
 
 use bench::Floor;
 use cosim::grid::Grid;
+use cosim::isolate::Isolation;
 use cosim::master::{End, Master, Watch};
 use cosim::plan::{Column, Plan};
 use cosim::setup::open_fmus;
@@ -38,7 +39,8 @@ impl Sink for Count {
 fn teleoperation(c: &mut Criterion) {
     let ssp = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../target/fmu/Teleoperation.ssp");
     let system = System::load(&ssp).expect("run `cargo xtask package` first");
-    let fmus = open_fmus(&system, &fmi_import::Options::default()).expect("the FMUs open");
+    let in_process = Isolation::default();
+    let fmus = open_fmus(&system, &fmi_import::Options::default(), &in_process).expect("the FMUs open");
     let plan = Plan::new(&system, &fmus, &[], &[]).expect("the system is valid");
     let grid = Grid::new(0.0, H, STEPS as f64 * H).expect("a valid grid");
     let interrupt = std::sync::atomic::AtomicUsize::new(0);
@@ -49,7 +51,10 @@ fn teleoperation(c: &mut Criterion) {
         .warm_up_time(Duration::from_secs(1));
     group.bench_function("cosim master", |b| {
         b.iter_batched(
-            || Master::new(&plan, grid.clone(), Stepping::Ordered, false).expect("the system loads"),
+            || {
+                Master::new(&plan, grid.clone(), Stepping::Ordered, false, &in_process)
+                    .expect("the system loads")
+            },
             |mut master| {
                 let mut count = Count::default();
                 let outcome = master.run(

@@ -56,6 +56,22 @@ pub enum Command {
         #[arg(long, required = true, allow_hyphen_values = true)]
         vary: String,
     },
+    /// The process an isolated component runs in (started by `cosim run --isolate`).
+    #[command(hide = true)]
+    Worker {
+        /// The unpacked FMU.
+        #[arg(long)]
+        root: PathBuf,
+        /// How messages name the FMU.
+        #[arg(long)]
+        shown: String,
+        /// How to treat libpython.
+        #[arg(long, value_enum, default_value = "auto")]
+        python: Python,
+        /// Print every message the FMU logs.
+        #[arg(long)]
+        verbose: bool,
+    },
 }
 
 /// The options of `cosim run` (and of `demo` and `sweep`).
@@ -103,6 +119,13 @@ pub struct RunArgs {
     /// whose ModelStructure omits dependencies (pythonfmu FMUs); may be repeated.
     #[arg(long = "no-feedthrough", value_name = "COMPONENT")]
     pub no_feedthrough: Vec<String>,
+    /// Run COMPONENT's FMU in a child process, so that its crash, exit or hang ends the run
+    /// with a message and the rows so far (`all` for every component); may be repeated.
+    #[arg(long = "isolate", value_name = "COMPONENT")]
+    pub isolate: Vec<String>,
+    /// Stop an isolated FMU whose call takes longer than SECONDS (needs --isolate).
+    #[arg(long, value_name = "SECONDS")]
+    pub call_timeout: Option<f64>,
     /// Write NaN and infinite outputs instead of stopping the run at the first one.
     #[arg(long)]
     pub allow_non_finite: bool,

@@ -6,7 +6,7 @@ use std::process::ExitCode;
 use clap::Parser;
 use cosim::cli::{Cli, Command};
 use cosim::run::Finish;
-use cosim::{info, interrupt, run, say, teleop};
+use cosim::{info, interrupt, isolate, run, say, teleop};
 
 fn dispatch(command: &Command) -> cosim::error::Result<Finish> {
     match command {
@@ -17,6 +17,12 @@ fn dispatch(command: &Command) -> cosim::error::Result<Finish> {
         Command::Run(args) => run::command(args),
         Command::Demo(args) => teleop::demo::command(args),
         Command::Sweep { run, vary } => teleop::sweep::command(run, vary),
+        Command::Worker {
+            root,
+            shown,
+            python,
+            verbose,
+        } => isolate::worker::serve(root, shown, *python, *verbose).map(|()| Finish::Done),
     }
 }
 

@@ -10,7 +10,10 @@
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use fmi_import::{ErrorKind, Instance, Status};
+use fmi_import::{ErrorKind, Status};
+
+use crate::isolate::Isolation;
+use crate::slave::Slave as Instance;
 
 use crate::error::{Error, Result};
 use crate::grid::Grid;
@@ -343,7 +346,13 @@ fn apply(instance: &mut Instance, setting: &crate::plan::Setting) -> fmi_import:
 impl Master {
     /// Instantiates every component of `plan`, applies its settings and initializes, to step
     /// on `grid` with `stepping`. Non-finite Real outputs stop the run unless allowed.
-    pub fn new(plan: &Plan, grid: Grid, stepping: Stepping, allow_non_finite: bool) -> Result<Master> {
+    pub fn new(
+        plan: &Plan,
+        grid: Grid,
+        stepping: Stepping,
+        allow_non_finite: bool,
+        isolation: &Isolation,
+    ) -> Result<Master> {
         let order = stepping.order(plan)?;
         if stepping == Stepping::Ordered && grid.has_partial_step() {
             let refusers = plan.variable_step_refusers();
@@ -361,9 +370,9 @@ impl Master {
         let mut units = Vec::with_capacity(order.len());
         for &i in &order {
             let component = &plan.components[i];
-            let mut instance = component.fmu.instantiate(&component.name, false)?;
+            let mut instance = Instance::instantiate(&component.fmu, &component.name, isolation)?;
             let stop = stepping.tells_stop_time().then_some(grid.stop);
-            instance.setup_experiment(None, grid.start, stop)?;
+            instance.setup_experiment(grid.start, stop)?;
             for setting in &component.settings {
                 apply(&mut instance, setting)
                     .map_err(|e| Error::from(e).context(format!("parameter {}", setting.endpoint)))?;
@@ -463,7 +472,7 @@ impl Master {
         let mut terminated = None;
         for (i, unit) in self.units.iter_mut().enumerate() {
             unit.set_inputs(&self.banks)?;
-            if let Err(e) = unit.instance.do_step(t, h, false) {
+            if let Err(e) = unit.instance.do_step(t, h) {
                 if unit.requests_termination(&e) {
                     unit.get_outputs(&mut self.banks, true)?;
                     terminated = Some(i);

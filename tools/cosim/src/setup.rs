@@ -11,6 +11,7 @@ use fmi_import::{Fmu, LogRecord, PythonPreload, Status};
 use crate::cli::{Python, RunArgs};
 use crate::error::{Error, Result};
 use crate::grid::Grid;
+use crate::isolate::Isolation;
 use crate::master::Master;
 use crate::plan::Plan;
 use crate::ssp::{self, Component, Parameter, System, Value};
@@ -101,8 +102,19 @@ pub fn import_options(python: Python, verbose: bool) -> fmi_import::Options {
     }
 }
 
-/// Opens each distinct FMU of `system` once, in component order.
-pub fn open_fmus(system: &System, import: &fmi_import::Options) -> Result<Vec<Arc<Fmu>>> {
+/// Opens each distinct FMU of `system` once, in component order; the binary is loaded in this
+/// process only if a component that is not isolated uses it.
+pub fn open_fmus(
+    system: &System,
+    import: &fmi_import::Options,
+    isolation: &Isolation,
+) -> Result<Vec<Arc<Fmu>>> {
+    let loaded_here = |source: &Path| {
+        system
+            .components
+            .iter()
+            .any(|c| c.source == source && !isolation.applies_to(&c.name))
+    };
     let mut opened: HashMap<&Path, Arc<Fmu>> = HashMap::new();
     let mut fmus = Vec::with_capacity(system.components.len());
     for component in &system.components {
@@ -114,10 +126,13 @@ pub fn open_fmus(system: &System, import: &fmi_import::Options) -> Result<Vec<Ar
                 if !component.source.exists() {
                     return Err(Error::Invalid(format!("{}: {shown}: no such file", context())));
                 }
-                let fmu = Arc::new(
-                    Fmu::open_as(&component.source, &shown, import)
-                        .map_err(|e| Error::from(e).context(context()))?,
-                );
+                let mut fmu = Fmu::unpack_as(&component.source, &shown, import)
+                    .map_err(|e| Error::from(e).context(context()))?;
+                if loaded_here(&component.source) {
+                    fmu.load(import.python)
+                        .map_err(|e| Error::from(e).context(context()))?;
+                }
+                let fmu = Arc::new(fmu);
                 opened.insert(&component.source, fmu.clone());
                 fmu
             }
@@ -145,6 +160,8 @@ pub struct Prepared {
     pub allow_non_finite: bool,
     /// Rows written every this many steps.
     pub every: u64,
+    /// Which components run in worker processes.
+    pub isolation: Isolation,
 }
 
 impl Prepared {
@@ -161,6 +178,7 @@ impl Prepared {
             self.grid.clone(),
             self.stepping,
             self.allow_non_finite,
+            &self.isolation,
         )
     }
 
@@ -173,6 +191,40 @@ impl Prepared {
             .cloned()
             .collect()
     }
+}
+
+/// `--isolate` and `--call-timeout`, checked against the system's components.
+fn isolation(args: &RunArgs, system: &System) -> Result<Isolation> {
+    for name in &args.isolate {
+        if name != "all" && !system.components.iter().any(|c| &c.name == name) {
+            let known: Vec<&str> = system.components.iter().map(|c| c.name.as_str()).collect();
+            return Err(Error::Invalid(format!(
+                "--isolate {}: no such component (the system has {}, or say `all`)",
+                cap(name),
+                known.join(", ")
+            )));
+        }
+    }
+    let call_timeout = match args.call_timeout {
+        None => None,
+        Some(_) if args.isolate.is_empty() => {
+            return Err(Error::Invalid(
+                "--call-timeout needs --isolate: only a call in a worker process can be stopped".into(),
+            ));
+        }
+        Some(s) if !(s.is_finite() && s > 0.0 && s < 1e9) => {
+            return Err(Error::Invalid(format!(
+                "--call-timeout {s}: must be a number of seconds > 0"
+            )));
+        }
+        Some(s) => Some(std::time::Duration::from_secs_f64(s)),
+    };
+    Ok(Isolation {
+        components: args.isolate.clone(),
+        call_timeout,
+        python: Some(args.python),
+        verbose: args.verbose,
+    })
 }
 
 /// Resolves the command line: loads the system, opens its FMUs, reads the parameter sets,
@@ -199,8 +251,9 @@ pub fn prepare(args: &RunArgs) -> Result<Prepared> {
     for p in &args.params {
         parameters.push(parse_param(p)?);
     }
+    let isolation = isolation(args, &system)?;
     let import = import_options(args.python, args.verbose);
-    let fmus = open_fmus(&system, &import)?;
+    let fmus = open_fmus(&system, &import, &isolation)?;
     let experiment = if system.components.len() == 1 && system.connections.is_empty() {
         fmus[0].description().default_experiment
     } else {
@@ -244,6 +297,7 @@ pub fn prepare(args: &RunArgs) -> Result<Prepared> {
         no_feedthrough: args.no_feedthrough.clone(),
         allow_non_finite: args.allow_non_finite,
         every,
+        isolation,
     };
     // Check every connection and parameter now, before any output file exists.
     let plan = prepared.plan(&[])?;

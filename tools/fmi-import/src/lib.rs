@@ -42,11 +42,14 @@ impl Default for Options {
     }
 }
 
-/// An opened FMU: its description and its loaded library.
+/// An opened FMU: its description and, unless it runs in another process, its loaded library.
 pub struct Fmu {
     description: ModelDescription,
     root: PathBuf,
-    loaded: Arc<Loaded>,
+    shown: String,
+    /// The unpacked archive, removed when the FMU and its last instance are gone.
+    folder: Option<Arc<tempfile::TempDir>>,
+    loaded: Option<Arc<Loaded>>,
     sink: LogSink,
 }
 
@@ -151,17 +154,30 @@ impl Fmu {
 
     /// [`Fmu::open`], naming the FMU `shown` in messages (an archive entry, say).
     pub fn open_as(path: &Path, shown: &str, options: &Options) -> Result<Fmu> {
+        let mut fmu = Fmu::unpack_as(path, shown, options)?;
+        fmu.load(options.python)?;
+        Ok(fmu)
+    }
+
+    /// Unpacks an FMU and checks that it has a Linux binary, without loading it (for an FMU
+    /// that is to run in another process).
+    pub fn unpack_as(path: &Path, shown: &str, options: &Options) -> Result<Fmu> {
         let Unpacked {
             root,
-            folder: unpacked,
+            folder,
             description,
             model_identifier,
         } = unpack_and_describe(path, shown, options.limits)?;
-        let binary = root
-            .join("binaries/linux64")
-            .join(format!("{model_identifier}.so"));
-        if !binary.is_file() {
-            let platforms: Vec<String> = std::fs::read_dir(root.join("binaries"))
+        let fmu = Fmu {
+            description,
+            root,
+            shown: shown.to_string(),
+            folder: folder.map(Arc::new),
+            loaded: None,
+            sink: options.sink.clone(),
+        };
+        if !fmu.binary(&model_identifier).is_file() {
+            let platforms: Vec<String> = std::fs::read_dir(fmu.root.join("binaries"))
                 .map(|d| {
                     d.filter_map(|e| e.ok())
                         .map(|e| text::cap(&e.file_name().to_string_lossy()))
@@ -180,17 +196,54 @@ impl Fmu {
                 ),
             ));
         }
+        Ok(fmu)
+    }
+
+    fn binary(&self, model_identifier: &str) -> PathBuf {
+        self.root
+            .join("binaries/linux64")
+            .join(format!("{model_identifier}.so"))
+    }
+
+    /// Loads the binary into this process (once).
+    pub fn load(&mut self, python: PythonPreload) -> Result<()> {
+        if self.loaded.is_some() {
+            return Ok(());
+        }
+        let id = self.model_identifier().to_string();
         let mut loaded = library::load(
-            &binary,
-            &format!("binaries/linux64/{model_identifier}.so inside {shown}"),
-            options.python,
+            &self.binary(&id),
+            &format!("binaries/linux64/{id}.so inside {}", self.shown),
+            python,
         )?;
-        loaded.unpacked = unpacked;
-        Ok(Fmu {
-            description,
-            root,
-            loaded: Arc::new(loaded),
-            sink: options.sink.clone(),
+        loaded.unpacked = self.folder.clone();
+        self.loaded = Some(Arc::new(loaded));
+        Ok(())
+    }
+
+    /// Whether the binary is loaded in this process.
+    pub fn is_loaded(&self) -> bool {
+        self.loaded.is_some()
+    }
+
+    /// How messages name this FMU (its path, or its entry in an SSP).
+    pub fn shown(&self) -> &str {
+        &self.shown
+    }
+
+    fn model_identifier(&self) -> &str {
+        self.description
+            .co_simulation
+            .as_ref()
+            .map_or("", |cs| cs.model_identifier.as_str())
+    }
+
+    fn library(&self) -> Result<&Arc<Loaded>> {
+        self.loaded.as_ref().ok_or_else(|| {
+            Error::new(
+                ErrorKind::Usage,
+                format!("{}: its binary is not loaded in this process", self.shown),
+            )
         })
     }
 
@@ -205,21 +258,21 @@ impl Fmu {
     }
 
     /// `fmi2GetVersion` of the binary.
-    pub fn version(&self) -> String {
+    pub fn version(&self) -> Result<String> {
         // SAFETY: fmi2GetVersion takes no arguments and returns a static string.
-        static_text(unsafe { (self.loaded.api.get_version)() })
+        Ok(static_text(unsafe { (self.library()?.api.get_version)() }))
     }
 
     /// `fmi2GetTypesPlatform` of the binary.
-    pub fn types_platform(&self) -> String {
+    pub fn types_platform(&self) -> Result<String> {
         // SAFETY: fmi2GetTypesPlatform takes no arguments and returns a static string.
-        static_text(unsafe { (self.loaded.api.get_types_platform)() })
+        Ok(static_text(unsafe { (self.library()?.api.get_types_platform)() }))
     }
 
     /// `fmi2Instantiate` as a Co-Simulation slave.
     pub fn instantiate(&self, name: &str, logging_on: bool) -> Result<Instance> {
         Instance::new(
-            self.loaded.clone(),
+            self.library()?.clone(),
             Instantiation {
                 name,
                 guid: &self.description.guid,
@@ -233,7 +286,7 @@ impl Fmu {
     /// `fmi2Instantiate` with a GUID of the caller's choice (to test what an FMU does with it).
     pub fn instantiate_with_guid(&self, name: &str, guid: &str) -> Result<Instance> {
         Instance::new(
-            self.loaded.clone(),
+            self.library()?.clone(),
             Instantiation {
                 name,
                 guid,

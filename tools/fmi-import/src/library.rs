@@ -91,7 +91,7 @@ pub(crate) struct Loaded {
     pub api: Api,
     _library: Library,
     /// The folder the FMU was unpacked to, removed only after the last instance is gone.
-    pub unpacked: Option<tempfile::TempDir>,
+    pub unpacked: Option<std::sync::Arc<tempfile::TempDir>>,
 }
 
 /// How to treat libpython for FMUs that take the Python C API from their host.

@@ -42,19 +42,22 @@ fn peer_seconds(json: &str, key: &str) -> Result<f64, String> {
     number.parse().map_err(|e| format!("bad {key} time: {e}"))
 }
 
-/// The best of three whole `cosim run`s of the paper case writing its CSV, in seconds.
-fn whole_process() -> Result<f64, String> {
+/// The best of `runs` whole `cosim run`s of the paper case writing its CSV, with `extra`
+/// options, in seconds.
+fn whole_process(runs: usize, extra: &[&str]) -> Result<f64, String> {
     let binary = root().join("target/release/cosim");
     let mut best = f64::INFINITY;
-    for _ in 0..3 {
+    for _ in 0..runs {
         let start = std::time::Instant::now();
-        run(Command::new(&binary).args([
-            "run",
-            "target/fmu/Teleoperation.ssp",
-            "--quiet",
-            "--out",
-            "target/bench-build/whole",
-        ]))?;
+        run(Command::new(&binary)
+            .args([
+                "run",
+                "target/fmu/Teleoperation.ssp",
+                "--quiet",
+                "--out",
+                "target/bench-build/whole",
+            ])
+            .args(extra))?;
         best = best.min(start.elapsed().as_secs_f64());
     }
     Ok(best)
@@ -67,7 +70,9 @@ pub fn bench() -> Result<(), String> {
         .args(["bench", "--quiet", "--manifest-path", "tools/bench/Cargo.toml"])
         .env("CARGO_TARGET_DIR", root().join("target/bench-build")))?;
     run(cargo().args(["build", "--release", "-p", "cosim"]))?;
-    let whole = whole_process()?;
+    let whole = whole_process(3, &[])?;
+    let one_isolated = whole_process(3, &["--isolate", "slave_arm"])?;
+    let all_isolated = whole_process(1, &["--isolate", "all"])?;
     let python = python::venv()?;
     let output = Command::new(python)
         .args(["tools/scripts/peers_bench.py", "target/fmu/Teleoperation.ssp"])
@@ -95,7 +100,10 @@ pub fn bench() -> Result<(), String> {
          | FMPy 0.3.32 simulate_ssp | {fmpy:.3} s | {:.1} us | {:.0} |\n\n\
          ours is {:.0}x faster than libcosim and {:.0}x faster than FMPy, and {:.2}x the floor.\n\n\
          whole process, the paper case with its CSV written: `cosim run` {whole:.3} s \
-         ({:.1}x its stepping), FMPy simulate_ssp + write_csv {fmpy_csv:.2} s ({:.0}x ours).\n",
+         ({:.1}x its stepping), FMPy simulate_ssp + write_csv {fmpy_csv:.2} s ({:.0}x ours).\n\n\
+         isolation mode (whole process): `--isolate slave_arm` {one_isolated:.2} s (+{:.0} us per step \
+         for the one isolated FMU), `--isolate all` {all_isolated:.2} s (+{:.0} us per step, \
+         {:.0} us per FMU-step).\n",
         per_step(floor),
         floor / ours,
         per_step(ours),
@@ -107,7 +115,10 @@ pub fn bench() -> Result<(), String> {
         fmpy / ours,
         ours / floor,
         whole / ours,
-        fmpy_csv / whole
+        fmpy_csv / whole,
+        per_step(one_isolated - whole),
+        per_step(all_isolated - whole),
+        per_step(all_isolated - whole) / 7.0
     );
     print!("{report}");
     let path = root().join("target/bench-build/report.md");

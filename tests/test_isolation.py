@@ -1,0 +1,118 @@
+"""Isolation mode (issue 9, item 9): an FMU in a worker process. Its crash, exit or hang ends
+the run with one line naming the component, the call and the time, the rows so far kept and
+nothing left behind; results equal the in-process run bit for bit."""
+
+import os
+import signal
+import subprocess
+import time
+
+import pytest
+
+from conftest import COSIM, build_fixture, cosim, one_error
+from system import SSP
+from test_master_tool import read_rows, typed_ssp
+
+
+@pytest.fixture(scope="module")
+def fixtures(tmp_path_factory):
+    root = tmp_path_factory.mktemp("isolation")
+    return {
+        "crasher": build_fixture(root, "crasher", "crasher.c"),
+        "typed": build_fixture(root, "typed", "typed.c"),
+        "stopper": build_fixture(root, "stopper", "stopper.c", "stopper.xml", "stopper"),
+    }
+
+
+@pytest.fixture
+def sandbox(tmp_path):
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    return tmp, dict(os.environ, TMPDIR=str(tmp))
+
+
+def no_workers_left():
+    listed = subprocess.run(["pgrep", "-f", f"{COSIM} worker"], capture_output=True, text=True).stdout
+    return listed.strip() == ""
+
+
+@pytest.mark.parametrize("isolate", [["slave_arm"], ["all"]])
+def test_the_paper_case_isolated_equals_the_in_process_run_bit_for_bit(isolate, tmp_path):
+    cosim("run", SSP, "--stop", "2", "--out", tmp_path / "here")
+    cosim("run", SSP, "--stop", "2", *sum((["--isolate", c] for c in isolate), []), "--out", tmp_path / "there")
+    here = (tmp_path / "here" / "Teleoperation.csv").read_bytes()
+    assert here == (tmp_path / "there" / "Teleoperation.csv").read_bytes()
+    assert here.count(b"\n") == 1 + 2001  # the header, t = 0 to 2 s
+
+
+def test_every_fmi_type_and_a_terminate_request_cross_the_process_boundary(fixtures, tmp_path):
+    ssp = typed_ssp(tmp_path / "typed.ssp", fixtures["typed"])
+    args = ["--stop", "1", "--step", "0.1", "--param", "b.prefix=seen "]
+    cosim("run", ssp, *args, "--out", tmp_path / "here")
+    cosim("run", ssp, *args, "--isolate", "b", "--out", tmp_path / "there")
+    assert read_rows(tmp_path / "here" / "Typed.csv") == read_rows(tmp_path / "there" / "Typed.csv")
+    done = cosim("run", fixtures["stopper"], "--stop", "1", "--step", "0.1", "--param", "stopper.stop_at=0.55",
+                 "--isolate", "all", "--out", tmp_path / "stop")
+    assert "stopper asked to end the simulation at t = 0.55" in done.stdout
+    assert read_rows(tmp_path / "stop" / "stopper.csv")[1][-1] == ["0.55", "0.55"]
+
+
+@pytest.mark.parametrize("mode,words", [(1, "crashed (SIGSEGV)"), (2, "crashed (SIGABRT)"), (3, "exited with status 3")])
+def test_a_crash_or_exit_becomes_one_line_with_the_rows_kept(mode, words, fixtures, tmp_path, sandbox):
+    tmp, env = sandbox
+    done = cosim("run", fixtures["crasher"], "--param", f"crasher.mode={mode}", "--isolate", "crasher",
+                 "--out", tmp_path / "out", env=env, check=False)
+    message = one_error(done)
+    assert f"at t = 0.5: crasher {words} in fmi2DoStep; the 5 rows up to then are in" in message, message
+    header, rows = read_rows(tmp_path / "out" / "crasher.csv")
+    assert [r[0] for r in rows] == ["0", "0.1", "0.2", "0.3", "0.4"]
+    assert list(tmp.iterdir()) == [] and no_workers_left()
+
+
+def test_a_crash_in_instantiate_is_named(fixtures, tmp_path, sandbox):
+    tmp, env = sandbox
+    done = cosim("run", fixtures["crasher"], "--isolate", "all", "--out", tmp_path / "out",
+                 env=dict(env, CRASHER_IN_INSTANTIATE="1"), check=False)
+    assert "crasher crashed (SIGSEGV) in fmi2Instantiate" in one_error(done)
+    assert not (tmp_path / "out").exists() and list(tmp.iterdir()) == []
+
+
+def test_a_hang_hits_the_call_timeout(fixtures, tmp_path, sandbox):
+    tmp, env = sandbox
+    started = time.monotonic()
+    done = cosim("run", fixtures["crasher"], "--param", "crasher.mode=4", "--isolate", "crasher",
+                 "--call-timeout", "0.5", "--out", tmp_path / "out", env=env, check=False)
+    assert "crasher did not return from fmi2DoStep within 0.5 s (--call-timeout)" in one_error(done)
+    assert time.monotonic() - started < 10
+    assert len(read_rows(tmp_path / "out" / "crasher.csv")[1]) == 5
+    assert list(tmp.iterdir()) == [] and no_workers_left()
+
+
+def test_without_isolation_a_crash_takes_the_process(fixtures, tmp_path):
+    """What isolation is for: in process, the FMU's SIGSEGV is the master's."""
+    done = cosim("run", fixtures["crasher"], "--param", "crasher.mode=1", "--out", tmp_path, check=False)
+    assert done.returncode == -signal.SIGSEGV
+
+
+def test_an_interrupt_stops_isolated_runs_cleanly(tmp_path, sandbox):
+    """Ctrl-C reaches the whole process group: the workers finish their call and the master
+    stops at the next communication point as without isolation."""
+    tmp, env = sandbox
+    process = subprocess.Popen([COSIM, "run", SSP, "--stop", "100000", "--isolate", "all", "-q",
+                                "--out", tmp_path / "out"], env=env, stderr=subprocess.PIPE, text=True,
+                               start_new_session=True)
+    time.sleep(1.5)
+    os.killpg(process.pid, signal.SIGINT)
+    _, stderr = process.communicate(timeout=60)
+    assert process.returncode == 130, stderr
+    assert "interrupted at t = " in stderr
+    assert list(tmp.iterdir()) == [] and no_workers_left()
+
+
+@pytest.mark.parametrize("args,words", [
+    (["--isolate", "nobody"], "--isolate nobody: no such component"),
+    (["--call-timeout", "1"], "--call-timeout needs --isolate"),
+    (["--isolate", "all", "--call-timeout", "0"], "--call-timeout 0: must be a number of seconds > 0"),
+])
+def test_isolation_options_are_checked(args, words, tmp_path):
+    assert words in one_error(cosim("run", SSP, *args, "--out", tmp_path, check=False))

@@ -1,0 +1,350 @@
+//! Isolation mode: a component's FMU runs in a `cosim worker` child process and every FMI call
+//! is one request and one reply over a Unix socket pair. A crash, an `exit` or a hang of the
+//! FMU ends only the worker; the master reports it in one line and keeps its rows.
+
+mod protocol;
+pub mod worker;
+
+use std::borrow::Cow;
+use std::io::BufReader;
+use std::os::fd::OwnedFd;
+use std::os::unix::net::UnixStream;
+use std::os::unix::process::ExitStatusExt;
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
+
+use fmi_import::{Error, ErrorKind, Fmu, Result, Status};
+
+use crate::cli::Python;
+use protocol::{Reply, Request, receive, send};
+
+/// Which components run isolated, and how long one of their calls may take.
+#[derive(Clone, Default)]
+pub struct Isolation {
+    /// Component names, or `all`.
+    pub components: Vec<String>,
+    /// A call that takes longer stops the worker and the run.
+    pub call_timeout: Option<Duration>,
+    /// How the worker treats libpython.
+    pub python: Option<Python>,
+    /// Whether the worker prints every FMU message.
+    pub verbose: bool,
+}
+
+impl Isolation {
+    /// Whether component `name` runs in a worker.
+    pub fn applies_to(&self, name: &str) -> bool {
+        self.components.iter().any(|c| c == "all" || c == name)
+    }
+}
+
+/// How long a worker gets to free its instance and exit before it is killed.
+const FREE_GRACE: Duration = Duration::from_secs(5);
+
+/// The master's end of one isolated instance.
+pub struct Proxy {
+    name: String,
+    child: Child,
+    stream: UnixStream,
+    /// The same socket, read through a buffer (a reply in one read, not two).
+    replies: BufReader<UnixStream>,
+    sent: Vec<u8>,
+    received: Vec<u8>,
+    /// How long a call may take.
+    timeout: Option<Duration>,
+    /// The functions whose replies are still to be read, oldest first.
+    posted: Vec<&'static str>,
+    /// Why the worker is gone, once it is.
+    gone: Option<String>,
+}
+
+fn signal_name(signal: i32) -> String {
+    let name = match signal {
+        4 => "SIGILL",
+        6 => "SIGABRT",
+        7 => "SIGBUS",
+        8 => "SIGFPE",
+        9 => "SIGKILL",
+        11 => "SIGSEGV",
+        13 => "SIGPIPE",
+        15 => "SIGTERM",
+        _ => return format!("signal {signal}"),
+    };
+    name.to_string()
+}
+
+fn describe(status: ExitStatus) -> String {
+    match (status.signal(), status.code()) {
+        (Some(signal), _) => format!("crashed ({})", signal_name(signal)),
+        (None, Some(code)) => format!("exited with status {code}"),
+        (None, None) => "ended".to_string(),
+    }
+}
+
+impl Proxy {
+    /// Starts a worker for `fmu` and instantiates it there as `name`.
+    pub fn spawn(fmu: &Fmu, name: &str, isolation: &Isolation) -> Result<Proxy> {
+        let failed = |why: String| {
+            Error::new(
+                ErrorKind::Library,
+                format!("{name}: cannot start its worker process: {why}"),
+            )
+        };
+        let (ours, theirs) = UnixStream::pair().map_err(|e| failed(e.to_string()))?;
+        let exe = std::env::current_exe().map_err(|e| failed(e.to_string()))?;
+        let python = match isolation.python.unwrap_or(Python::Auto) {
+            Python::Auto => "auto",
+            Python::Always => "always",
+            Python::Never => "never",
+        };
+        let mut command = Command::new(exe);
+        command
+            .arg("worker")
+            .arg("--root")
+            .arg(fmu.root())
+            .arg("--shown")
+            .arg(fmu.shown())
+            .arg("--python")
+            .arg(python)
+            .stdin(Stdio::from(OwnedFd::from(theirs)));
+        if isolation.verbose {
+            command.arg("--verbose");
+        }
+        let child = command.spawn().map_err(|e| failed(e.to_string()))?;
+        // The command holds the worker's end of the socket: without dropping it, a worker that
+        // dies would never be seen to close it.
+        drop(command);
+        ours.set_read_timeout(isolation.call_timeout)
+            .map_err(|e| failed(e.to_string()))?;
+        let replies = BufReader::new(ours.try_clone().map_err(|e| failed(e.to_string()))?);
+        let mut proxy = Proxy {
+            name: name.to_string(),
+            child,
+            replies,
+            stream: ours,
+            sent: Vec::new(),
+            received: Vec::new(),
+            timeout: isolation.call_timeout,
+            posted: Vec::new(),
+            gone: None,
+        };
+        proxy.call(&Request::Instantiate {
+            name: Cow::Borrowed(name),
+        })?;
+        Ok(proxy)
+    }
+
+    fn check_alive(&self) -> Result<()> {
+        match &self.gone {
+            Some(why) => Err(Error::new(ErrorKind::Call(Status::Fatal), why.clone())),
+            None => Ok(()),
+        }
+    }
+
+    /// Sends a request whose reply is only a status without waiting for it: a setter's error
+    /// comes back with the next call (one round trip per step instead of three).
+    fn post(&mut self, request: &Request<'_>) -> Result<()> {
+        self.check_alive()?;
+        if send(&mut self.stream, request, &mut self.sent).is_err() {
+            return Err(self.lost(request.function(), None));
+        }
+        self.posted.push(request.function());
+        Ok(())
+    }
+
+    /// One request and its reply, after the replies to what was posted; a failed call comes
+    /// back as the FMU's error, a dead or silent worker as a Fatal error saying what happened.
+    fn call(&mut self, request: &Request<'_>) -> Result<Reply> {
+        self.check_alive()?;
+        if send(&mut self.stream, request, &mut self.sent).is_err() {
+            return Err(self.lost(request.function(), None));
+        }
+        let mut first_failure = None;
+        for function in std::mem::take(&mut self.posted) {
+            if let Reply::Failed(e) = self.reply(function)?
+                && first_failure.is_none()
+            {
+                first_failure = Some(e);
+            }
+        }
+        let reply = self.reply(request.function())?;
+        match (first_failure, reply) {
+            (Some(e), _) | (None, Reply::Failed(e)) => Err(e.into()),
+            (None, reply) => Ok(reply),
+        }
+    }
+
+    /// The next reply, which answers `function`.
+    fn reply(&mut self, function: &'static str) -> Result<Reply> {
+        let started = Instant::now();
+        match receive::<Reply>(&mut self.replies, &mut self.received) {
+            Ok(Some(reply)) => Ok(reply),
+            Ok(None) => Err(self.lost(function, None)),
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
+                ) =>
+            {
+                Err(self.lost(function, Some(started.elapsed())))
+            }
+            Err(_) => Err(self.lost(function, None)),
+        }
+    }
+
+    /// The worker is gone (or silent for `waited`): stop it and say why.
+    fn lost(&mut self, function: &str, waited: Option<Duration>) -> Error {
+        let why = match waited {
+            Some(waited) => {
+                let _ = self.child.kill();
+                let _ = self.child.wait();
+                format!(
+                    "{} did not return from {function} within {} s (--call-timeout); its worker was stopped",
+                    self.name,
+                    self.timeout.unwrap_or(waited).as_secs_f64()
+                )
+            }
+            None => {
+                let status = self
+                    .child
+                    .wait()
+                    .map(describe)
+                    .unwrap_or_else(|e| format!("was lost ({e})"));
+                format!("{} {status} in {function}", self.name)
+            }
+        };
+        self.gone = Some(why.clone());
+        Error::new(ErrorKind::Call(Status::Fatal), why)
+    }
+
+    fn done(&mut self, request: &Request<'_>) -> Result<()> {
+        self.call(request).map(drop)
+    }
+
+    fn unexpected(&self, reply: Reply) -> Error {
+        Error::new(
+            ErrorKind::Usage,
+            format!("{}: its worker answered out of turn ({reply:?})", self.name),
+        )
+    }
+
+    /// `fmi2SetupExperiment` in the worker.
+    pub fn setup_experiment(&mut self, start: f64, stop: Option<f64>) -> Result<()> {
+        self.done(&Request::SetupExperiment { start, stop })
+    }
+
+    /// `fmi2EnterInitializationMode` in the worker.
+    pub fn enter_initialization_mode(&mut self) -> Result<()> {
+        self.done(&Request::EnterInitializationMode)
+    }
+
+    /// `fmi2ExitInitializationMode` in the worker.
+    pub fn exit_initialization_mode(&mut self) -> Result<()> {
+        self.done(&Request::ExitInitializationMode)
+    }
+
+    /// `fmi2GetReal` in the worker.
+    pub fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> Result<()> {
+        match self.call(&Request::GetReal(Cow::Borrowed(vrs)))? {
+            Reply::Reals(values) if values.len() == out.len() => {
+                out.copy_from_slice(&values);
+                Ok(())
+            }
+            other => Err(self.unexpected(other)),
+        }
+    }
+
+    /// `fmi2GetInteger` in the worker.
+    pub fn get_integer(&mut self, vrs: &[u32], out: &mut [i32]) -> Result<()> {
+        match self.call(&Request::GetInteger(Cow::Borrowed(vrs)))? {
+            Reply::Integers(values) if values.len() == out.len() => {
+                out.copy_from_slice(&values);
+                Ok(())
+            }
+            other => Err(self.unexpected(other)),
+        }
+    }
+
+    /// `fmi2GetBoolean` in the worker.
+    pub fn get_boolean(&mut self, vrs: &[u32], out: &mut [bool]) -> Result<()> {
+        match self.call(&Request::GetBoolean(Cow::Borrowed(vrs)))? {
+            Reply::Booleans(values) if values.len() == out.len() => {
+                out.copy_from_slice(&values);
+                Ok(())
+            }
+            other => Err(self.unexpected(other)),
+        }
+    }
+
+    /// `fmi2GetString` in the worker.
+    pub fn get_string(&mut self, vrs: &[u32]) -> Result<Vec<String>> {
+        match self.call(&Request::GetString(Cow::Borrowed(vrs)))? {
+            Reply::Strings(values) if values.len() == vrs.len() => Ok(values),
+            other => Err(self.unexpected(other)),
+        }
+    }
+
+    /// `fmi2SetReal`, posted.
+    pub fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Result<()> {
+        self.post(&Request::SetReal(Cow::Borrowed(vrs), Cow::Borrowed(values)))
+    }
+
+    /// `fmi2SetInteger`, posted.
+    pub fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> Result<()> {
+        self.post(&Request::SetInteger(Cow::Borrowed(vrs), Cow::Borrowed(values)))
+    }
+
+    /// `fmi2SetBoolean`, posted.
+    pub fn set_boolean(&mut self, vrs: &[u32], values: &[bool]) -> Result<()> {
+        self.post(&Request::SetBoolean(Cow::Borrowed(vrs), Cow::Borrowed(values)))
+    }
+
+    /// `fmi2SetString`, posted.
+    pub fn set_string(&mut self, vrs: &[u32], values: &[&str]) -> Result<()> {
+        let texts = values.iter().map(|&s| Cow::Borrowed(s)).collect();
+        self.post(&Request::SetString(Cow::Borrowed(vrs), texts))
+    }
+
+    /// `fmi2DoStep` in the worker.
+    pub fn do_step(&mut self, t: f64, h: f64) -> Result<()> {
+        self.done(&Request::DoStep { t, h })
+    }
+
+    /// `fmi2GetRealStatus` in the worker.
+    pub fn get_real_status(&mut self, kind: i32) -> Result<f64> {
+        match self.call(&Request::GetRealStatus(kind))? {
+            Reply::Real(value) => Ok(value),
+            other => Err(self.unexpected(other)),
+        }
+    }
+
+    /// `fmi2GetBooleanStatus` in the worker.
+    pub fn get_boolean_status(&mut self, kind: i32) -> Result<bool> {
+        match self.call(&Request::GetBooleanStatus(kind))? {
+            Reply::Boolean(value) => Ok(value),
+            other => Err(self.unexpected(other)),
+        }
+    }
+}
+
+impl Drop for Proxy {
+    /// The worker frees its instance and exits; one that does not within the grace time is killed.
+    fn drop(&mut self) {
+        if self.gone.is_none() {
+            let _ = self.stream.set_read_timeout(Some(FREE_GRACE));
+            let _ = self.call(&Request::Free);
+        }
+        let deadline = Instant::now() + FREE_GRACE;
+        loop {
+            match self.child.try_wait() {
+                Ok(Some(_)) | Err(_) => return,
+                Ok(None) if Instant::now() >= deadline => {
+                    let _ = self.child.kill();
+                    let _ = self.child.wait();
+                    return;
+                }
+                Ok(None) => std::thread::sleep(Duration::from_millis(1)),
+            }
+        }
+    }
+}

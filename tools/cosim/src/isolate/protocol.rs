@@ -1,0 +1,207 @@
+//! What the master and an isolated FMU's worker say to each other over their socket: one
+//! request, one reply, each a length-prefixed postcard message. Values keep their bits, so an
+//! isolated run equals the in-process one exactly.
+
+use std::borrow::Cow;
+use std::io::{self, Read, Write};
+
+use fmi_import::{ErrorKind, Status};
+use serde::{Deserialize, Serialize};
+
+/// The largest message either side accepts (a garbled length prefix allocates nothing huge).
+const MAX_MESSAGE: u32 = 256 << 20;
+
+/// A call for the worker to make; borrowed when sent, owned when received.
+#[derive(Debug, Serialize, Deserialize)]
+pub enum Request<'a> {
+    Instantiate {
+        name: Cow<'a, str>,
+    },
+    SetupExperiment {
+        start: f64,
+        stop: Option<f64>,
+    },
+    EnterInitializationMode,
+    ExitInitializationMode,
+    GetReal(Cow<'a, [u32]>),
+    GetInteger(Cow<'a, [u32]>),
+    GetBoolean(Cow<'a, [u32]>),
+    GetString(Cow<'a, [u32]>),
+    SetReal(Cow<'a, [u32]>, Cow<'a, [f64]>),
+    SetInteger(Cow<'a, [u32]>, Cow<'a, [i32]>),
+    SetBoolean(Cow<'a, [u32]>, Cow<'a, [bool]>),
+    SetString(Cow<'a, [u32]>, Vec<Cow<'a, str>>),
+    DoStep {
+        t: f64,
+        h: f64,
+    },
+    GetRealStatus(i32),
+    GetBooleanStatus(i32),
+    /// fmi2FreeInstance (unless the FMU returned Fatal), then the worker exits.
+    Free,
+}
+
+impl Request<'_> {
+    /// The FMI function it stands for, to name in messages.
+    pub fn function(&self) -> &'static str {
+        match self {
+            Request::Instantiate { .. } => "fmi2Instantiate",
+            Request::SetupExperiment { .. } => "fmi2SetupExperiment",
+            Request::EnterInitializationMode => "fmi2EnterInitializationMode",
+            Request::ExitInitializationMode => "fmi2ExitInitializationMode",
+            Request::GetReal(_) => "fmi2GetReal",
+            Request::GetInteger(_) => "fmi2GetInteger",
+            Request::GetBoolean(_) => "fmi2GetBoolean",
+            Request::GetString(_) => "fmi2GetString",
+            Request::SetReal(..) => "fmi2SetReal",
+            Request::SetInteger(..) => "fmi2SetInteger",
+            Request::SetBoolean(..) => "fmi2SetBoolean",
+            Request::SetString(..) => "fmi2SetString",
+            Request::DoStep { .. } => "fmi2DoStep",
+            Request::GetRealStatus(_) => "fmi2GetRealStatus",
+            Request::GetBooleanStatus(_) => "fmi2GetBooleanStatus",
+            Request::Free => "fmi2FreeInstance",
+        }
+    }
+}
+
+/// What the call gave back.
+#[derive(Debug, Serialize, Deserialize)]
+pub enum Reply {
+    Done,
+    Reals(Vec<f64>),
+    Integers(Vec<i32>),
+    Booleans(Vec<bool>),
+    Strings(Vec<String>),
+    Real(f64),
+    Boolean(bool),
+    Failed(WireError),
+}
+
+/// An `fmi_import::Error` on the wire.
+#[derive(Debug, Serialize, Deserialize)]
+pub struct WireError {
+    kind: u8,
+    status: u8,
+    message: String,
+}
+
+const STATUSES: [Status; 6] = [
+    Status::Ok,
+    Status::Warning,
+    Status::Discard,
+    Status::Error,
+    Status::Fatal,
+    Status::Pending,
+];
+
+impl From<&fmi_import::Error> for WireError {
+    fn from(e: &fmi_import::Error) -> Self {
+        let (kind, status) = match e.kind {
+            ErrorKind::Archive => (0, 0),
+            ErrorKind::Description => (1, 0),
+            ErrorKind::Library => (2, 0),
+            ErrorKind::Call(status) => (3, STATUSES.iter().position(|&s| s == status).unwrap_or(3) as u8),
+            ErrorKind::Usage => (4, 0),
+        };
+        WireError {
+            kind,
+            status,
+            message: e.message.clone(),
+        }
+    }
+}
+
+impl From<WireError> for fmi_import::Error {
+    fn from(w: WireError) -> Self {
+        let kind = match w.kind {
+            0 => ErrorKind::Archive,
+            1 => ErrorKind::Description,
+            2 => ErrorKind::Library,
+            3 => ErrorKind::Call(*STATUSES.get(w.status as usize).unwrap_or(&Status::Error)),
+            _ => ErrorKind::Usage,
+        };
+        fmi_import::Error::new(kind, w.message)
+    }
+}
+
+/// Writes `message` as one frame, reusing `buffer`.
+pub fn send<T: Serialize>(out: &mut impl Write, message: &T, buffer: &mut Vec<u8>) -> io::Result<()> {
+    buffer.clear();
+    buffer.extend_from_slice(&[0; 4]);
+    let mut bytes = postcard::to_extend(message, std::mem::take(buffer))
+        .map_err(|e| io::Error::new(io::ErrorKind::InvalidData, e))?;
+    let length = (bytes.len() - 4) as u32;
+    bytes[..4].copy_from_slice(&length.to_le_bytes());
+    let written = out.write_all(&bytes).and_then(|()| out.flush());
+    *buffer = bytes;
+    written
+}
+
+/// Reads one frame into `buffer`; `Ok(None)` at a clean end of the stream.
+pub fn receive<'b, T: Deserialize<'b>>(
+    input: &mut impl Read,
+    buffer: &'b mut Vec<u8>,
+) -> io::Result<Option<T>> {
+    let mut length = [0; 4];
+    match input.read_exact(&mut length) {
+        Ok(()) => {}
+        Err(e) if e.kind() == io::ErrorKind::UnexpectedEof => return Ok(None),
+        Err(e) => return Err(e),
+    }
+    let length = u32::from_le_bytes(length);
+    if length > MAX_MESSAGE {
+        return Err(io::Error::new(
+            io::ErrorKind::InvalidData,
+            format!("a message of {length} bytes is over the limit"),
+        ));
+    }
+    buffer.resize(length as usize, 0);
+    input.read_exact(buffer)?;
+    postcard::from_bytes(buffer)
+        .map(Some)
+        .map_err(|e| io::Error::new(io::ErrorKind::InvalidData, e))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn values_cross_with_their_bits() {
+        let reals = [f64::MIN_POSITIVE, -0.0, 1.0 / 3.0, f64::NAN];
+        let mut wire = Vec::new();
+        send(
+            &mut wire,
+            &Request::SetReal(Cow::Borrowed(&[1, 2, 3, 4]), Cow::Borrowed(&reals)),
+            &mut Vec::new(),
+        )
+        .unwrap();
+        let mut buffer = Vec::new();
+        let back: Request = receive(&mut wire.as_slice(), &mut buffer).unwrap().unwrap();
+        let Request::SetReal(vrs, values) = back else {
+            panic!("{back:?}")
+        };
+        assert_eq!(&*vrs, &[1, 2, 3, 4]);
+        assert!(values.iter().zip(&reals).all(|(a, b)| a.to_bits() == b.to_bits()));
+    }
+
+    #[test]
+    fn errors_keep_their_kind() {
+        let e = fmi_import::Error::new(ErrorKind::Call(Status::Discard), "asked to stop");
+        let back = fmi_import::Error::from(WireError::from(&e));
+        assert_eq!(back, e);
+    }
+
+    #[test]
+    fn a_garbled_length_is_refused() {
+        let mut buffer = Vec::new();
+        let wire = [0xff, 0xff, 0xff, 0x7f, 1, 2];
+        assert!(receive::<Reply>(&mut wire.as_slice(), &mut buffer).is_err());
+        assert!(
+            receive::<Reply>(&mut [].as_slice(), &mut buffer)
+                .unwrap()
+                .is_none()
+        );
+    }
+}

@@ -1,0 +1,111 @@
+//! `cosim worker`: the child process of an isolated component. It loads the FMU, answers the
+//! master's requests one by one on the socket it was given as standard input, and exits when
+//! told to free the instance or when the master is gone.
+
+use std::borrow::Cow;
+use std::os::fd::AsFd;
+use std::os::unix::net::UnixStream;
+use std::path::Path;
+
+use fmi_import::{Fmu, Instance};
+
+use crate::cli::Python;
+use crate::error::{Error, Result};
+use crate::isolate::protocol::{Reply, Request, receive, send};
+
+/// Serves the FMU unpacked at `root` (named `shown` in messages) until freed.
+pub fn serve(root: &Path, shown: &str, python: Python, verbose: bool) -> Result<()> {
+    let socket = std::io::stdin()
+        .as_fd()
+        .try_clone_to_owned()
+        .map_err(|e| Error::Invalid(format!("cosim worker: no socket on standard input ({e})")))?;
+    let mut stream = UnixStream::from(socket);
+    let options = crate::setup::import_options(python, verbose);
+    let mut worker = Worker {
+        root,
+        shown,
+        options,
+        instance: None,
+    };
+    let mut requests = std::io::BufReader::new(
+        stream
+            .try_clone()
+            .map_err(|e| Error::Invalid(format!("cosim worker: {e}")))?,
+    );
+    let (mut input, mut output) = (Vec::new(), Vec::new());
+    let lost = |e: std::io::Error| Error::Invalid(format!("cosim worker: the master is gone ({e})"));
+    loop {
+        let Some(request) = receive::<Request>(&mut requests, &mut input).map_err(lost)? else {
+            return Ok(());
+        };
+        let free = matches!(request, Request::Free);
+        let reply = worker
+            .answer(request)
+            .unwrap_or_else(|e| Reply::Failed((&e).into()));
+        send(&mut stream, &reply, &mut output).map_err(lost)?;
+        if free {
+            return Ok(());
+        }
+    }
+}
+
+struct Worker<'a> {
+    root: &'a Path,
+    shown: &'a str,
+    options: fmi_import::Options,
+    instance: Option<Instance>,
+}
+
+impl Worker<'_> {
+    fn instance(&mut self) -> fmi_import::Result<&mut Instance> {
+        self.instance.as_mut().ok_or_else(|| {
+            fmi_import::Error::new(fmi_import::ErrorKind::Usage, "the worker has no instance yet")
+        })
+    }
+
+    fn answer(&mut self, request: Request<'_>) -> fmi_import::Result<Reply> {
+        let done = |_| Reply::Done;
+        Ok(match request {
+            Request::Instantiate { name } => {
+                let fmu = Fmu::open_as(self.root, self.shown, &self.options)?;
+                self.instance = Some(fmu.instantiate(&name, false)?);
+                Reply::Done
+            }
+            Request::SetupExperiment { start, stop } => {
+                self.instance()?.setup_experiment(None, start, stop).map(done)?
+            }
+            Request::EnterInitializationMode => self.instance()?.enter_initialization_mode().map(done)?,
+            Request::ExitInitializationMode => self.instance()?.exit_initialization_mode().map(done)?,
+            Request::GetReal(vrs) => {
+                let mut out = vec![0.0; vrs.len()];
+                self.instance()?.get_real(&vrs, &mut out)?;
+                Reply::Reals(out)
+            }
+            Request::GetInteger(vrs) => {
+                let mut out = vec![0; vrs.len()];
+                self.instance()?.get_integer(&vrs, &mut out)?;
+                Reply::Integers(out)
+            }
+            Request::GetBoolean(vrs) => {
+                let mut out = vec![false; vrs.len()];
+                self.instance()?.get_boolean(&vrs, &mut out)?;
+                Reply::Booleans(out)
+            }
+            Request::GetString(vrs) => Reply::Strings(self.instance()?.get_string(&vrs)?),
+            Request::SetReal(vrs, values) => self.instance()?.set_real(&vrs, &values).map(done)?,
+            Request::SetInteger(vrs, values) => self.instance()?.set_integer(&vrs, &values).map(done)?,
+            Request::SetBoolean(vrs, values) => self.instance()?.set_boolean(&vrs, &values).map(done)?,
+            Request::SetString(vrs, values) => {
+                let texts: Vec<&str> = values.iter().map(Cow::as_ref).collect();
+                self.instance()?.set_string(&vrs, &texts).map(done)?
+            }
+            Request::DoStep { t, h } => self.instance()?.do_step(t, h, false).map(done)?,
+            Request::GetRealStatus(kind) => Reply::Real(self.instance()?.get_real_status(kind)?),
+            Request::GetBooleanStatus(kind) => Reply::Boolean(self.instance()?.get_boolean_status(kind)?),
+            Request::Free => {
+                self.instance = None;
+                Reply::Done
+            }
+        })
+    }
+}

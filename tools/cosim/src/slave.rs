@@ -1,0 +1,122 @@
+//! A component's FMU instance as the master drives it: in this process, or isolated in a
+//! worker process so that its crash or hang cannot take the master down.
+
+use fmi_import::{Fmu, Instance, Result};
+
+use crate::isolate::{Isolation, Proxy};
+
+/// One instance, wherever it runs.
+pub enum Slave {
+    /// Loaded in the master's process: the fast path.
+    Local(Instance),
+    /// In a `cosim worker` child process.
+    Isolated(Proxy),
+}
+
+macro_rules! forward {
+    ($self:ident, $method:ident($($arg:expr),*)) => {
+        match $self {
+            Slave::Local(i) => i.$method($($arg),*).map(drop),
+            Slave::Isolated(p) => p.$method($($arg),*),
+        }
+    };
+}
+
+impl Slave {
+    /// `fmi2Instantiate` of `fmu` as `name`, isolated if `isolation` says so.
+    pub fn instantiate(fmu: &Fmu, name: &str, isolation: &Isolation) -> Result<Slave> {
+        if isolation.applies_to(name) {
+            Proxy::spawn(fmu, name, isolation).map(Slave::Isolated)
+        } else {
+            fmu.instantiate(name, false).map(Slave::Local)
+        }
+    }
+
+    /// `fmi2SetupExperiment` without a tolerance.
+    pub fn setup_experiment(&mut self, start: f64, stop: Option<f64>) -> Result<()> {
+        match self {
+            Slave::Local(i) => i.setup_experiment(None, start, stop).map(drop),
+            Slave::Isolated(p) => p.setup_experiment(start, stop),
+        }
+    }
+
+    /// `fmi2EnterInitializationMode`.
+    pub fn enter_initialization_mode(&mut self) -> Result<()> {
+        forward!(self, enter_initialization_mode())
+    }
+
+    /// `fmi2ExitInitializationMode`.
+    pub fn exit_initialization_mode(&mut self) -> Result<()> {
+        forward!(self, exit_initialization_mode())
+    }
+
+    /// `fmi2GetReal`.
+    #[inline]
+    pub fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> Result<()> {
+        forward!(self, get_real(vrs, out))
+    }
+
+    /// `fmi2SetReal`.
+    #[inline]
+    pub fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Result<()> {
+        forward!(self, set_real(vrs, values))
+    }
+
+    /// `fmi2GetInteger`.
+    pub fn get_integer(&mut self, vrs: &[u32], out: &mut [i32]) -> Result<()> {
+        forward!(self, get_integer(vrs, out))
+    }
+
+    /// `fmi2SetInteger`.
+    pub fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> Result<()> {
+        forward!(self, set_integer(vrs, values))
+    }
+
+    /// `fmi2GetBoolean`.
+    pub fn get_boolean(&mut self, vrs: &[u32], out: &mut [bool]) -> Result<()> {
+        forward!(self, get_boolean(vrs, out))
+    }
+
+    /// `fmi2SetBoolean`.
+    pub fn set_boolean(&mut self, vrs: &[u32], values: &[bool]) -> Result<()> {
+        forward!(self, set_boolean(vrs, values))
+    }
+
+    /// `fmi2GetString`.
+    pub fn get_string(&mut self, vrs: &[u32]) -> Result<Vec<String>> {
+        match self {
+            Slave::Local(i) => i.get_string(vrs),
+            Slave::Isolated(p) => p.get_string(vrs),
+        }
+    }
+
+    /// `fmi2SetString`.
+    pub fn set_string(&mut self, vrs: &[u32], values: &[&str]) -> Result<()> {
+        forward!(self, set_string(vrs, values))
+    }
+
+    /// `fmi2DoStep` (with `noSetFMUStatePriorToCurrentPoint` false).
+    #[inline]
+    pub fn do_step(&mut self, t: f64, h: f64) -> Result<()> {
+        match self {
+            Slave::Local(i) => i.do_step(t, h, false).map(drop),
+            Slave::Isolated(p) => p.do_step(t, h),
+        }
+    }
+
+    /// `fmi2GetRealStatus`.
+    pub fn get_real_status(&mut self, kind: i32) -> Result<f64> {
+        match self {
+            Slave::Local(i) => i.get_real_status(kind),
+            Slave::Isolated(p) => p.get_real_status(kind),
+        }
+    }
+
+    /// `fmi2GetBooleanStatus`.
+    pub fn get_boolean_status(&mut self, kind: i32) -> Result<bool> {
+        match self {
+            Slave::Local(i) => i.get_boolean_status(kind),
+            Slave::Isolated(p) => p.get_boolean_status(kind),
+        }
+    }
+}
