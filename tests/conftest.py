@@ -203,3 +203,8 @@ def one_error(done):
     errors = [line for line in done.stderr.splitlines() if line.startswith("error:")]
     assert len(errors) == 1, done.stderr
     return errors[0]
+
+
+def pytest_addoption(parser):
+    parser.addoption("--fuzz-cases", type=int, default=300,
+                     help="mutated archives for tests/test_fuzz.py (each through cosim info and run)")

@@ -76,6 +76,12 @@ def test_untrusted_text_in_messages_is_capped_and_escaped(tmp_path):
     named = fmu_with(tmp_path, "named.fmu", lambda x: x.replace(b'name="q0[1]"', b'name="q0&#27;[31m' + b"y" * 3000 + b'"', 1))
     out = cosim("info", named).stdout
     assert "\x1b" not in out and "\\u{1b}" in out and "y" * 300 not in out
+    # Found by tests/fuzz.py: attribute values quoted by the description's own errors.
+    for attribute in (b'causality="parameter"', b'canGetAndSetFMUstate="true"', b'variability="fixed"'):
+        hostile = attribute.split(b"=")[0] + b'="' + b"z" * 70_000 + b'"'
+        bad = fmu_with(tmp_path, "attribute.fmu", lambda x: x.replace(attribute, hostile, 1))
+        done = cosim("info", bad, check=False)
+        assert len(done.stderr) < 1200 and "(70000 characters in all)" in one_error(done), done.stderr[:300]
 
 
 def test_large_descriptions_parse_in_linear_time_and_deep_nesting_is_refused(tmp_path):

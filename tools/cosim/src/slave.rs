@@ -10,7 +10,7 @@ pub enum Slave {
     /// Loaded in the master's process: the fast path.
     Local(Instance),
     /// In a `cosim worker` child process.
-    Isolated(Proxy),
+    Isolated(Box<Proxy>),
 }
 
 macro_rules! forward {
@@ -26,7 +26,7 @@ impl Slave {
     /// `fmi2Instantiate` of `fmu` as `name`, isolated if `isolation` says so.
     pub fn instantiate(fmu: &Fmu, name: &str, isolation: &Isolation) -> Result<Slave> {
         if isolation.applies_to(name) {
-            Proxy::spawn(fmu, name, isolation).map(Slave::Isolated)
+            Proxy::spawn(fmu, name, isolation).map(|p| Slave::Isolated(Box::new(p)))
         } else {
             fmu.instantiate(name, false).map(Slave::Local)
         }

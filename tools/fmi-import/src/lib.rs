@@ -7,7 +7,7 @@ mod error;
 mod instance;
 mod library;
 pub mod scratch;
-pub mod text;
+pub use model_description::text;
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;

@@ -2,6 +2,7 @@
 //! the Rust variable tables that FMU crates compile in (so that the XML is the one source of truth).
 
 mod codegen;
+pub mod text;
 pub mod xml;
 
 use std::fmt;
@@ -20,10 +21,12 @@ pub struct Error {
 }
 
 impl Error {
+    /// An error on `line`; the message quotes the file, so it is bounded and escaped as a whole
+    /// (each quote is capped where it is made, too).
     fn at(line: usize, message: impl Into<String>) -> Self {
         Error {
             line,
-            message: message.into(),
+            message: text::cap_to(&message.into(), text::MAX_MESSAGE_CHARS),
         }
     }
 }
@@ -88,7 +91,7 @@ macro_rules! keyword_enum {
                     $($text => Ok($ty::$variant),)+
                     _ => Err(format!(
                         concat!("`{}` is not a valid ", $what, " (expected one of: {})"),
-                        s,
+                        text::cap(s),
                         [$($text),+].join(", ")
                     )),
                 }
@@ -229,7 +232,11 @@ where
         Some(text) => text.trim().parse::<T>().map(Some).map_err(|err| {
             Error::at(
                 e.line,
-                format!("<{}> attribute `{name}`: {err} (got `{text}`)", e.name),
+                format!(
+                    "<{}> attribute `{name}`: {err} (got `{}`)",
+                    e.name,
+                    text::cap(text)
+                ),
             )
         }),
     }
@@ -243,8 +250,9 @@ fn parse_bool(e: &Element, name: &str) -> Result<bool, Error> {
         Some(other) => Err(Error::at(
             e.line,
             format!(
-                "<{}> attribute `{name}` must be true or false, got `{other}`",
-                e.name
+                "<{}> attribute `{name}` must be true or false, got `{}`",
+                e.name,
+                text::cap(other)
             ),
         )),
     }
@@ -285,7 +293,11 @@ fn parse_variable(e: &Element) -> Result<ScalarVariable, Error> {
         if !ok {
             return Err(Error::at(
                 type_element.line,
-                format!("variable `{name}`: start value `{text}` is not a valid {kind:?}"),
+                format!(
+                    "variable `{}`: start value `{}` is not a valid {kind:?}",
+                    text::cap(&name),
+                    text::cap(text)
+                ),
             ));
         }
     }

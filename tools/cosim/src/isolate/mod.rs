@@ -16,7 +16,7 @@ use std::time::{Duration, Instant};
 use fmi_import::{Error, ErrorKind, Fmu, Result, Status};
 
 use crate::cli::Python;
-use protocol::{Reply, Request, receive, send};
+use protocol::{Read, Reply, Request, receive, send};
 
 /// Which components run isolated, and how long one of their calls may take.
 #[derive(Clone, Default)]
@@ -56,6 +56,13 @@ pub struct Proxy {
     posted: Vec<&'static str>,
     /// Why the worker is gone, once it is.
     gone: Option<String>,
+    /// The reads made since the last step: sent with the next step, so that a step with its
+    /// reads is one round trip.
+    reads_after_step: Vec<Read>,
+    /// Whether reads are still being recorded (until another call follows the step).
+    recording: bool,
+    /// Replies to the reads sent with the last step, not yet asked for.
+    prefetched: std::collections::VecDeque<(Read, Reply)>,
 }
 
 fn signal_name(signal: i32) -> String {
@@ -127,6 +134,9 @@ impl Proxy {
             timeout: isolation.call_timeout,
             posted: Vec::new(),
             gone: None,
+            reads_after_step: Vec::new(),
+            recording: false,
+            prefetched: Default::default(),
         };
         proxy.call(&Request::Instantiate {
             name: Cow::Borrowed(name),
@@ -145,6 +155,8 @@ impl Proxy {
     /// comes back with the next call (one round trip per step instead of three).
     fn post(&mut self, request: &Request<'_>) -> Result<()> {
         self.check_alive()?;
+        self.recording = false;
+        self.prefetched.clear();
         if send(&mut self.stream, request, &mut self.sent).is_err() {
             return Err(self.lost(request.function(), None));
         }
@@ -156,6 +168,8 @@ impl Proxy {
     /// back as the FMU's error, a dead or silent worker as a Fatal error saying what happened.
     fn call(&mut self, request: &Request<'_>) -> Result<Reply> {
         self.check_alive()?;
+        self.recording = false;
+        self.prefetched.clear();
         if send(&mut self.stream, request, &mut self.sent).is_err() {
             return Err(self.lost(request.function(), None));
         }
@@ -245,7 +259,7 @@ impl Proxy {
 
     /// `fmi2GetReal` in the worker.
     pub fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> Result<()> {
-        match self.call(&Request::GetReal(Cow::Borrowed(vrs)))? {
+        match self.read(Read::Real(vrs.to_vec()))? {
             Reply::Reals(values) if values.len() == out.len() => {
                 out.copy_from_slice(&values);
                 Ok(())
@@ -256,7 +270,7 @@ impl Proxy {
 
     /// `fmi2GetInteger` in the worker.
     pub fn get_integer(&mut self, vrs: &[u32], out: &mut [i32]) -> Result<()> {
-        match self.call(&Request::GetInteger(Cow::Borrowed(vrs)))? {
+        match self.read(Read::Integer(vrs.to_vec()))? {
             Reply::Integers(values) if values.len() == out.len() => {
                 out.copy_from_slice(&values);
                 Ok(())
@@ -267,7 +281,7 @@ impl Proxy {
 
     /// `fmi2GetBoolean` in the worker.
     pub fn get_boolean(&mut self, vrs: &[u32], out: &mut [bool]) -> Result<()> {
-        match self.call(&Request::GetBoolean(Cow::Borrowed(vrs)))? {
+        match self.read(Read::Boolean(vrs.to_vec()))? {
             Reply::Booleans(values) if values.len() == out.len() => {
                 out.copy_from_slice(&values);
                 Ok(())
@@ -278,7 +292,7 @@ impl Proxy {
 
     /// `fmi2GetString` in the worker.
     pub fn get_string(&mut self, vrs: &[u32]) -> Result<Vec<String>> {
-        match self.call(&Request::GetString(Cow::Borrowed(vrs)))? {
+        match self.read(Read::String(vrs.to_vec()))? {
             Reply::Strings(values) if values.len() == vrs.len() => Ok(values),
             other => Err(self.unexpected(other)),
         }
@@ -305,9 +319,48 @@ impl Proxy {
         self.post(&Request::SetString(Cow::Borrowed(vrs), texts))
     }
 
-    /// `fmi2DoStep` in the worker.
+    /// `fmi2DoStep` in the worker, with the reads the master made after the previous step.
     pub fn do_step(&mut self, t: f64, h: f64) -> Result<()> {
-        self.done(&Request::DoStep { t, h })
+        let reads = std::mem::take(&mut self.reads_after_step);
+        let reply = self.call(&Request::DoStep {
+            t,
+            h,
+            then: Cow::Borrowed(&reads),
+        })?;
+        let Reply::Stepped(replies) = reply else {
+            return Err(self.unexpected(reply));
+        };
+        self.prefetched = reads.into_iter().zip(replies).collect();
+        self.recording = true;
+        Ok(())
+    }
+
+    /// A read after a step: from the replies that came with the step if it was foreseen,
+    /// otherwise one round trip (and remembered for the next step).
+    fn read(&mut self, read: Read) -> Result<Reply> {
+        let reply = match self.prefetched.front() {
+            Some((foreseen, _)) if *foreseen == read => self.prefetched.pop_front().map(|(_, reply)| reply),
+            _ => None,
+        };
+        let recording = self.recording;
+        let reply = match reply {
+            Some(Reply::Failed(e)) => return Err(e.into()),
+            Some(reply) => reply,
+            None => {
+                let request = match &read {
+                    Read::Real(vrs) => Request::GetReal(Cow::Borrowed(vrs)),
+                    Read::Integer(vrs) => Request::GetInteger(Cow::Borrowed(vrs)),
+                    Read::Boolean(vrs) => Request::GetBoolean(Cow::Borrowed(vrs)),
+                    Read::String(vrs) => Request::GetString(Cow::Borrowed(vrs)),
+                };
+                self.call(&request)?
+            }
+        };
+        if recording {
+            self.recording = true;
+            self.reads_after_step.push(read);
+        }
+        Ok(reply)
     }
 
     /// `fmi2GetRealStatus` in the worker.

@@ -3,7 +3,7 @@
 //! isolated run equals the in-process one exactly.
 
 use std::borrow::Cow;
-use std::io::{self, Read, Write};
+use std::io::{self, Write};
 
 use fmi_import::{ErrorKind, Status};
 use serde::{Deserialize, Serialize};
@@ -31,9 +31,12 @@ pub enum Request<'a> {
     SetInteger(Cow<'a, [u32]>, Cow<'a, [i32]>),
     SetBoolean(Cow<'a, [u32]>, Cow<'a, [bool]>),
     SetString(Cow<'a, [u32]>, Vec<Cow<'a, str>>),
+    /// `fmi2DoStep`, then, if it succeeds, the reads in `then` (the ones the master made
+    /// after the previous step), answered in one [`Reply::Stepped`].
     DoStep {
         t: f64,
         h: f64,
+        then: Cow<'a, [Read]>,
     },
     GetRealStatus(i32),
     GetBooleanStatus(i32),
@@ -65,6 +68,15 @@ impl Request<'_> {
     }
 }
 
+/// A read of outputs, as the master asks it after a step.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum Read {
+    Real(Vec<u32>),
+    Integer(Vec<u32>),
+    Boolean(Vec<u32>),
+    String(Vec<u32>),
+}
+
 /// What the call gave back.
 #[derive(Debug, Serialize, Deserialize)]
 pub enum Reply {
@@ -75,6 +87,8 @@ pub enum Reply {
     Strings(Vec<String>),
     Real(f64),
     Boolean(bool),
+    /// A step done and the replies to its reads, in order.
+    Stepped(Vec<Reply>),
     Failed(WireError),
 }
 
@@ -140,7 +154,7 @@ pub fn send<T: Serialize>(out: &mut impl Write, message: &T, buffer: &mut Vec<u8
 
 /// Reads one frame into `buffer`; `Ok(None)` at a clean end of the stream.
 pub fn receive<'b, T: Deserialize<'b>>(
-    input: &mut impl Read,
+    input: &mut impl io::Read,
     buffer: &'b mut Vec<u8>,
 ) -> io::Result<Option<T>> {
     let mut length = [0; 4];

@@ -11,7 +11,7 @@ use fmi_import::{Fmu, Instance};
 
 use crate::cli::Python;
 use crate::error::{Error, Result};
-use crate::isolate::protocol::{Reply, Request, receive, send};
+use crate::isolate::protocol::{Read, Reply, Request, receive, send};
 
 /// Serves the FMU unpacked at `root` (named `shown` in messages) until freed.
 pub fn serve(root: &Path, shown: &str, python: Python, verbose: bool) -> Result<()> {
@@ -99,7 +99,20 @@ impl Worker<'_> {
                 let texts: Vec<&str> = values.iter().map(Cow::as_ref).collect();
                 self.instance()?.set_string(&vrs, &texts).map(done)?
             }
-            Request::DoStep { t, h } => self.instance()?.do_step(t, h, false).map(done)?,
+            Request::DoStep { t, h, then } => {
+                self.instance()?.do_step(t, h, false)?;
+                let reads = then.iter().map(|read| {
+                    let request = match read.clone() {
+                        Read::Real(vrs) => Request::GetReal(Cow::Owned(vrs)),
+                        Read::Integer(vrs) => Request::GetInteger(Cow::Owned(vrs)),
+                        Read::Boolean(vrs) => Request::GetBoolean(Cow::Owned(vrs)),
+                        Read::String(vrs) => Request::GetString(Cow::Owned(vrs)),
+                    };
+                    self.answer(request)
+                        .unwrap_or_else(|e| Reply::Failed((&e).into()))
+                });
+                Reply::Stepped(reads.collect())
+            }
             Request::GetRealStatus(kind) => Reply::Real(self.instance()?.get_real_status(kind)?),
             Request::GetBooleanStatus(kind) => Reply::Boolean(self.instance()?.get_boolean_status(kind)?),
             Request::Free => {

@@ -5,12 +5,20 @@ use std::path::Path;
 /// Most characters of untrusted text shown in one message.
 pub const MAX_CHARS: usize = 200;
 
+/// Most characters of a whole message that quotes untrusted text (several quotes of it).
+pub const MAX_MESSAGE_CHARS: usize = 1000;
+
 /// `text` with non-printable characters escaped and at most [`MAX_CHARS`] characters kept
 /// (an ellipsis and the original length mark a cut).
 pub fn cap(text: &str) -> String {
+    cap_to(text, MAX_CHARS)
+}
+
+/// [`cap`] with a limit of `max` characters.
+pub fn cap_to(text: &str, max: usize) -> String {
     let mut out = String::new();
     for (shown, c) in text.chars().enumerate() {
-        if shown == MAX_CHARS {
+        if shown == max {
             out.push_str(&format!("... ({} characters in all)", text.chars().count()));
             return out;
         }
