@@ -5,54 +5,19 @@
 //! through [`try_slice!`] and [`try_slice_mut!`], strings only through [`try_str`].
 //! [`export_fmi2!`](crate::export_fmi2) exports these bodies under their C names.
 
-use std::ffi::{CStr, c_char, c_int, c_void};
+use std::ffi::{CStr, c_char, c_int};
 use std::panic::{AssertUnwindSafe, catch_unwind};
 
 use crate::instance::{Failure, Instance, Outcome, Simulation};
 use crate::logger::{Category, Logger};
 use crate::machine::{Function, State};
-use crate::model::{Kind, Model};
+use crate::model::{Model, Type};
 
-/// `fmi2Component`.
-pub type Component = *mut c_void;
-/// `fmi2FMUstate`.
-pub type FmuState = *mut c_void;
-/// `fmi2Boolean`.
-pub type Boolean = c_int;
-/// `fmi2ValueReference`.
-pub type ValueReference = u32;
-
-/// `fmi2Status`, ordered by severity.
-#[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
-pub enum Status {
-    Ok = 0,
-    Warning = 1,
-    Discard = 2,
-    Error = 3,
-    Fatal = 4,
-    Pending = 5,
-}
-
-/// `fmi2CallbackLogger`: C-variadic; always called with `"%s"` as the format.
-pub type LoggerFn =
-    unsafe extern "C" fn(*mut c_void, *const c_char, c_int, *const c_char, *const c_char, ...);
-
-/// `fmi2CallbackFunctions`.
-#[repr(C)]
-#[derive(Clone, Copy)]
-pub struct CallbackFunctions {
-    pub logger: Option<LoggerFn>,
-    pub allocate_memory: Option<unsafe extern "C" fn(usize, usize) -> *mut c_void>,
-    pub free_memory: Option<unsafe extern "C" fn(*mut c_void)>,
-    pub step_finished: Option<unsafe extern "C" fn(*mut c_void, c_int)>,
-    pub component_environment: *mut c_void,
-}
-
-const FMI2_CO_SIMULATION: c_int = 1;
-const DO_STEP_STATUS: c_int = 0;
-const LAST_SUCCESSFUL_TIME: c_int = 2;
-const TERMINATED: c_int = 3;
+use fmi2_types::CO_SIMULATION as FMI2_CO_SIMULATION;
+use fmi2_types::status_kind::{DO_STEP_STATUS, LAST_SUCCESSFUL_TIME, TERMINATED};
+pub use fmi2_types::{
+    Boolean, CallbackFunctions, Component, FmuState, Logger as LoggerFn, Status, ValueReference,
+};
 
 /// A slice from a C pointer and length: NULL with a non-zero length is refused.
 macro_rules! try_slice {
@@ -347,7 +312,7 @@ pub unsafe fn reset<M: Model>(c: Component) -> Status {
 pub unsafe fn get<M: Model, T>(
     c: Component,
     name: &str,
-    kind: Kind,
+    kind: Type,
     vr: *const ValueReference,
     nvr: usize,
     value: *mut T,
@@ -367,7 +332,7 @@ pub unsafe fn get<M: Model, T>(
 pub unsafe fn set<M: Model, T: Copy>(
     c: Component,
     name: &str,
-    kind: Kind,
+    kind: Type,
     vr: *const ValueReference,
     nvr: usize,
     value: *const T,

@@ -13,7 +13,7 @@ macro_rules! export_fmi2 {
             use $crate::abi::{
                 self, Boolean, CallbackFunctions, Component, FmuState, Status, ValueReference,
             };
-            use $crate::{Function, Kind};
+            use $crate::{Function, Type};
             type M = $model;
 
             #[unsafe(no_mangle)]
@@ -85,7 +85,7 @@ macro_rules! export_fmi2 {
                 n: usize,
                 value: *mut f64,
             ) -> Status {
-                abi::get::<M, f64>(c, "fmi2GetReal", Kind::Real, vr, n, value, |x| x)
+                abi::get::<M, f64>(c, "fmi2GetReal", Type::Real, vr, n, value, |x| x)
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2GetInteger(
@@ -94,7 +94,7 @@ macro_rules! export_fmi2 {
                 n: usize,
                 value: *mut c_int,
             ) -> Status {
-                abi::get::<M, c_int>(c, "fmi2GetInteger", Kind::Integer, vr, n, value, |x| {
+                abi::get::<M, c_int>(c, "fmi2GetInteger", Type::Integer, vr, n, value, |x| {
                     x as c_int
                 })
             }
@@ -105,7 +105,7 @@ macro_rules! export_fmi2 {
                 n: usize,
                 value: *mut Boolean,
             ) -> Status {
-                abi::get::<M, Boolean>(c, "fmi2GetBoolean", Kind::Boolean, vr, n, value, |x| {
+                abi::get::<M, Boolean>(c, "fmi2GetBoolean", Type::Boolean, vr, n, value, |x| {
                     Boolean::from(x != 0.0)
                 })
             }
@@ -125,7 +125,7 @@ macro_rules! export_fmi2 {
                 n: usize,
                 value: *const f64,
             ) -> Status {
-                abi::set::<M, f64>(c, "fmi2SetReal", Kind::Real, vr, n, value, |x| x)
+                abi::set::<M, f64>(c, "fmi2SetReal", Type::Real, vr, n, value, |x| x)
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2SetInteger(
@@ -134,7 +134,7 @@ macro_rules! export_fmi2 {
                 n: usize,
                 value: *const c_int,
             ) -> Status {
-                abi::set::<M, c_int>(c, "fmi2SetInteger", Kind::Integer, vr, n, value, f64::from)
+                abi::set::<M, c_int>(c, "fmi2SetInteger", Type::Integer, vr, n, value, f64::from)
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2SetBoolean(
@@ -143,7 +143,7 @@ macro_rules! export_fmi2 {
                 n: usize,
                 value: *const Boolean,
             ) -> Status {
-                abi::set::<M, Boolean>(c, "fmi2SetBoolean", Kind::Boolean, vr, n, value, |b| {
+                abi::set::<M, Boolean>(c, "fmi2SetBoolean", Type::Boolean, vr, n, value, |b| {
                     f64::from(u8::from(b != 0))
                 })
             }

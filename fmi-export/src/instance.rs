@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 use crate::abi::Status;
 use crate::logger::Logger;
 use crate::machine::State;
-use crate::model::{Kind, Model, ValueReference, Values, Variable};
+use crate::model::{Model, Type, ValueReference, Values, Variable};
 use crate::snapshots::Snapshots;
 
 /// A refused or failed call: the status to return and what to log.
@@ -114,14 +114,6 @@ pub(crate) struct Instance<M: Model> {
     pub(crate) snapshots: Snapshots<M>,
 }
 
-fn kind_name(kind: Kind) -> &'static str {
-    match kind {
-        Kind::Real => "Real",
-        Kind::Integer => "Integer",
-        Kind::Boolean => "Boolean",
-    }
-}
-
 /// The tolerance on `currentCommunicationPoint`: masters compute it as `start + n*h` or as a
 /// running sum, which differ by rounding only.
 fn time_tolerance(time: f64) -> f64 {
@@ -143,12 +135,12 @@ impl<M: Model> Instance<M> {
 
     /// Whether `vr` is a variable of this `kind`: the common case, inlined.
     #[inline]
-    fn is_of_kind(vr: ValueReference, kind: Kind) -> bool {
+    fn is_of_kind(vr: ValueReference, kind: Type) -> bool {
         M::DESCRIPTION.variable(vr).is_some_and(|v| v.kind == kind)
     }
 
     #[cold]
-    fn check_reference(&self, vr: ValueReference, kind: Kind, function: &str) -> Result<(), Failure> {
+    fn check_reference(&self, vr: ValueReference, kind: Type, function: &str) -> Result<(), Failure> {
         let Some(variable) = M::DESCRIPTION.variable(vr) else {
             return Err(Failure::error(format!(
                 "{function}: value reference {vr} does not exist in {} (valid: 0..={})",
@@ -160,10 +152,10 @@ impl<M: Model> Instance<M> {
             return Err(Failure::error(format!(
                 "{function}: variable {} is {}, not {}; use fmi2Get{}/fmi2Set{}",
                 self.identify(vr),
-                kind_name(variable.kind),
-                kind_name(kind),
-                kind_name(variable.kind),
-                kind_name(variable.kind)
+                variable.kind.as_str(),
+                kind.as_str(),
+                variable.kind.as_str(),
+                variable.kind.as_str()
             )));
         }
         Ok(())
@@ -236,7 +228,7 @@ impl<M: Model> Instance<M> {
     pub(crate) fn get<T>(
         &mut self,
         function: &str,
-        kind: Kind,
+        kind: Type,
         vrs: &[ValueReference],
         out: &mut [T],
         convert: impl Fn(f64) -> T,
@@ -258,7 +250,7 @@ impl<M: Model> Instance<M> {
     pub(crate) fn set<T: Copy>(
         &mut self,
         function: &str,
-        kind: Kind,
+        kind: Type,
         vrs: &[ValueReference],
         values: &[T],
         convert: impl Fn(T) -> f64,
@@ -294,7 +286,7 @@ impl<M: Model> Instance<M> {
     fn refuse_set(
         &self,
         function: &str,
-        kind: Kind,
+        kind: Type,
         vr: ValueReference,
         value: f64,
         settable: impl Fn(&Variable) -> bool,

@@ -17,6 +17,6 @@ mod snapshots;
 pub use logger::CATEGORIES as LOG_CATEGORIES;
 pub use machine::{Function, State};
 pub use model::{
-    Causality, Check, Description, Kind, Model, ParameterError, StepError, ValueReference, Values,
+    Causality, Check, Description, Model, ParameterError, StepError, Type, ValueReference, Values,
     Variability, Variable,
 };

@@ -5,7 +5,7 @@ use std::ffi::{CString, c_char, c_int, c_void};
 use crate::abi::{LoggerFn, Status};
 
 /// The categories the layer logs under; every modelDescription.xml declares them.
-pub const CATEGORIES: [&str; 3] = ["logStatusError", "logStatusWarning", "logCalls"];
+pub use fmi2_types::LOG_CATEGORIES as CATEGORIES;
 
 /// Category of a message.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

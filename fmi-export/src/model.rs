@@ -5,37 +5,7 @@ use std::fmt;
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
-/// An FMI 2.0 value reference.
-pub type ValueReference = u32;
-
-/// The base type of a variable.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Kind {
-    Real,
-    Integer,
-    Boolean,
-}
-
-/// FMI 2.0 causality.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Causality {
-    Parameter,
-    CalculatedParameter,
-    Input,
-    Output,
-    Local,
-    Independent,
-}
-
-/// FMI 2.0 variability.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Variability {
-    Constant,
-    Fixed,
-    Tunable,
-    Discrete,
-    Continuous,
-}
+pub use fmi2_types::{Causality, Type, ValueReference, Variability};
 
 /// One variable of the generated table; its value reference is its position in the table.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -43,7 +13,7 @@ pub struct Variable {
     /// The structured name, e.g. `q[1]`.
     pub name: &'static str,
     /// Real, Integer or Boolean.
-    pub kind: Kind,
+    pub kind: Type,
     /// Causality.
     pub causality: Causality,
     /// Variability.

@@ -9,43 +9,7 @@ use std::sync::Arc;
 use crate::error::{Error, ErrorKind, Result};
 use crate::library::{CallbackFunctions, Component, Loaded};
 
-/// `fmi2Status`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Status {
-    Ok,
-    Warning,
-    Discard,
-    Error,
-    Fatal,
-    Pending,
-}
-
-impl std::fmt::Display for Status {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(match self {
-            Status::Ok => "OK",
-            Status::Warning => "Warning",
-            Status::Discard => "Discard",
-            Status::Error => "Error",
-            Status::Fatal => "Fatal",
-            Status::Pending => "Pending",
-        })
-    }
-}
-
-impl Status {
-    fn from_c(code: c_int) -> Option<Status> {
-        Some(match code {
-            0 => Status::Ok,
-            1 => Status::Warning,
-            2 => Status::Discard,
-            3 => Status::Error,
-            4 => Status::Fatal,
-            5 => Status::Pending,
-            _ => return None,
-        })
-    }
-}
+pub use fmi2_types::Status;
 
 /// One message from an FMU's logger.
 #[derive(Debug, Clone)]
@@ -128,7 +92,7 @@ unsafe extern "C" fn deliver(
         };
         let record = LogRecord {
             instance: text(instance).unwrap_or_else(|| data.instance.clone()),
-            status: Status::from_c(status),
+            status: Status::from_code(status),
             category: text(category).unwrap_or_default(),
             message: text(message).unwrap_or_default(),
         };
@@ -208,9 +172,9 @@ impl Instance {
             data: &*sink as *const SinkData as *mut c_void,
         });
         let callbacks = Box::new(CallbackFunctions {
-            logger: fmi_import_logger,
-            allocate_memory: calloc,
-            free_memory: free,
+            logger: Some(fmi_import_logger),
+            allocate_memory: Some(calloc),
+            free_memory: Some(free),
             step_finished: None,
             component_environment: &*env as *const LogEnv as *mut c_void,
         });
@@ -279,7 +243,7 @@ impl Instance {
             .take()
             .map(|r| format!(": {}", crate::text::cap(&r)))
             .unwrap_or_default();
-        let status = Status::from_c(code);
+        let status = Status::from_code(code);
         if status == Some(Status::Fatal) {
             self.fatal.set(true);
         }
@@ -584,7 +548,7 @@ impl Instance {
         // SAFETY: `value` is writable.
         let code = unsafe { (self.loaded.api.get_status)(self.c(), kind, &mut value) };
         self.check("fmi2GetStatus", code)?;
-        Ok(Status::from_c(value))
+        Ok(Status::from_code(value))
     }
 
     /// `fmi2GetRealStatus` (kind 2: `fmi2LastSuccessfulTime`).

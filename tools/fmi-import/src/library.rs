@@ -9,19 +9,7 @@ use libloading::os::unix::{Library, RTLD_GLOBAL, RTLD_LOCAL, RTLD_NOW};
 
 use crate::error::{Error, ErrorKind, Result};
 
-pub(crate) type Component = *mut c_void;
-pub(crate) type Logger =
-    unsafe extern "C" fn(*mut c_void, *const c_char, c_int, *const c_char, *const c_char, ...);
-
-/// `fmi2CallbackFunctions`.
-#[repr(C)]
-pub(crate) struct CallbackFunctions {
-    pub logger: Logger,
-    pub allocate_memory: unsafe extern "C" fn(usize, usize) -> *mut c_void,
-    pub free_memory: unsafe extern "C" fn(*mut c_void),
-    pub step_finished: Option<unsafe extern "C" fn(*mut c_void, c_int)>,
-    pub component_environment: *mut c_void,
-}
+pub(crate) use fmi2_types::{CallbackFunctions, Component};
 
 type Vrs = *const u32;
 

@@ -6,7 +6,7 @@
 use std::collections::BTreeMap;
 use std::fmt::Write;
 
-use crate::{Causality, Error, ModelDescription, Type, Variability};
+use crate::{Causality, Error, ModelDescription, Type};
 
 fn split_structured(name: &str) -> Result<(String, Option<usize>), String> {
     match name.split_once('[') {
@@ -64,7 +64,7 @@ pub fn generate_rust(md: &ModelDescription, source: &str) -> Result<String, Erro
         )
     })?;
     // fmi_export logs under these categories; the XML must declare them.
-    for category in ["logStatusError", "logStatusWarning", "logCalls"] {
+    for category in fmi2_types::LOG_CATEGORIES {
         if !md.log_categories.iter().any(|c| c == category) {
             return Err(fail(
                 0,
@@ -101,37 +101,17 @@ pub fn generate_rust(md: &ModelDescription, source: &str) -> Result<String, Erro
                 ),
             ));
         }
-        let kind = match v.kind {
-            Type::Real => "Real",
-            Type::Integer => "Integer",
-            Type::Boolean => "Boolean",
-            Type::String | Type::Enumeration => {
-                return Err(fail(
-                    v.line,
-                    format!("`{}`: only Real, Integer and Boolean are supported", v.name),
-                ));
-            }
-        };
-        let causality = match v.causality {
-            Causality::Parameter => "Parameter",
-            Causality::CalculatedParameter => "CalculatedParameter",
-            Causality::Input => "Input",
-            Causality::Output => "Output",
-            Causality::Local => "Local",
-            Causality::Independent => "Independent",
-        };
-        let variability = match v.variability {
-            Variability::Constant => "Constant",
-            Variability::Fixed => "Fixed",
-            Variability::Tunable => "Tunable",
-            Variability::Discrete => "Discrete",
-            Variability::Continuous => "Continuous",
-        };
+        if matches!(v.kind, Type::String | Type::Enumeration) {
+            return Err(fail(
+                v.line,
+                format!("`{}`: only Real, Integer and Boolean are supported", v.name),
+            ));
+        }
         let start = start_literal(v.kind, v.start.as_deref(), &v.name).map_err(|m| fail(v.line, m))?;
         let _ = writeln!(
             out,
-            "        ::fmi_export::Variable {{ name: {:?}, kind: ::fmi_export::Kind::{kind}, causality: ::fmi_export::Causality::{causality}, variability: ::fmi_export::Variability::{variability}, start: {start} }},",
-            v.name
+            "        ::fmi_export::Variable {{ name: {:?}, kind: ::fmi_export::Type::{:?}, causality: ::fmi_export::Causality::{:?}, variability: ::fmi_export::Variability::{:?}, start: {start} }},",
+            v.name, v.kind, v.causality, v.variability
         );
         let (base, index) = split_structured(&v.name).map_err(|m| fail(v.line, m))?;
         match index {
