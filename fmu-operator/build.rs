@@ -1,3 +1,3 @@
 fn main() {
-    model_description::build_script("OperatorForce");
+    model_description::build_script();
 }

@@ -1,3 +1,3 @@
 fn main() {
-    model_description::build_script("TwoLinkArm");
+    model_description::build_script();
 }

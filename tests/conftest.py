@@ -83,7 +83,8 @@ class Slave:
         self.fmu.freeInstance()
 
 
-MODELS = ["TwoLinkArm", "AdaptiveSmc", "TransportDelay", "OperatorForce"]
+# Every FMU of the project: one per modelDescription/<Model>.xml (a new model needs no edit here).
+MODELS = sorted(p.stem for p in (ROOT / "modelDescription").glob("*.xml"))
 
 
 @pytest.fixture(scope="session")

@@ -22,7 +22,7 @@ import zipfile
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 COSIM = ROOT / "target" / "release" / "cosim"
-FMUS = ["TwoLinkArm", "AdaptiveSmc", "TransportDelay", "OperatorForce"]
+FMUS = sorted(p.stem for p in (ROOT / "modelDescription").glob("*.xml"))
 SSP = ROOT / "target" / "fmu" / "Teleoperation.ssp"
 TIMEOUT = 20
 

@@ -12,7 +12,7 @@ import tempfile
 import zipfile
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
-FMUS = ["TwoLinkArm", "AdaptiveSmc", "TransportDelay", "OperatorForce"]
+FMUS = sorted(p.stem for p in (ROOT / "modelDescription").glob("*.xml"))
 
 LOGGER = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_char_p)
 messages = []

@@ -7,9 +7,8 @@ import xml.etree.ElementTree as ET
 
 import pytest
 
-from conftest import ROOT
+from conftest import MODELS, ROOT
 
-MODELS = ["TwoLinkArm", "AdaptiveSmc", "TransportDelay", "OperatorForce"]
 
 
 def documented(model):

@@ -1,5 +1,20 @@
 //! `export_fmi2!`: the 34 `fmi2*` symbols of a Co-Simulation FMU, each forwarding to `abi`.
 
+/// The rest of a model crate's `lib.rs`: the variable table its build script generated from
+/// `modelDescription/<Model>.xml` (`DESCRIPTION` and the `vr` constants) and, with the crate's
+/// `export` feature, the 34 FMI functions for `$model`.
+#[macro_export]
+macro_rules! fmu {
+    ($model:ty) => {
+        mod variables {
+            include!(concat!(env!("OUT_DIR"), "/variables.rs"));
+        }
+        pub use variables::{DESCRIPTION, vr};
+        #[cfg(feature = "export")]
+        $crate::export_fmi2!($model);
+    };
+}
+
 /// Exports all 25 common and 9 Co-Simulation FMI 2.0 functions for the model type `$model`.
 #[macro_export]
 macro_rules! export_fmi2 {

@@ -1,18 +1,21 @@
-//! The importer against the project's own TwoLinkArm FMU (`cargo xtask package` writes it).
+//! The importer against the project's own TwoLinkArm FMU (`cargo xtask package` writes it;
+//! `cargo xtask test` packages first). Without it a plain `cargo test` skips these tests,
+//! saying so, except under CI, where a missing FMU fails.
 
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 
 use fmi_import::{ErrorKind, Fmu, LogRecord, Options, Status};
 
-fn arm_fmu() -> PathBuf {
+fn arm_fmu() -> Option<PathBuf> {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../target/fmu/TwoLinkArm.fmu");
-    assert!(
-        path.exists(),
-        "{} is missing: run `cargo xtask package` first",
-        path.display()
-    );
-    path
+    if path.exists() {
+        return Some(path);
+    }
+    let why = format!("{} is missing: run `cargo xtask package` first", path.display());
+    assert!(std::env::var_os("CI").is_none(), "{why}");
+    eprintln!("skipped: {why}");
+    None
 }
 
 fn capture() -> (Options, Arc<Mutex<Vec<LogRecord>>>) {
@@ -27,7 +30,8 @@ fn capture() -> (Options, Arc<Mutex<Vec<LogRecord>>>) {
 
 #[test]
 fn steps_saves_and_restores_state_on_another_thread() {
-    let fmu = Fmu::open(&arm_fmu(), &Options::default()).unwrap();
+    let Some(arm) = arm_fmu() else { return };
+    let fmu = Fmu::open(&arm, &Options::default()).unwrap();
     let md = fmu.description();
     let vr = |name: &str| md.variable(name).unwrap().value_reference;
     let mut arm = fmu.instantiate("arm", false).unwrap();
@@ -66,7 +70,8 @@ fn steps_saves_and_restores_state_on_another_thread() {
 #[test]
 fn errors_carry_the_status_and_the_fmus_reason() {
     let (options, logs) = capture();
-    let fmu = Fmu::open(&arm_fmu(), &options).unwrap();
+    let Some(arm) = arm_fmu() else { return };
+    let fmu = Fmu::open(&arm, &options).unwrap();
     let mut arm = fmu.instantiate("arm", false).unwrap();
     let err = arm.do_step(0.0, 1e-3, false).unwrap_err();
     assert_eq!(err.kind, ErrorKind::Call(Status::Error));
@@ -83,7 +88,8 @@ fn errors_carry_the_status_and_the_fmus_reason() {
 #[test]
 fn a_wrong_guid_gives_an_error_and_the_logged_reason() {
     let (options, logs) = capture();
-    let fmu = Fmu::open(&arm_fmu(), &options).unwrap();
+    let Some(arm) = arm_fmu() else { return };
+    let fmu = Fmu::open(&arm, &options).unwrap();
     let err = fmu.instantiate_with_guid("arm", "{nope}").err().unwrap();
     assert!(err.message.contains("fmi2Instantiate returned NULL"), "{err}");
     assert!(

@@ -449,14 +449,33 @@ pub fn parse(text: &str) -> Result<ModelDescription, Error> {
 #[cfg(test)]
 mod tests;
 
-/// For an FMU crate's `build.rs`: reads `../modelDescription/<model>.xml`, checks it, and writes
-/// the generated variable table to `$OUT_DIR/variables.rs`.
-pub fn build_script(model: &str) {
+/// The model a crate exports: `model` of its manifest's `[package.metadata.fmu]`.
+pub fn fmu_model(manifest: &std::path::Path) -> Result<String, String> {
+    let text = std::fs::read_to_string(manifest).map_err(|e| format!("cannot read it: {e}"))?;
+    let table: toml::Table = text.parse().map_err(|e| format!("not valid TOML: {e}"))?;
+    table
+        .get("package")
+        .and_then(|p| p.get("metadata"))
+        .and_then(|m| m.get("fmu"))
+        .and_then(|f| f.get("model"))
+        .and_then(|m| m.as_str())
+        .map(str::to_string)
+        .ok_or_else(|| "no `model = \"...\"` under [package.metadata.fmu]".to_string())
+}
+
+/// For an FMU crate's `build.rs`: reads `../modelDescription/<model>.xml` for the model its
+/// manifest names (see [`fmu_model`]), checks it, and writes the generated variable table to
+/// `$OUT_DIR/variables.rs`.
+pub fn build_script() {
     let manifest = std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR");
-    let path = std::path::Path::new(&manifest)
-        .join("../modelDescription")
-        .join(format!("{model}.xml"));
+    let manifest = std::path::Path::new(&manifest);
+    let model = fmu_model(&manifest.join("Cargo.toml")).unwrap_or_else(|e| {
+        eprintln!("error: {}: {e}", manifest.join("Cargo.toml").display());
+        std::process::exit(1);
+    });
+    let path = manifest.join("../modelDescription").join(format!("{model}.xml"));
     println!("cargo::rerun-if-changed={}", path.display());
+    println!("cargo::rerun-if-changed=Cargo.toml");
     let fail = |message: String| -> ! {
         eprintln!("error: {}: {message}", path.display());
         std::process::exit(1);

@@ -10,26 +10,65 @@ use zip::{CompressionMethod, DateTime, ZipWriter};
 use crate::teleoperation;
 use crate::{cargo, root, run};
 
-/// Each FMU: its crate and its model identifier (the name of the XML and of the binary).
-pub const FMUS: &[(&str, &str)] = &[
-    ("fmu-plant", "TwoLinkArm"),
-    ("fmu-controller", "AdaptiveSmc"),
-    ("fmu-delay", "TransportDelay"),
-    ("fmu-operator", "OperatorForce"),
-];
+/// One FMU crate of the workspace: its package name and the model it exports.
+pub struct FmuCrate {
+    /// The package, e.g. `fmu-plant`.
+    pub package: String,
+    /// The model identifier (the name of its XML and of its binary), e.g. `TwoLinkArm`.
+    pub model: String,
+}
+
+/// The workspace's FMU crates: the members whose manifest has `[package.metadata.fmu]`, as
+/// `cargo metadata` reports them (a new model needs no list edited).
+pub fn fmu_crates() -> Result<Vec<FmuCrate>, String> {
+    let output = cargo()
+        .args(["metadata", "--format-version", "1", "--no-deps", "--offline"])
+        .current_dir(root())
+        .output()
+        .map_err(|e| format!("cannot run cargo metadata: {e}"))?;
+    if !output.status.success() {
+        return Err(format!(
+            "cargo metadata failed: {}",
+            String::from_utf8_lossy(&output.stderr)
+        ));
+    }
+    let metadata: serde_json::Value =
+        serde_json::from_slice(&output.stdout).map_err(|e| format!("cargo metadata printed no JSON: {e}"))?;
+    let mut crates: Vec<FmuCrate> = metadata["packages"]
+        .as_array()
+        .ok_or("cargo metadata lists no packages")?
+        .iter()
+        .filter_map(|p| {
+            Some(FmuCrate {
+                package: p["name"].as_str()?.to_string(),
+                model: p["metadata"]["fmu"]["model"].as_str()?.to_string(),
+            })
+        })
+        .collect();
+    crates.sort_by(|a, b| a.model.cmp(&b.model));
+    if crates.is_empty() {
+        return Err("no workspace member has [package.metadata.fmu]".into());
+    }
+    Ok(crates)
+}
 
 /// Builds every FMU crate in release mode and writes `target/fmu/<model>.fmu`.
 pub fn package_all() -> Result<(), String> {
+    let fmus = fmu_crates()?;
     let mut build = cargo();
     build.args(["build", "--release"]);
-    for (krate, _) in FMUS {
-        build.args(["-p", krate]);
+    for fmu in &fmus {
+        build.args(["-p", &fmu.package]);
     }
     run(&mut build)?;
     let root = root();
     let out = root.join("target/fmu");
     fs::create_dir_all(&out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
-    for (krate, model) in FMUS {
+    for FmuCrate {
+        package: krate,
+        model,
+    } in &fmus
+    {
         let library = root
             .join("target/release")
             .join(format!("lib{}.so", krate.replace('-', "_")));
@@ -38,16 +77,16 @@ pub fn package_all() -> Result<(), String> {
         write_fmu(&fmu, model, &description, &library)?;
         println!("wrote {}", fmu.display());
     }
-    write_ssp(&out)
+    write_ssp(&out, &fmus)
 }
 
 /// `Teleoperation.ssp`: the SSD, the four FMUs and the parameter sets, beside the FMUs.
-fn write_ssp(out: &Path) -> Result<(), String> {
+fn write_ssp(out: &Path, fmus: &[FmuCrate]) -> Result<(), String> {
     let mut entries = vec![(
         "SystemStructure.ssd".to_string(),
         teleoperation::ssd().into_bytes(),
     )];
-    for (_, model) in FMUS {
+    for FmuCrate { model, .. } in fmus {
         entries.push((
             format!("resources/{model}.fmu"),
             read(&out.join(format!("{model}.fmu")))?,
