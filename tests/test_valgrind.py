@@ -32,3 +32,24 @@ def test_fmus_under_valgrind(tmp_path):
     assert done.returncode == 0, done.stderr[-4000:]
     assert done.stdout.startswith("0 unexpected statuses"), done.stdout
     assert "Invalid" not in done.stderr and "lost" not in done.stderr, done.stderr[-4000:]
+
+
+def test_the_export_layer_in_process_under_valgrind():
+    """fmi-export's own tests (a toy model called through the generic FMI bodies: NULLs, wrong
+    states, panics, foreign, freed and edited states) run clean under valgrind."""
+    import json
+
+    valgrind = shutil.which("valgrind")
+    if valgrind is None:
+        pytest.fail("valgrind is missing: apt-get install valgrind (.ci/run installs it)")
+    built = subprocess.run(["cargo", "test", "-q", "-p", "fmi-export", "--lib", "--no-run", "--message-format=json"],
+                           cwd=ROOT, capture_output=True, text=True, check=True).stdout
+    executables = [m["executable"] for m in map(json.loads, built.splitlines())
+                   if m.get("reason") == "compiler-artifact" and m.get("executable")
+                   and m["target"]["name"] == "fmi_export"]
+    assert len(executables) == 1, executables
+    done = subprocess.run([valgrind, "-q", "--error-exitcode=99", "--leak-check=full",
+                           "--errors-for-leak-kinds=definite,indirect", executables[0], "--test-threads=1"],
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-4000:] + done.stdout[-2000:]
+    assert "test result: ok. " in done.stdout and " 0 failed" in done.stdout, done.stdout

@@ -19,6 +19,39 @@ pub use fmi2_types::{
     Boolean, CallbackFunctions, Component, FmuState, Logger as LoggerFn, Status, ValueReference,
 };
 
+/// The component handle and its ownership, stated once (as rustls-ffi's `Castable` does): an
+/// `fmi2Component` is the address of a boxed `Instance<M>` that `fmi2Instantiate` leaked to the
+/// master; the master owns it until it passes it to `fmi2FreeInstance`, and every call between
+/// borrows it for that call only. A component is never any other type (FMI 2.0 gives each
+/// library only its own components). FMU states need no such contract: they are keys into the
+/// instance's table (`snapshots.rs`) and are never dereferenced.
+mod handle {
+    use super::{Component, Instance, Model};
+
+    /// Hands `instance` to the master.
+    pub(super) fn into_component<M: Model>(instance: Instance<M>) -> Component {
+        Box::into_raw(Box::new(instance)) as Component
+    }
+
+    /// The instance behind `c` for one call; `None` for NULL.
+    ///
+    /// # Safety
+    /// `c` is NULL or a component of model `M` that was not freed, used by one call at a time.
+    pub(super) unsafe fn borrow<'a, M: Model>(c: Component) -> Option<&'a mut Instance<M>> {
+        // SAFETY: by the contract above, a non-NULL `c` is a live, unaliased Box<Instance<M>>.
+        unsafe { (c as *mut Instance<M>).as_mut() }
+    }
+
+    /// Takes the instance back from the master (to drop it).
+    ///
+    /// # Safety
+    /// `c` is a non-NULL component of model `M`, not used afterwards.
+    pub(super) unsafe fn take_back<M: Model>(c: Component) -> Box<Instance<M>> {
+        // SAFETY: by the contract above, `c` came from Box::into_raw and is taken back once.
+        unsafe { Box::from_raw(c as *mut Instance<M>) }
+    }
+}
+
 /// A slice from a C pointer and length: NULL with a non-zero length is refused.
 macro_rules! try_slice {
     ($ptr:expr, $len:expr, $what:literal) => {{
@@ -88,8 +121,8 @@ fn call<M: Model>(
     function: Function,
     body: impl FnOnce(&mut Instance<M>) -> Outcome,
 ) -> Status {
-    // SAFETY: a non-NULL component is the pointer fmi2Instantiate returned for this model.
-    let Some(instance) = (unsafe { (c as *mut Instance<M>).as_mut() }) else {
+    // SAFETY: the master passes a component of this model that it has not freed (FMI 2.0).
+    let Some(instance) = (unsafe { handle::borrow::<M>(c) }) else {
         return Status::Error;
     };
     let state = instance.sim.state;
@@ -195,7 +228,7 @@ pub unsafe fn instantiate<M: Model>(
             Ok(())
         });
         match checked {
-            Ok(()) => Box::into_raw(Box::new(Instance::<M>::new(log))) as Component,
+            Ok(()) => handle::into_component(Instance::<M>::new(log)),
             Err(message) => {
                 log.log(
                     Status::Error,
@@ -217,8 +250,8 @@ pub unsafe fn free_instance<M: Model>(c: Component) {
     if c.is_null() {
         return;
     }
-    // SAFETY: the pointer came from Box::into_raw in instantiate and is freed once.
-    let instance = unsafe { Box::from_raw(c as *mut Instance<M>) };
+    // SAFETY: the master frees each of its components once and uses it no more (FMI 2.0).
+    let instance = unsafe { handle::take_back::<M>(c) };
     let _ = catch_unwind(AssertUnwindSafe(move || drop(instance)));
 }
 

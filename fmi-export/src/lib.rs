@@ -13,6 +13,8 @@ mod logger;
 mod machine;
 mod model;
 mod snapshots;
+#[cfg(test)]
+mod tests;
 
 pub use logger::CATEGORIES as LOG_CATEGORIES;
 pub use machine::{Function, State};

@@ -7,6 +7,14 @@ use crate::abi::{LoggerFn, Status};
 /// The categories the layer logs under; every modelDescription.xml declares them.
 pub use fmi2_types::LOG_CATEGORIES as CATEGORIES;
 
+#[cfg(test)]
+thread_local! {
+    /// What this thread's instances logged (status, message): the in-crate tests read it, since
+    /// a C-variadic logger cannot be written in stable Rust.
+    pub(crate) static LOGGED: std::cell::RefCell<Vec<(Status, String)>> =
+        const { std::cell::RefCell::new(Vec::new()) };
+}
+
 /// Category of a message.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Category {
@@ -81,10 +89,12 @@ impl Logger {
     /// Passes `message` to the master's logger if its category is switched on; a Discard,
     /// an Error or a Fatal always carries its reason, whatever `loggingOn` says.
     pub(crate) fn log(&self, status: Status, category: Category, message: &str) {
-        let Some(callback) = self.callback else { return };
         if status < Status::Discard && !self.enabled(category) {
             return;
         }
+        #[cfg(test)]
+        LOGGED.with(|logged| logged.borrow_mut().push((status, message.to_string())));
+        let Some(callback) = self.callback else { return };
         let name = match category {
             Category::Error => CATEGORIES[0],
             Category::Warning => CATEGORIES[1],

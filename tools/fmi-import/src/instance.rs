@@ -156,6 +156,19 @@ fn check_lengths(vrs: usize, values: usize) -> Result<()> {
     }
 }
 
+/// Calls the FMU's `$function` on this instance and checks its status, the function named in
+/// messages as the API table names it.
+macro_rules! fmi_call {
+    ($self:ident, $function:ident($($arg:expr),*)) => {{
+        // SAFETY: one contract for every call: the component is live (freed only in Drop, never
+        // after Fatal), and each caller passes what the FMI 2.0 signature asks for (slices of the
+        // lengths passed with them, checked by `check_lengths`; strings and arrays that outlive
+        // the call; writable out-parameters), as the comment before each call says.
+        let code = unsafe { ($self.loaded.api.$function)($self.c() $(, $arg)*) };
+        $self.check(crate::library::symbol::$function, code)
+    }};
+}
+
 impl Instance {
     pub(crate) fn new(loaded: Arc<Loaded>, how: Instantiation<'_>) -> Result<Instance> {
         let name = c_string(how.name, "instance name")?;
@@ -274,11 +287,11 @@ impl Instance {
             .map(|c| c_string(c, "log category"))
             .collect::<Result<Vec<_>>>()?;
         let pointers: Vec<*const c_char> = owned.iter().map(|c| c.as_ptr()).collect();
-        // SAFETY: the pointers live until the call returns.
-        let code = unsafe {
-            (self.loaded.api.set_debug_logging)(self.c(), c_int::from(on), pointers.len(), pointers.as_ptr())
-        };
-        self.check("fmi2SetDebugLogging", code)
+        // The pointers live until the call returns.
+        fmi_call!(
+            self,
+            set_debug_logging(c_int::from(on), pointers.len(), pointers.as_ptr())
+        )
     }
 
     /// `fmi2SetupExperiment`.
@@ -288,93 +301,79 @@ impl Instance {
         start: f64,
         stop: Option<f64>,
     ) -> Result<Status> {
-        // SAFETY: plain values.
-        let code = unsafe {
-            (self.loaded.api.setup_experiment)(
-                self.c(),
+        // Plain values.
+        fmi_call!(
+            self,
+            setup_experiment(
                 c_int::from(tolerance.is_some()),
                 tolerance.unwrap_or(0.0),
                 start,
                 c_int::from(stop.is_some()),
-                stop.unwrap_or(0.0),
+                stop.unwrap_or(0.0)
             )
-        };
-        self.check("fmi2SetupExperiment", code)
+        )
     }
 
     /// `fmi2EnterInitializationMode`.
     pub fn enter_initialization_mode(&mut self) -> Result<Status> {
-        // SAFETY: the component is live.
-        let code = unsafe { (self.loaded.api.enter_initialization_mode)(self.c()) };
-        self.check("fmi2EnterInitializationMode", code)
+        // The component is live.
+        fmi_call!(self, enter_initialization_mode())
     }
 
     /// `fmi2ExitInitializationMode`.
     pub fn exit_initialization_mode(&mut self) -> Result<Status> {
-        // SAFETY: the component is live.
-        let code = unsafe { (self.loaded.api.exit_initialization_mode)(self.c()) };
-        self.check("fmi2ExitInitializationMode", code)
+        // The component is live.
+        fmi_call!(self, exit_initialization_mode())
     }
 
     /// `fmi2Terminate`.
     pub fn terminate(&mut self) -> Result<Status> {
-        // SAFETY: the component is live.
-        let code = unsafe { (self.loaded.api.terminate)(self.c()) };
-        self.check("fmi2Terminate", code)
+        // The component is live.
+        fmi_call!(self, terminate())
     }
 
     /// `fmi2Reset`.
     pub fn reset(&mut self) -> Result<Status> {
-        // SAFETY: the component is live.
-        let code = unsafe { (self.loaded.api.reset)(self.c()) };
-        self.check("fmi2Reset", code)
+        // The component is live.
+        fmi_call!(self, reset())
     }
 
     /// `fmi2GetReal`.
     #[inline]
     pub fn get_real(&mut self, vrs: &[u32], values: &mut [f64]) -> Result<Status> {
         check_lengths(vrs.len(), values.len())?;
-        // SAFETY: both slices hold vrs.len() elements.
-        let code =
-            unsafe { (self.loaded.api.get_real)(self.c(), vrs.as_ptr(), vrs.len(), values.as_mut_ptr()) };
-        self.check("fmi2GetReal", code)
+        // Both slices hold vrs.len() elements.
+        fmi_call!(self, get_real(vrs.as_ptr(), vrs.len(), values.as_mut_ptr()))
     }
 
     /// `fmi2SetReal`.
     #[inline]
     pub fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Result<Status> {
         check_lengths(vrs.len(), values.len())?;
-        // SAFETY: both slices hold vrs.len() elements.
-        let code = unsafe { (self.loaded.api.set_real)(self.c(), vrs.as_ptr(), vrs.len(), values.as_ptr()) };
-        self.check("fmi2SetReal", code)
+        // Both slices hold vrs.len() elements.
+        fmi_call!(self, set_real(vrs.as_ptr(), vrs.len(), values.as_ptr()))
     }
 
     /// `fmi2GetInteger`.
     pub fn get_integer(&mut self, vrs: &[u32], values: &mut [i32]) -> Result<Status> {
         check_lengths(vrs.len(), values.len())?;
-        // SAFETY: both slices hold vrs.len() elements.
-        let code =
-            unsafe { (self.loaded.api.get_integer)(self.c(), vrs.as_ptr(), vrs.len(), values.as_mut_ptr()) };
-        self.check("fmi2GetInteger", code)
+        // Both slices hold vrs.len() elements.
+        fmi_call!(self, get_integer(vrs.as_ptr(), vrs.len(), values.as_mut_ptr()))
     }
 
     /// `fmi2SetInteger`.
     pub fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> Result<Status> {
         check_lengths(vrs.len(), values.len())?;
-        // SAFETY: both slices hold vrs.len() elements.
-        let code =
-            unsafe { (self.loaded.api.set_integer)(self.c(), vrs.as_ptr(), vrs.len(), values.as_ptr()) };
-        self.check("fmi2SetInteger", code)
+        // Both slices hold vrs.len() elements.
+        fmi_call!(self, set_integer(vrs.as_ptr(), vrs.len(), values.as_ptr()))
     }
 
     /// `fmi2GetBoolean`.
     pub fn get_boolean(&mut self, vrs: &[u32], values: &mut [bool]) -> Result<Status> {
         check_lengths(vrs.len(), values.len())?;
         let mut raw = vec![0 as c_int; vrs.len()];
-        // SAFETY: both buffers hold vrs.len() elements.
-        let code =
-            unsafe { (self.loaded.api.get_boolean)(self.c(), vrs.as_ptr(), vrs.len(), raw.as_mut_ptr()) };
-        let status = self.check("fmi2GetBoolean", code)?;
+        // Both buffers hold vrs.len() elements.
+        let status = fmi_call!(self, get_boolean(vrs.as_ptr(), vrs.len(), raw.as_mut_ptr()))?;
         for (value, raw) in values.iter_mut().zip(raw) {
             *value = raw != 0;
         }
@@ -385,18 +384,15 @@ impl Instance {
     pub fn set_boolean(&mut self, vrs: &[u32], values: &[bool]) -> Result<Status> {
         check_lengths(vrs.len(), values.len())?;
         let raw: Vec<c_int> = values.iter().map(|&b| c_int::from(b)).collect();
-        // SAFETY: both buffers hold vrs.len() elements.
-        let code = unsafe { (self.loaded.api.set_boolean)(self.c(), vrs.as_ptr(), vrs.len(), raw.as_ptr()) };
-        self.check("fmi2SetBoolean", code)
+        // Both buffers hold vrs.len() elements.
+        fmi_call!(self, set_boolean(vrs.as_ptr(), vrs.len(), raw.as_ptr()))
     }
 
     /// `fmi2GetString`: the texts are copied before the FMU may reuse its buffers.
     pub fn get_string(&mut self, vrs: &[u32]) -> Result<Vec<String>> {
         let mut raw = vec![std::ptr::null::<c_char>(); vrs.len()];
-        // SAFETY: both buffers hold vrs.len() elements.
-        let code =
-            unsafe { (self.loaded.api.get_string)(self.c(), vrs.as_ptr(), vrs.len(), raw.as_mut_ptr()) };
-        self.check("fmi2GetString", code)?;
+        // Both buffers hold vrs.len() elements.
+        fmi_call!(self, get_string(vrs.as_ptr(), vrs.len(), raw.as_mut_ptr()))?;
         Ok(raw.into_iter().map(|p| text(p).unwrap_or_default()).collect())
     }
 
@@ -408,72 +404,62 @@ impl Instance {
             .map(|v| c_string(v, "string value"))
             .collect::<Result<Vec<_>>>()?;
         let pointers: Vec<*const c_char> = owned.iter().map(|c| c.as_ptr()).collect();
-        // SAFETY: the strings live until the call returns.
-        let code =
-            unsafe { (self.loaded.api.set_string)(self.c(), vrs.as_ptr(), vrs.len(), pointers.as_ptr()) };
-        self.check("fmi2SetString", code)
+        // The strings live until the call returns.
+        fmi_call!(self, set_string(vrs.as_ptr(), vrs.len(), pointers.as_ptr()))
     }
 
     /// `fmi2DoStep`.
     #[inline]
     pub fn do_step(&mut self, t: f64, h: f64, no_set_prior_state: bool) -> Result<Status> {
-        // SAFETY: plain values.
-        let code = unsafe { (self.loaded.api.do_step)(self.c(), t, h, c_int::from(no_set_prior_state)) };
-        self.check("fmi2DoStep", code)
+        // Plain values.
+        fmi_call!(self, do_step(t, h, c_int::from(no_set_prior_state)))
     }
 
     /// `fmi2CancelStep`.
     pub fn cancel_step(&mut self) -> Result<Status> {
-        // SAFETY: the component is live.
-        let code = unsafe { (self.loaded.api.cancel_step)(self.c()) };
-        self.check("fmi2CancelStep", code)
+        // The component is live.
+        fmi_call!(self, cancel_step())
     }
 
     /// `fmi2GetFMUstate`: a new state.
     pub fn get_state(&mut self) -> Result<FmuState> {
         let mut state = std::ptr::null_mut();
-        // SAFETY: `state` is a writable pointer, NULL so that the FMU allocates.
-        let code = unsafe { (self.loaded.api.get_fmu_state)(self.c(), &mut state) };
-        self.check("fmi2GetFMUstate", code)?;
+        // `state` is a writable pointer, NULL so that the FMU allocates.
+        fmi_call!(self, get_fmu_state(&mut state))?;
         Ok(FmuState(state))
     }
 
     /// `fmi2SetFMUstate`.
     pub fn set_state(&mut self, state: &FmuState) -> Result<Status> {
-        // SAFETY: the state came from this instance.
-        let code = unsafe { (self.loaded.api.set_fmu_state)(self.c(), state.0) };
-        self.check("fmi2SetFMUstate", code)
+        // The state came from this instance.
+        fmi_call!(self, set_fmu_state(state.0))
     }
 
     /// `fmi2FreeFMUstate`.
     pub fn free_state(&mut self, mut state: FmuState) -> Result<Status> {
-        // SAFETY: the state came from this instance and is freed once.
-        let code = unsafe { (self.loaded.api.free_fmu_state)(self.c(), &mut state.0) };
-        self.check("fmi2FreeFMUstate", code)
+        // The state came from this instance and is freed once.
+        fmi_call!(self, free_fmu_state(&mut state.0))
     }
 
     /// `fmi2SerializedFMUstateSize` and `fmi2SerializeFMUstate`.
     pub fn serialize_state(&mut self, state: &FmuState) -> Result<Vec<u8>> {
         let mut size = 0usize;
-        // SAFETY: the state came from this instance; `size` is writable.
-        let code = unsafe { (self.loaded.api.serialized_fmu_state_size)(self.c(), state.0, &mut size) };
-        self.check("fmi2SerializedFMUstateSize", code)?;
+        // The state came from this instance; `size` is writable.
+        fmi_call!(self, serialized_fmu_state_size(state.0, &mut size))?;
         let mut bytes = vec![0u8; size];
-        // SAFETY: the buffer holds `size` bytes.
-        let code =
-            unsafe { (self.loaded.api.serialize_fmu_state)(self.c(), state.0, bytes.as_mut_ptr(), size) };
-        self.check("fmi2SerializeFMUstate", code)?;
+        // The buffer holds `size` bytes.
+        fmi_call!(self, serialize_fmu_state(state.0, bytes.as_mut_ptr(), size))?;
         Ok(bytes)
     }
 
     /// `fmi2DeSerializeFMUstate`: a new state from bytes.
     pub fn deserialize_state(&mut self, bytes: &[u8]) -> Result<FmuState> {
         let mut state = std::ptr::null_mut();
-        // SAFETY: the buffer holds bytes.len() bytes; `state` is writable.
-        let code = unsafe {
-            (self.loaded.api.deserialize_fmu_state)(self.c(), bytes.as_ptr(), bytes.len(), &mut state)
-        };
-        self.check("fmi2DeSerializeFMUstate", code)?;
+        // The buffer holds bytes.len() bytes; `state` is writable.
+        fmi_call!(
+            self,
+            deserialize_fmu_state(bytes.as_ptr(), bytes.len(), &mut state)
+        )?;
         Ok(FmuState(state))
     }
 
@@ -486,19 +472,18 @@ impl Instance {
     ) -> Result<Vec<f64>> {
         check_lengths(knowns.len(), seed.len())?;
         let mut out = vec![0.0; unknowns.len()];
-        // SAFETY: every buffer has the length passed with it.
-        let code = unsafe {
-            (self.loaded.api.get_directional_derivative)(
-                self.c(),
+        // Every buffer has the length passed with it.
+        fmi_call!(
+            self,
+            get_directional_derivative(
                 unknowns.as_ptr(),
                 unknowns.len(),
                 knowns.as_ptr(),
                 knowns.len(),
                 seed.as_ptr(),
-                out.as_mut_ptr(),
+                out.as_mut_ptr()
             )
-        };
-        self.check("fmi2GetDirectionalDerivative", code)?;
+        )?;
         Ok(out)
     }
 
@@ -511,79 +496,62 @@ impl Instance {
     ) -> Result<Status> {
         check_lengths(vrs.len(), orders.len())?;
         check_lengths(vrs.len(), values.len())?;
-        // SAFETY: every buffer holds vrs.len() elements.
-        let code = unsafe {
-            (self.loaded.api.set_real_input_derivatives)(
-                self.c(),
-                vrs.as_ptr(),
-                vrs.len(),
-                orders.as_ptr(),
-                values.as_ptr(),
-            )
-        };
-        self.check("fmi2SetRealInputDerivatives", code)
+        // Every buffer holds vrs.len() elements.
+        fmi_call!(
+            self,
+            set_real_input_derivatives(vrs.as_ptr(), vrs.len(), orders.as_ptr(), values.as_ptr())
+        )
     }
 
     /// `fmi2GetRealOutputDerivatives`.
     pub fn get_real_output_derivatives(&mut self, vrs: &[u32], orders: &[i32]) -> Result<Vec<f64>> {
         check_lengths(vrs.len(), orders.len())?;
         let mut out = vec![0.0; vrs.len()];
-        // SAFETY: every buffer holds vrs.len() elements.
-        let code = unsafe {
-            (self.loaded.api.get_real_output_derivatives)(
-                self.c(),
-                vrs.as_ptr(),
-                vrs.len(),
-                orders.as_ptr(),
-                out.as_mut_ptr(),
-            )
-        };
-        self.check("fmi2GetRealOutputDerivatives", code)?;
+        // Every buffer holds vrs.len() elements.
+        fmi_call!(
+            self,
+            get_real_output_derivatives(vrs.as_ptr(), vrs.len(), orders.as_ptr(), out.as_mut_ptr())
+        )?;
         Ok(out)
     }
 
     /// `fmi2GetStatus` for `kind` (0 doStep, 1 pending, 2 last successful time, 3 terminated).
     pub fn get_status(&mut self, kind: i32) -> Result<Option<Status>> {
         let mut value: c_int = 0;
-        // SAFETY: `value` is writable.
-        let code = unsafe { (self.loaded.api.get_status)(self.c(), kind, &mut value) };
-        self.check("fmi2GetStatus", code)?;
+        // `value` is writable.
+        fmi_call!(self, get_status(kind, &mut value))?;
         Ok(Status::from_code(value))
     }
 
     /// `fmi2GetRealStatus` (kind 2: `fmi2LastSuccessfulTime`).
     pub fn get_real_status(&mut self, kind: i32) -> Result<f64> {
         let mut value = 0.0;
-        // SAFETY: `value` is writable.
-        let code = unsafe { (self.loaded.api.get_real_status)(self.c(), kind, &mut value) };
-        self.check("fmi2GetRealStatus", code)?;
+        // `value` is writable.
+        fmi_call!(self, get_real_status(kind, &mut value))?;
         Ok(value)
     }
 
     /// `fmi2GetIntegerStatus`.
     pub fn get_integer_status(&mut self, kind: i32) -> Result<i32> {
         let mut value: c_int = 0;
-        // SAFETY: `value` is writable.
-        let code = unsafe { (self.loaded.api.get_integer_status)(self.c(), kind, &mut value) };
-        self.check("fmi2GetIntegerStatus", code)?;
+        // `value` is writable.
+        fmi_call!(self, get_integer_status(kind, &mut value))?;
         Ok(value)
     }
 
     /// `fmi2GetBooleanStatus` (kind 3: `fmi2Terminated`).
     pub fn get_boolean_status(&mut self, kind: i32) -> Result<bool> {
         let mut value: c_int = 0;
-        // SAFETY: `value` is writable.
-        let code = unsafe { (self.loaded.api.get_boolean_status)(self.c(), kind, &mut value) };
-        self.check("fmi2GetBooleanStatus", code)?;
+        // `value` is writable.
+        fmi_call!(self, get_boolean_status(kind, &mut value))?;
         Ok(value != 0)
     }
 
     /// `fmi2GetStringStatus` (kind 1: `fmi2PendingStatus`).
     pub fn get_string_status(&mut self, kind: i32) -> Result<String> {
         let mut value = std::ptr::null();
-        // SAFETY: `value` is writable.
-        let code = unsafe { (self.loaded.api.get_string_status)(self.c(), kind, &mut value) };
-        self.check("fmi2GetStringStatus", code)?;
+        // `value` is writable.
+        fmi_call!(self, get_string_status(kind, &mut value))?;
         Ok(text(value).unwrap_or_default())
     }
 }

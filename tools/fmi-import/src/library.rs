@@ -18,6 +18,10 @@ macro_rules! api {
         /// The FMI 2.0 functions of one library.
         pub(crate) struct Api { $(pub $field: $ty,)+ }
 
+        /// The C name of each function, by its field: `symbol::get_real` is `"fmi2GetReal"`.
+        #[allow(non_upper_case_globals, dead_code)]
+        pub(crate) mod symbol { $(pub const $field: &str = $symbol;)+ }
+
         impl Api {
             fn resolve(library: &Library) -> std::result::Result<Api, Vec<&'static str>> {
                 let mut missing = Vec::new();

@@ -1,0 +1,389 @@
+//! The boundary tested in-process: the generic bodies of `abi` called directly on a toy model,
+//! as a hostile or careless master would call them. `tests/test_valgrind.py` runs these under
+//! valgrind too.
+
+use std::ffi::{CString, c_char};
+use std::ptr::{null, null_mut};
+
+use serde::{Deserialize, Serialize};
+
+use crate::abi::{self, CallbackFunctions, Component, FmuState, Status};
+use crate::logger::LOGGED;
+use crate::{
+    Causality, Check, Description, LOG_CATEGORIES, Model, ParameterError, StepError, Type, Values,
+    Variability, Variable,
+};
+
+/// `y' = gain * u`; panics in the step that makes `steps == panic_at`.
+#[derive(Clone, Serialize, Deserialize)]
+struct Toy {
+    gain: f64,
+    x: f64,
+    steps: i32,
+    panic_at: i32,
+}
+
+const GAIN: u32 = 0;
+const U: u32 = 1;
+const Y: u32 = 2;
+const PANIC_AT: u32 = 3;
+
+const fn variable(name: &'static str, kind: Type, causality: Causality, start: Option<f64>) -> Variable {
+    let variability = match causality {
+        Causality::Parameter => Variability::Fixed,
+        _ => Variability::Continuous,
+    };
+    Variable {
+        name,
+        kind,
+        causality,
+        variability,
+        start,
+    }
+}
+
+static VARIABLES: [Variable; 4] = [
+    variable("gain", Type::Real, Causality::Parameter, Some(2.0)),
+    variable("u", Type::Real, Causality::Input, Some(0.0)),
+    variable("y", Type::Real, Causality::Output, None),
+    variable("panic_at", Type::Integer, Causality::Parameter, Some(-1.0)),
+];
+
+static TOY: Description = Description {
+    model_identifier: "Toy",
+    guid: "{toy}",
+    log_categories: &LOG_CATEGORIES,
+    variables: &VARIABLES,
+    outputs: &[Y],
+};
+
+impl Model for Toy {
+    const DESCRIPTION: &'static Description = &TOY;
+    const MAX_STEP: f64 = 10.0;
+
+    fn new(values: &Values, _start_time: f64) -> Result<Self, ParameterError> {
+        Ok(Toy {
+            gain: Check::new(values, &TOY).positive(GAIN)?,
+            x: 0.0,
+            steps: 0,
+            panic_at: values.integer(PANIC_AT),
+        })
+    }
+
+    fn validate(&self, built: &Self) -> Result<(), String> {
+        if self.gain != built.gain || !self.x.is_finite() {
+            return Err("the toy's state is not its parameters' or not finite".into());
+        }
+        Ok(())
+    }
+
+    fn outputs(&self, values: &mut Values) {
+        values.set_real(Y, self.x);
+    }
+
+    fn step(&mut self, values: &mut Values, _t: f64, h: f64) -> Result<(), StepError> {
+        self.steps += 1;
+        if self.steps == self.panic_at {
+            panic!("the toy panics on purpose");
+        }
+        self.x += self.gain * values.real(U) * h;
+        values.set_real(Y, self.x);
+        Ok(())
+    }
+}
+
+fn callbacks() -> CallbackFunctions {
+    CallbackFunctions {
+        logger: None,
+        allocate_memory: None,
+        free_memory: None,
+        step_finished: None,
+        component_environment: null_mut(),
+    }
+}
+
+/// Everything logged since the last call, joined.
+fn logged() -> String {
+    LOGGED.with(|l| {
+        let text = l
+            .borrow()
+            .iter()
+            .map(|(_, m)| m.as_str())
+            .collect::<Vec<_>>()
+            .join(" | ");
+        l.borrow_mut().clear();
+        text
+    })
+}
+
+fn instantiate(guid: &str, logging_on: bool) -> Component {
+    let (name, guid) = (CString::new("toy").unwrap(), CString::new(guid).unwrap());
+    let resources = CString::new("file:///tmp").unwrap();
+    // SAFETY: every pointer is valid for the call.
+    unsafe {
+        abi::instantiate::<Toy>(
+            name.as_ptr(),
+            1,
+            guid.as_ptr(),
+            resources.as_ptr(),
+            &callbacks(),
+            0,
+            i32::from(logging_on),
+        )
+    }
+}
+
+/// A toy instantiated and initialized.
+fn started() -> Component {
+    let c = instantiate("{toy}", false);
+    assert!(!c.is_null());
+    // SAFETY: `c` is a live toy component.
+    unsafe {
+        assert_eq!(abi::setup_experiment::<Toy>(c, 0, 0.0, 0.0, 0, 0.0), Status::Ok);
+        assert_eq!(abi::enter_initialization_mode::<Toy>(c), Status::Ok);
+        assert_eq!(abi::exit_initialization_mode::<Toy>(c), Status::Ok);
+    }
+    logged();
+    c
+}
+
+fn get(c: Component, vr: u32) -> f64 {
+    let mut value = f64::NAN;
+    // SAFETY: one value reference, one writable value.
+    let status = unsafe { abi::get::<Toy, f64>(c, "fmi2GetReal", Type::Real, &vr, 1, &mut value, |x| x) };
+    assert_eq!(status, Status::Ok, "{}", logged());
+    value
+}
+
+fn set(c: Component, vr: u32, value: f64) -> Status {
+    // SAFETY: one value reference, one value.
+    unsafe { abi::set::<Toy, f64>(c, "fmi2SetReal", Type::Real, &vr, 1, &value, |x| x) }
+}
+
+fn step(c: Component, t: f64, h: f64) -> Status {
+    // SAFETY: `c` is a live toy component.
+    unsafe { abi::do_step::<Toy>(c, t, h, 0) }
+}
+
+fn free(c: Component) {
+    // SAFETY: `c` is freed once and not used afterwards.
+    unsafe { abi::free_instance::<Toy>(c) }
+}
+
+#[test]
+fn null_components_and_arguments_are_refused() {
+    // SAFETY: NULL is what is being tested; every body checks for it.
+    unsafe {
+        assert_eq!(abi::do_step::<Toy>(null_mut(), 0.0, 1.0, 0), Status::Error);
+        assert_eq!(abi::enter_initialization_mode::<Toy>(null_mut()), Status::Error);
+        abi::free_instance::<Toy>(null_mut());
+        let functions = callbacks();
+        assert!(abi::instantiate::<Toy>(null(), 1, null(), null(), &functions, 0, 0).is_null());
+        assert!(abi::instantiate::<Toy>(null(), 1, null(), null(), null(), 0, 0).is_null());
+    }
+    assert!(logged().contains("argument `instanceName` is NULL"));
+    let c = started();
+    let mut value = 0.0;
+    // SAFETY: NULL arrays with a non-zero length, refused before any read.
+    unsafe {
+        let status = abi::get::<Toy, f64>(c, "fmi2GetReal", Type::Real, null(), 1, &mut value, |x| x);
+        assert_eq!(status, Status::Error);
+        let status = abi::set::<Toy, f64>(c, "fmi2SetReal", Type::Real, &U, 1, null(), |x| x);
+        assert_eq!(status, Status::Error);
+        assert_eq!(abi::get_fmu_state::<Toy>(c, null_mut()), Status::Error);
+        let categories: [*const c_char; 1] = [null()];
+        assert_eq!(
+            abi::set_debug_logging::<Toy>(c, 1, 1, categories.as_ptr()),
+            Status::Error
+        );
+    }
+    assert!(logged().contains("argument `vr` is NULL"));
+    free(c);
+}
+
+#[test]
+fn a_wrong_guid_and_every_wrong_state_are_refused_with_the_reason() {
+    assert!(instantiate("{not the toy}", false).is_null());
+    assert!(logged().contains("GUID mismatch"));
+    let c = instantiate("{toy}", false);
+    assert_eq!(step(c, 0.0, 0.1), Status::Error);
+    assert!(logged().contains("fmi2DoStep is not allowed in state instantiated"));
+    // SAFETY: `c` is a live toy component.
+    unsafe {
+        assert_eq!(abi::exit_initialization_mode::<Toy>(c), Status::Error);
+        assert_eq!(abi::enter_initialization_mode::<Toy>(c), Status::Ok);
+        assert_eq!(set(c, GAIN, -1.0), Status::Ok);
+        // The parameter is checked where the model is built, and can be fixed and retried.
+        assert_eq!(abi::exit_initialization_mode::<Toy>(c), Status::Error);
+        assert!(logged().contains("gain = -1 is invalid"));
+        assert_eq!(set(c, GAIN, 3.0), Status::Ok);
+        assert_eq!(abi::exit_initialization_mode::<Toy>(c), Status::Ok);
+        assert_eq!(
+            set(c, GAIN, 1.0),
+            Status::Error,
+            "a fixed parameter while stepping"
+        );
+        assert_eq!(abi::terminate::<Toy>(c), Status::Ok);
+    }
+    assert_eq!(step(c, 0.0, 0.1), Status::Error);
+    assert!(logged().contains("not allowed in state terminated"));
+    free(c);
+}
+
+#[test]
+fn non_finite_values_and_huge_steps_change_nothing() {
+    let c = started();
+    assert_eq!(set(c, U, 1.0), Status::Ok);
+    assert_eq!(step(c, 0.0, 0.5), Status::Ok);
+    let y = get(c, Y);
+    assert_eq!(y, 1.0);
+    assert_eq!(set(c, U, f64::NAN), Status::Error);
+    assert!(logged().contains("values must be finite; nothing was set"));
+    assert_eq!(step(c, 0.5, 11.0), Status::Error);
+    assert!(logged().contains("longer than the 10 s"));
+    assert_eq!(step(c, 0.7, 0.5), Status::Error, "not the FMU's time");
+    assert_eq!(get(c, Y), y);
+    assert_eq!(step(c, 0.5, 0.5), Status::Ok, "the instance lives on");
+    assert_eq!(get(c, Y), 2.0);
+    free(c);
+}
+
+#[test]
+fn a_discard_is_logged_with_logging_off() {
+    let c = started();
+    let mut value = 0.0;
+    // SAFETY: `value` is writable.
+    assert_eq!(
+        unsafe { abi::get_real_status::<Toy>(c, 0, &mut value) },
+        Status::Discard
+    );
+    assert!(LOGGED.with(|l| {
+        l.borrow()
+            .iter()
+            .any(|(s, m)| *s == Status::Discard && m.contains("status kind 0"))
+    }));
+    free(c);
+}
+
+#[test]
+fn a_panic_in_the_model_is_an_error_and_reset_recovers() {
+    let c = instantiate("{toy}", false);
+    // SAFETY: `c` is a live toy component; one Integer value reference and value.
+    unsafe {
+        let three = 3;
+        assert_eq!(
+            abi::set::<Toy, i32>(
+                c,
+                "fmi2SetInteger",
+                Type::Integer,
+                &PANIC_AT,
+                1,
+                &three,
+                f64::from
+            ),
+            Status::Ok
+        );
+        assert_eq!(abi::enter_initialization_mode::<Toy>(c), Status::Ok);
+        assert_eq!(abi::exit_initialization_mode::<Toy>(c), Status::Ok);
+    }
+    let hook = std::panic::take_hook();
+    std::panic::set_hook(Box::new(|_| {}));
+    let statuses: Vec<Status> = (0..3).map(|k| step(c, f64::from(k) * 0.1, 0.1)).collect();
+    std::panic::set_hook(hook);
+    assert_eq!(statuses, [Status::Ok, Status::Ok, Status::Error]);
+    assert!(logged().contains("internal error (the toy panics on purpose)"));
+    assert_eq!(step(c, 0.2, 0.1), Status::Error, "the error state");
+    // SAFETY: `c` is a live toy component.
+    assert_eq!(unsafe { abi::reset::<Toy>(c) }, Status::Ok);
+    free(c);
+}
+
+fn get_state(c: Component) -> FmuState {
+    let mut state = null_mut();
+    // SAFETY: `state` is writable.
+    assert_eq!(unsafe { abi::get_fmu_state::<Toy>(c, &mut state) }, Status::Ok);
+    state
+}
+
+fn serialize(c: Component, state: FmuState) -> Vec<u8> {
+    let mut size = 0;
+    // SAFETY: `size` is writable, the buffer holds `size` bytes.
+    unsafe {
+        assert_eq!(
+            abi::serialized_fmu_state_size::<Toy>(c, state, &mut size),
+            Status::Ok
+        );
+        let mut bytes = vec![0u8; size];
+        assert_eq!(
+            abi::serialize_fmu_state::<Toy>(c, state, bytes.as_mut_ptr(), size),
+            Status::Ok
+        );
+        bytes
+    }
+}
+
+fn deserialize(c: Component, bytes: &[u8]) -> (Status, FmuState) {
+    let mut state = null_mut();
+    // SAFETY: the buffer holds bytes.len() bytes; `state` is writable.
+    let status = unsafe { abi::deserialize_fmu_state::<Toy>(c, bytes.as_ptr(), bytes.len(), &mut state) };
+    (status, state)
+}
+
+#[test]
+fn states_of_other_instances_freed_states_and_edited_states_are_refused() {
+    let (mine, theirs) = (started(), started());
+    assert_eq!(set(mine, U, 1.0), Status::Ok);
+    assert_eq!(step(mine, 0.0, 1.0), Status::Ok);
+    let state = get_state(mine);
+    let foreign = get_state(theirs);
+    // SAFETY: the handles are only looked up, never dereferenced; that is the point.
+    unsafe {
+        assert_eq!(abi::set_fmu_state::<Toy>(mine, foreign), Status::Error);
+        assert!(logged().contains("not made by this instance"));
+        let mut prefilled = foreign;
+        assert_eq!(abi::get_fmu_state::<Toy>(mine, &mut prefilled), Status::Error);
+        assert_eq!(prefilled, foreign);
+        let mut garbage = 0x10 as FmuState;
+        assert_eq!(abi::free_fmu_state::<Toy>(mine, &mut garbage), Status::Error);
+        // A round trip through bytes restores the state in the other instance.
+        let bytes = serialize(mine, state);
+        let (status, moved) = deserialize(theirs, &bytes);
+        assert_eq!(status, Status::Ok);
+        assert_eq!(abi::set_fmu_state::<Toy>(theirs, moved), Status::Ok);
+        assert_eq!(get(theirs, Y), get(mine, Y));
+        // Corrupted and edited bytes.
+        let mut flipped = bytes.clone();
+        flipped[12] ^= 1;
+        assert_eq!(deserialize(theirs, &flipped).0, Status::Error);
+        assert!(logged().contains("checksum"));
+        assert_eq!(deserialize(theirs, &bytes[..bytes.len() - 9]).0, Status::Error);
+        let mut stale = state;
+        assert_eq!(abi::free_fmu_state::<Toy>(mine, &mut stale), Status::Ok);
+        assert!(stale.is_null());
+        assert_eq!(abi::set_fmu_state::<Toy>(mine, state), Status::Error);
+        assert!(logged().contains("already freed"));
+    }
+    // `foreign` and `moved` are left for fmi2FreeInstance to free (valgrind checks that it does).
+    free(mine);
+    free(theirs);
+}
+
+#[test]
+fn a_state_edited_with_a_valid_checksum_is_refused() {
+    let c = started();
+    let bytes = serialize(c, get_state(c));
+    // gain = 2.0 appears in the values and in the toy's own copy; edit the copy and reseal.
+    let two = 2.0f64.to_le_bytes();
+    let at = bytes
+        .windows(8)
+        .rposition(|w| w == two)
+        .expect("the gain is in the state");
+    let mut edited = bytes[..bytes.len() - 4].to_vec();
+    edited[at..at + 8].copy_from_slice(&5.0f64.to_le_bytes());
+    let checksum = crc32fast::hash(&edited);
+    edited.extend_from_slice(&checksum.to_le_bytes());
+    let (status, _) = deserialize(c, &edited);
+    assert_eq!(status, Status::Error);
+    assert!(logged().contains("the state is refused: the toy's state is not its parameters'"));
+    free(c);
+}
