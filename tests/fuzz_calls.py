@@ -59,7 +59,7 @@ def main(seed, calls):
     libraries = load(tmp)
     live = []  # (lib index, component)
     states = []  # (lib index, component, state pointer value) — may be freed or foreign
-    blobs = [b"", b"TELEOPS1", bytes(64)]
+    blobs = [b"", b"FMIXSTA1", bytes(64)]
     returned = {}
     for _ in range(calls):
         if not live or rng.random() < 0.03:

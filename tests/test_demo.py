@@ -10,7 +10,7 @@ import pytest
 from fmpy.ssp.simulation import simulate_ssp
 from fmpy.util import read_csv
 
-from conftest import cosim, python_env
+from conftest import cosim, one_error, python_env
 from system import SSP, parameter_set, run_fmpy
 
 FIGURES = ["fig2_force.png", "fig3_end_effector.png", "fig4_torques.png", "fig5_human_torque.png",
@@ -65,8 +65,7 @@ def test_a_sweep_of_three_equals_three_single_runs(tmp_path):
 ])
 def test_bad_sweep_specifications_are_refused(tmp_path, vary, words):
     done = cosim("sweep", SSP, "--stop", "1", "--vary", vary, "--out", tmp_path, check=False)
-    errors = [line for line in done.stderr.splitlines() if line.startswith("error:")]
-    assert done.returncode == 1 and len(errors) == 1 and words in errors[0], done.stderr
+    assert words in one_error(done), done.stderr
 
 
 @pytest.fixture(scope="module")

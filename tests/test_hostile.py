@@ -9,7 +9,7 @@ import zipfile
 import pytest
 from fmpy.util import read_csv
 
-from conftest import ROOT, cosim, fmu_path
+from conftest import ROOT, cosim, fmu_path, one_error
 
 FIXTURES = ROOT / "tests" / "fixtures"
 
@@ -47,14 +47,11 @@ def sandbox(tmp_path):
 
     def run(fmu, *args):
         done = cosim("run", fmu, "--stop", "0.1", "--out", work / "out", *args, cwd=work, env=env, check=False)
-        assert done.returncode == 1, (done.returncode, done.stderr)  # an error, not a signal
-        assert "panicked" not in done.stderr and "internal error" not in done.stderr, done.stderr
-        errors = [line for line in done.stderr.splitlines() if line.startswith("error:")]
-        assert len(errors) == 1, done.stderr
+        error = one_error(done)  # an error, not a signal or a panic
         leftovers = [p for p in tmp_path.rglob("*") if p != work and p != tmp
                      and not p.is_relative_to(work / "out") and p.suffix != ".fmu"]
         assert leftovers == [], leftovers
-        return errors[0]
+        return error
 
     return tmp_path, run
 

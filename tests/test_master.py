@@ -6,7 +6,7 @@ import pytest
 from fmpy.util import read_csv
 
 import loop_reference
-from conftest import cosim
+from conftest import cosim, one_error
 from system import SSP, parameter_set, run_fmpy
 
 
@@ -72,7 +72,4 @@ def test_cli_help_and_bad_arguments_are_one_clear_line(tmp_path):
         (("run", SSP, "--step", "0", "--out", tmp_path), "must be > 0"),
     ]:
         done = cosim(*args, check=False)
-        assert done.returncode != 0
-        lines = [line for line in done.stderr.splitlines() if line.startswith("error:")]
-        assert len(lines) == 1 and words in lines[0], done.stderr
-        assert "panicked" not in done.stderr
+        assert words in one_error(done), done.stderr

@@ -4,7 +4,7 @@ import zipfile
 
 import pytest
 
-from conftest import cosim
+from conftest import cosim, one_error
 from system import SSP
 
 
@@ -34,8 +34,7 @@ CONNECTION = 'startElement="operator" startConnector="F[1]" endElement="master_a
 ])
 def test_broken_connections_are_named(tmp_path, old, new, words):
     done = cosim("run", variant(tmp_path, old, new), "--stop", "0.01", "--out", tmp_path, check=False)
-    errors = [line for line in done.stderr.splitlines() if line.startswith("error:")]
-    assert done.returncode == 1 and len(errors) == 1 and words in errors[0], done.stderr
+    assert words in one_error(done), done.stderr
 
 
 def test_a_connection_from_an_input_is_a_causality_mismatch(tmp_path):

@@ -1,7 +1,9 @@
 //! The two-link arm of the paper, eq. (1)-(3), in the conventions of `shared/INTERFACE.md`:
 //! `q1` from the downward vertical, `q2` relative to link 1, point masses at elbow and tip,
 //! `x` down along gravity and `y` horizontal.
+#![forbid(unsafe_code)]
 
+use fmi_export::{Check, ParameterError, ValueReference};
 use nalgebra::{Matrix2, Vector2};
 use serde::{Deserialize, Serialize};
 
@@ -21,6 +23,21 @@ pub struct Arm {
 }
 
 impl Arm {
+    /// The arm whose parameters `m1, m2, l1, l2, g` have these value references, checked as the
+    /// contract requires (masses and lengths > 0, gravity >= 0); plant and controller share it.
+    pub fn from_parameters(
+        check: &Check<'_>,
+        [m1, m2, l1, l2, g]: [ValueReference; 5],
+    ) -> Result<Arm, ParameterError> {
+        Ok(Arm {
+            m1: check.positive(m1)?,
+            m2: check.positive(m2)?,
+            l1: check.positive(l1)?,
+            l2: check.positive(l2)?,
+            g: check.non_negative(g)?,
+        })
+    }
+
     /// Inertia matrix `M(q)`, eq. (2a).
     #[inline]
     pub fn mass_matrix(&self, q: &Vector2<f64>) -> Matrix2<f64> {

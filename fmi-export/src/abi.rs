@@ -431,7 +431,8 @@ pub unsafe fn free_fmu_state<M: Model>(c: Component, state: *mut FmuState) -> St
     })
 }
 
-const STATE_MAGIC: &[u8; 8] = b"TELEOPS1";
+/// The first bytes of every serialized state of an FMU built on this layer (any model).
+const STATE_MAGIC: &[u8; 8] = b"FMIXSTA1";
 
 /// `STATE_MAGIC`, the postcard encoding of (GUID, simulation), and a CRC-32 of both.
 fn serialize<M: Model>(sim: &Simulation<M>) -> Result<Vec<u8>, Failure> {
@@ -449,7 +450,7 @@ fn verified_payload(bytes: &[u8]) -> Result<&[u8], &'static str> {
         .ok_or("the serialized state is truncated")?;
     let payload = content
         .strip_prefix(STATE_MAGIC)
-        .ok_or("these bytes are not a serialized state of this project's FMUs")?;
+        .ok_or("these bytes are not a serialized state of an FMU built on fmi-export (wrong magic)")?;
     if crc32fast::hash(content) != u32::from_le_bytes(*checksum) {
         return Err("the serialized state is corrupt (checksum mismatch)");
     }

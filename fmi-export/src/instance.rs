@@ -1,4 +1,5 @@
 //! One FMU instance on the safe side of the boundary: state machine, values, steps, snapshots.
+#![forbid(unsafe_code)]
 
 use serde::{Deserialize, Serialize};
 

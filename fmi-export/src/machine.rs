@@ -1,4 +1,5 @@
 //! The FMI 2.0 Co-Simulation calling sequence (standard, section 4.2.4), as one table.
+#![forbid(unsafe_code)]
 
 use serde::{Deserialize, Serialize};
 

@@ -1,4 +1,5 @@
 //! What a model implements: the safe side of the export layer, free of FFI.
+#![forbid(unsafe_code)]
 
 use std::fmt;
 

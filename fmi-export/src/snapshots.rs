@@ -1,6 +1,7 @@
 //! The FMU states an instance handed out. An `fmi2FMUstate` is only ever a key into this
 //! table, never dereferenced: a state of another instance, another model or no state at all is
 //! refused in words without reading the memory it points to.
+#![forbid(unsafe_code)]
 
 use std::collections::HashMap;
 

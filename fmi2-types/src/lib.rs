@@ -2,6 +2,7 @@
 //! share: the C-level handles, `fmi2Status`, the callback struct, the status kinds, and the
 //! variable attributes. Defined once, so that the exporter and the importer cannot disagree.
 //! No dependencies: the FMUs link it.
+#![forbid(unsafe_code)]
 
 use std::ffi::{c_char, c_int, c_void};
 use std::fmt;

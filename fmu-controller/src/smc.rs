@@ -1,4 +1,5 @@
 //! The sampled adaptive sliding-mode controller: eq. (15)-(18), (24)-(26), (33).
+#![forbid(unsafe_code)]
 
 use arm_dynamics::Arm;
 use fmi_export::{Check, Description, Model, ParameterError, StepError, Values};
@@ -94,13 +95,7 @@ impl Model for AdaptiveSmc {
             eps: check.positive(vr::EPS)?,
         };
         let k0 = check.non_negative(vr::K0)?;
-        let nominal = Arm {
-            m1: check.positive(vr::M1)?,
-            m2: check.positive(vr::M2)?,
-            l1: check.positive(vr::L1)?,
-            l2: check.positive(vr::L2)?,
-            g: check.non_negative(vr::G)?,
-        };
+        let nominal = Arm::from_parameters(&check, [vr::M1, vr::M2, vr::L1, vr::L2, vr::G])?;
         Ok(AdaptiveSmc {
             gains,
             adaptive: values.boolean(vr::ADAPTIVE),

@@ -1,5 +1,6 @@
 //! A transport delay on six channels: `y(t) = u(t - delay)` from the samples taken at every
 //! communication point, linearly interpolated between them.
+#![forbid(unsafe_code)]
 
 use std::collections::VecDeque;
 

@@ -1,4 +1,5 @@
 //! The force profiles of INTERFACE.md (the paper's Fig. 2 is `Pulses`).
+#![forbid(unsafe_code)]
 
 use std::f64::consts::PI;
 

@@ -1,4 +1,5 @@
 //! The plant: eq. (1) integrated over each communication step with the inputs held.
+#![forbid(unsafe_code)]
 
 use arm_dynamics::Arm;
 use fmi_export::{Check, Description, Model, ParameterError, StepError, Values};
@@ -113,13 +114,7 @@ impl Model for TwoLinkArm {
 
     fn new(values: &Values, _start_time: f64) -> Result<Self, ParameterError> {
         let check = Check::new(values, &DESCRIPTION);
-        let arm = Arm {
-            m1: check.positive(vr::M1)?,
-            m2: check.positive(vr::M2)?,
-            l1: check.positive(vr::L1)?,
-            l2: check.positive(vr::L2)?,
-            g: check.non_negative(vr::G)?,
-        };
+        let arm = Arm::from_parameters(&check, [vr::M1, vr::M2, vr::L1, vr::L2, vr::G])?;
         let noise = check.non_negative(vr::NOISE)?;
         let seed = values.integer(vr::SEED) as u32 as u64;
         let mut arm = TwoLinkArm {

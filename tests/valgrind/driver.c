@@ -151,7 +151,7 @@ static void cycle(Fmu *fmu, int k) {
     State junk = NULL;
     EXPECT(fmu->deserialize(c, bytes, size, &junk), ERROR);
     EXPECT(fmu->deserialize(c, bytes, size / 3, &junk), ERROR);
-    EXPECT(fmu->deserialize(c, "TELEOPS1garbage!", 16, &junk), ERROR);
+    EXPECT(fmu->deserialize(c, "FMIXSTA1garbage!", 16, &junk), ERROR);
     free(bytes);
     EXPECT(fmu->free_state(c, &copy), OK);
     EXPECT(fmu->set_state(c, copy), ERROR); /* NULL */

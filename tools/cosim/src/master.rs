@@ -204,8 +204,8 @@ impl<T: Value> Port<T> {
     }
 }
 
-/// A component being simulated.
-struct Unit {
+/// One component of the system being simulated: its instance and its ports.
+struct Member {
     name: String,
     instance: Instance,
     real: Port<f64>,
@@ -240,7 +240,7 @@ impl Banks {
     }
 }
 
-impl Unit {
+impl Member {
     #[inline]
     fn set_inputs(&mut self, banks: &Banks) -> fmi_import::Result<()> {
         self.real.set_inputs(&mut self.instance, &banks.real.values)?;
@@ -323,7 +323,7 @@ pub struct Outcome {
 
 /// A system instantiated and initialized, ready to step.
 pub struct Master {
-    units: Vec<Unit>,
+    members: Vec<Member>,
     banks: Banks,
     columns: Vec<Column>,
     real_names: Vec<String>,
@@ -367,7 +367,7 @@ impl Master {
             }
         }
         let slots = &plan.slots;
-        let mut units = Vec::with_capacity(order.len());
+        let mut members = Vec::with_capacity(order.len());
         for &i in &order {
             let component = &plan.components[i];
             let mut instance = Instance::instantiate(&component.fmu, &component.name, isolation)?;
@@ -377,7 +377,7 @@ impl Master {
                 apply(&mut instance, setting)
                     .map_err(|e| Error::from(e).context(format!("parameter {}", setting.endpoint)))?;
             }
-            units.push(Unit {
+            members.push(Member {
                 name: component.name.clone(),
                 instance,
                 real: Port::new(component, Kind::Real, stepping, slots.real),
@@ -392,7 +392,7 @@ impl Master {
             real_names[column.slot] = column.name.clone();
         }
         let mut master = Master {
-            units,
+            members,
             banks: Banks {
                 real: Bank::new(slots.real, &plan.dependent.real),
                 integer: Bank::new(slots.integer, &plan.dependent.integer),
@@ -418,23 +418,23 @@ impl Master {
     /// sweeping in step order once per component so chains settle. Jacobi: like FMPy, no
     /// values pass and every connector starts at its default (0).
     fn initialize(&mut self) -> Result<()> {
-        for unit in &mut self.units {
-            unit.instance.enter_initialization_mode()?;
+        for member in &mut self.members {
+            member.instance.enter_initialization_mode()?;
         }
         if self.stepping.passes_initial_values() {
-            for _ in 0..self.units.len() {
-                for unit in &mut self.units {
-                    unit.set_initial_inputs(&self.banks)?;
-                    unit.get_outputs(&mut self.banks, true)?;
+            for _ in 0..self.members.len() {
+                for member in &mut self.members {
+                    member.set_initial_inputs(&self.banks)?;
+                    member.get_outputs(&mut self.banks, true)?;
                 }
             }
         }
-        for unit in &mut self.units {
-            unit.instance.exit_initialization_mode()?;
+        for member in &mut self.members {
+            member.instance.exit_initialization_mode()?;
         }
         if self.stepping.passes_initial_values() {
-            for unit in &mut self.units {
-                unit.get_outputs(&mut self.banks, false)?;
+            for member in &mut self.members {
+                member.get_outputs(&mut self.banks, false)?;
             }
             self.check_finite(None)?;
             self.banks.seed();
@@ -470,17 +470,17 @@ impl Master {
     /// terminate (its outputs are read: they are valid up to its last successful time).
     fn step(&mut self, t: f64, h: f64) -> Result<Option<usize>> {
         let mut terminated = None;
-        for (i, unit) in self.units.iter_mut().enumerate() {
-            unit.set_inputs(&self.banks)?;
-            if let Err(e) = unit.instance.do_step(t, h) {
-                if unit.requests_termination(&e) {
-                    unit.get_outputs(&mut self.banks, true)?;
+        for (i, member) in self.members.iter_mut().enumerate() {
+            member.set_inputs(&self.banks)?;
+            if let Err(e) = member.instance.do_step(t, h) {
+                if member.requests_termination(&e) {
+                    member.get_outputs(&mut self.banks, true)?;
                     terminated = Some(i);
                     break;
                 }
                 return Err(e.into());
             }
-            unit.get_outputs(&mut self.banks, true)?;
+            member.get_outputs(&mut self.banks, true)?;
         }
         Ok(terminated)
     }
@@ -557,7 +557,7 @@ impl Master {
             });
             match stepped {
                 Ok(None) => {}
-                Ok(Some(unit)) => return self.end_on_request(sink, rows, k, t, at, unit),
+                Ok(Some(member)) => return self.end_on_request(sink, rows, k, t, at, member),
                 Err(e) => return End::Failed(e.context(format!("at t = {at}"))),
             }
             if let Err(e) = self.emit(sink, k, false, at, false) {
@@ -587,9 +587,9 @@ impl Master {
         k: u64,
         t: f64,
         at: Label<'_>,
-        unit: usize,
+        member: usize,
     ) -> End {
-        let reached = self.units[unit]
+        let reached = self.members[member]
             .instance
             .get_real_status(LAST_SUCCESSFUL_TIME)
             .ok()
@@ -605,7 +605,7 @@ impl Master {
         });
         match written {
             Ok(()) => End::Terminated {
-                component: self.units[unit].name.clone(),
+                component: self.members[member].name.clone(),
                 time: reached.map_or_else(|| at.to_string(), |time| Label::Exact(time).to_string()),
             },
             Err(e) => End::Failed(e),
@@ -642,9 +642,9 @@ impl Master {
                 return End::Failed(e);
             }
             *rows += 1;
-            if let Some(unit) = terminated {
+            if let Some(member) = terminated {
                 return End::Terminated {
-                    component: self.units[unit].name.clone(),
+                    component: self.members[member].name.clone(),
                     time: at.to_string(),
                 };
             }

@@ -1,5 +1,6 @@
 //! FMI 2.0 `modelDescription.xml`: a parser for importers and build scripts, and the generator of
 //! the Rust variable tables that FMU crates compile in (so that the XML is the one source of truth).
+#![forbid(unsafe_code)]
 
 mod codegen;
 pub mod text;
@@ -84,33 +85,51 @@ pub struct Unknown {
 pub struct CoSimulation {
     /// Name of the shared library, without extension.
     pub model_identifier: String,
+    /// Whether `fmi2DoStep` takes steps of different sizes (a shorter last step, say).
     pub can_handle_variable_communication_step_size: bool,
+    /// Whether `fmi2GetFMUstate`/`fmi2SetFMUstate` work.
     pub can_get_and_set_fmu_state: bool,
+    /// Whether FMU states can be serialized.
     pub can_serialize_fmu_state: bool,
+    /// Whether the FMU needs its tool installed to run.
     pub needs_execution_tool: bool,
 }
 
 /// The `DefaultExperiment` element.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct DefaultExperiment {
+    /// `startTime` in s.
     pub start_time: Option<f64>,
+    /// `stopTime` in s.
     pub stop_time: Option<f64>,
+    /// `tolerance` (relative).
     pub tolerance: Option<f64>,
+    /// `stepSize` in s: the communication step a master should use.
     pub step_size: Option<f64>,
 }
 
 /// A parsed FMI 2.0 model description.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ModelDescription {
+    /// `fmiVersion`, always `2.0` here (others are refused).
     pub fmi_version: String,
+    /// `modelName`.
     pub model_name: String,
+    /// `guid`, passed back to `fmi2Instantiate`.
     pub guid: String,
+    /// The `<CoSimulation>` element, if the FMU has one.
     pub co_simulation: Option<CoSimulation>,
+    /// The names of the `<UnitDefinitions>`.
     pub unit_names: Vec<String>,
+    /// The declared `<LogCategories>`.
     pub log_categories: Vec<String>,
+    /// The `<DefaultExperiment>`, if any.
     pub default_experiment: Option<DefaultExperiment>,
+    /// Every `<ScalarVariable>`, in document order.
     pub variables: Vec<ScalarVariable>,
+    /// `<ModelStructure><Outputs>`.
     pub outputs: Vec<Unknown>,
+    /// `<ModelStructure><InitialUnknowns>`.
     pub initial_unknowns: Vec<Unknown>,
 }
 

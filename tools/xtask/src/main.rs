@@ -1,4 +1,5 @@
 //! `cargo xtask <command>`: packaging, the demo and the full test suite, in one place.
+#![forbid(unsafe_code)]
 
 mod bench;
 mod package;

@@ -257,37 +257,45 @@ impl Proxy {
         self.done(&Request::ExitInitializationMode)
     }
 
-    /// `fmi2GetReal` in the worker.
-    pub fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> Result<()> {
-        match self.read(Read::Real(vrs.to_vec()))? {
-            Reply::Reals(values) if values.len() == out.len() => {
-                out.copy_from_slice(&values);
+    /// A read whose reply `values` picks, copied into `out` if it has the right length.
+    fn read_into<T: Copy>(
+        &mut self,
+        read: Read,
+        out: &mut [T],
+        values: fn(&Reply) -> Option<&[T]>,
+    ) -> Result<()> {
+        let reply = self.read(read)?;
+        match values(&reply) {
+            Some(values) if values.len() == out.len() => {
+                out.copy_from_slice(values);
                 Ok(())
             }
-            other => Err(self.unexpected(other)),
+            _ => Err(self.unexpected(reply)),
         }
+    }
+
+    /// `fmi2GetReal` in the worker.
+    pub fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> Result<()> {
+        self.read_into(Read::Real(vrs.to_vec()), out, |r| match r {
+            Reply::Reals(v) => Some(v),
+            _ => None,
+        })
     }
 
     /// `fmi2GetInteger` in the worker.
     pub fn get_integer(&mut self, vrs: &[u32], out: &mut [i32]) -> Result<()> {
-        match self.read(Read::Integer(vrs.to_vec()))? {
-            Reply::Integers(values) if values.len() == out.len() => {
-                out.copy_from_slice(&values);
-                Ok(())
-            }
-            other => Err(self.unexpected(other)),
-        }
+        self.read_into(Read::Integer(vrs.to_vec()), out, |r| match r {
+            Reply::Integers(v) => Some(v),
+            _ => None,
+        })
     }
 
     /// `fmi2GetBoolean` in the worker.
     pub fn get_boolean(&mut self, vrs: &[u32], out: &mut [bool]) -> Result<()> {
-        match self.read(Read::Boolean(vrs.to_vec()))? {
-            Reply::Booleans(values) if values.len() == out.len() => {
-                out.copy_from_slice(&values);
-                Ok(())
-            }
-            other => Err(self.unexpected(other)),
-        }
+        self.read_into(Read::Boolean(vrs.to_vec()), out, |r| match r {
+            Reply::Booleans(v) => Some(v),
+            _ => None,
+        })
     }
 
     /// `fmi2GetString` in the worker.
