@@ -1,5 +1,6 @@
 //! Safe extraction of `.fmu` and `.ssp` archives: nothing lands outside the target folder, and
 //! neither a zip bomb nor a lying header can exhaust the disk.
+#![forbid(unsafe_code)]
 
 use std::fs;
 use std::io::{self, Read};

@@ -1,4 +1,5 @@
 //! One error type: what went wrong, said so that the user can act on it.
+#![forbid(unsafe_code)]
 
 use std::fmt;
 

@@ -1,6 +1,7 @@
 //! Where unpacked archives live: one folder per user under the temp folder, one subfolder per
 //! running process named after it (`run-<pid>-<start>`), so that the folders of a run that was
 //! killed or crashed are recognised and removed by the next run.
+#![forbid(unsafe_code)]
 
 use std::fs;
 use std::os::unix::fs::{DirBuilderExt, MetadataExt};
