@@ -6,6 +6,9 @@
 //! [`export_fmi2!`](crate::export_fmi2) exports these bodies under their C names.
 
 use std::ffi::{CStr, c_char, c_int};
+use std::path::PathBuf;
+
+use fmi2_types::text::cap;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 
 use crate::instance::{Failure, Instance, Outcome, Simulation};
@@ -177,6 +180,40 @@ pub fn get_version() -> *const c_char {
     c"2.0".as_ptr()
 }
 
+/// The folder a `file:` URI names (`file:///a%20b`, `file://localhost/x`, `file:/x`), decoded.
+fn resource_folder(uri: &str) -> Option<PathBuf> {
+    let rest = uri.strip_prefix("file:")?;
+    let path = match rest.strip_prefix("//") {
+        Some(authority_and_path) => {
+            let slash = authority_and_path.find('/')?;
+            let host = &authority_and_path[..slash];
+            if !(host.is_empty() || host == "localhost") {
+                return None;
+            }
+            &authority_and_path[slash..]
+        }
+        None => rest,
+    };
+    let bytes = path.as_bytes();
+    let mut decoded = Vec::with_capacity(bytes.len());
+    let mut i = 0;
+    while i < bytes.len() {
+        match bytes[i] {
+            b'%' => {
+                let hex = std::str::from_utf8(bytes.get(i + 1..i + 3)?).ok()?;
+                decoded.push(u8::from_str_radix(hex, 16).ok()?);
+                i += 3;
+            }
+            byte => {
+                decoded.push(byte);
+                i += 1;
+            }
+        }
+    }
+    use std::os::unix::ffi::OsStringExt;
+    Some(PathBuf::from(std::ffi::OsString::from_vec(decoded)))
+}
+
 /// `fmi2Instantiate`: NULL, with the reason logged, for a wrong type, GUID or resource location.
 ///
 /// # Safety
@@ -202,7 +239,7 @@ pub unsafe fn instantiate<M: Model>(
             functions.component_environment,
             logging_on != 0,
         );
-        let checked = name.map(|_| ()).and_then(|()| {
+        let checked = name.and_then(|_| {
             if fmu_type != FMI2_CO_SIMULATION {
                 return Err(format!(
                     "{} is a Co-Simulation FMU: fmuType must be fmi2CoSimulation (1), got {fmu_type}",
@@ -212,23 +249,25 @@ pub unsafe fn instantiate<M: Model>(
             let guid = try_str(guid, "fmuGUID")?;
             if guid != M::DESCRIPTION.guid {
                 return Err(format!(
-                    "GUID mismatch: this binary is {} {}, the master passed {guid}; the modelDescription.xml does not belong to this binary",
+                    "GUID mismatch: this binary is {} {}, the master passed {}; the modelDescription.xml does not belong to this binary",
                     M::DESCRIPTION.model_identifier,
-                    M::DESCRIPTION.guid
+                    M::DESCRIPTION.guid,
+                    cap(guid)
                 ));
             }
-            if !resource_location.is_null() {
-                let location = try_str(resource_location, "fmuResourceLocation")?;
-                if !location.starts_with("file:") {
-                    return Err(format!(
-                        "fmuResourceLocation must be a file: URI (FMI 2.0 section 2.1.5), got `{location}`"
-                    ));
-                }
+            if resource_location.is_null() {
+                return Ok(None);
             }
-            Ok(())
+            let location = try_str(resource_location, "fmuResourceLocation")?;
+            resource_folder(location).map(Some).ok_or_else(|| {
+                format!(
+                    "fmuResourceLocation must be a file: URI (FMI 2.0 section 2.1.5), got `{}`",
+                    cap(location)
+                )
+            })
         });
         match checked {
-            Ok(()) => handle::into_component(Instance::<M>::new(log)),
+            Ok(resources) => handle::into_component(Instance::<M>::new(log, resources)),
             Err(message) => {
                 log.log(
                     Status::Error,
@@ -378,22 +417,46 @@ pub unsafe fn set<M: Model, T: Copy>(
     })
 }
 
-/// `fmi2GetString` and `fmi2SetString`: these FMUs have no String variables.
+/// `fmi2GetString`: the strings stay valid until the next call on this instance.
 ///
 /// # Safety
-/// `c` as returned by instantiate.
-pub unsafe fn no_strings<M: Model>(
+/// `vr` and `value` point to `nvr` elements each; checked for NULL.
+pub unsafe fn get_string<M: Model>(
     c: Component,
-    name: &str,
-    function: Function,
     vr: *const ValueReference,
     nvr: usize,
+    value: *mut *const c_char,
 ) -> Status {
-    call::<M>(c, name, function, |_| match try_slice!(vr, nvr, "vr").first() {
-        None => Ok(Status::Ok),
-        Some(vr) => Err(Failure::error(format!(
-            "{name}: value reference {vr} is not a String variable (this FMU has none)"
-        ))),
+    call::<M>(c, "fmi2GetString", Function::GetValues, |inst| {
+        let vrs = try_slice!(vr, nvr, "vr");
+        let out = try_slice_mut!(value, nvr, "value");
+        let texts = inst.get_texts("fmi2GetString", vrs)?;
+        for (slot, text) in out.iter_mut().zip(texts) {
+            *slot = text.as_ptr();
+        }
+        Ok(Status::Ok)
+    })
+}
+
+/// `fmi2SetString`.
+///
+/// # Safety
+/// `vr` and `value` point to `nvr` elements each, every string NUL-terminated; checked for NULL.
+pub unsafe fn set_string<M: Model>(
+    c: Component,
+    vr: *const ValueReference,
+    nvr: usize,
+    value: *const *const c_char,
+) -> Status {
+    call::<M>(c, "fmi2SetString", Function::SetValues, |inst| {
+        let vrs = try_slice!(vr, nvr, "vr");
+        let pointers = try_slice!(value, nvr, "value");
+        let texts = pointers
+            .iter()
+            .map(|&p| try_str(p, "value[i]"))
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(Failure::error)?;
+        inst.set_texts("fmi2SetString", vrs, &texts)
     })
 }
 
@@ -524,7 +587,7 @@ pub unsafe fn deserialize_fmu_state<M: Model>(
                     M::DESCRIPTION.guid
                 )));
             }
-            sim.validate()
+            sim.validate(inst.resources.as_deref())
                 .map_err(|why| refuse(&format!("the state is refused: {why}")))?;
             inst.snapshots.store(try_out!(state, "FMUstate"), sim)?;
             Ok(Status::Ok)

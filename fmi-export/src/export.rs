@@ -129,9 +129,9 @@ macro_rules! export_fmi2 {
                 c: Component,
                 vr: *const ValueReference,
                 n: usize,
-                _value: *mut *const c_char,
+                value: *mut *const c_char,
             ) -> Status {
-                abi::no_strings::<M>(c, "fmi2GetString", Function::GetValues, vr, n)
+                abi::get_string::<M>(c, vr, n, value)
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2SetReal(
@@ -167,9 +167,9 @@ macro_rules! export_fmi2 {
                 c: Component,
                 vr: *const ValueReference,
                 n: usize,
-                _value: *const *const c_char,
+                value: *const *const c_char,
             ) -> Status {
-                abi::no_strings::<M>(c, "fmi2SetString", Function::SetValues, vr, n)
+                abi::set_string::<M>(c, vr, n, value)
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2GetFMUstate(c: Component, state: *mut FmuState) -> Status {

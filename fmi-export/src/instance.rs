@@ -6,7 +6,10 @@ use serde::{Deserialize, Serialize};
 use crate::abi::Status;
 use crate::logger::Logger;
 use crate::machine::State;
-use crate::model::{Model, Type, ValueReference, Values, Variable};
+use std::ffi::CString;
+use std::path::{Path, PathBuf};
+
+use crate::model::{Model, ParameterError, Setup, Type, ValueReference, Values, Variable};
 use crate::snapshots::Snapshots;
 
 /// A refused or failed call: the status to return and what to log.
@@ -63,12 +66,20 @@ impl<M: Model> Simulation<M> {
         }
     }
 
+    fn setup<'a>(&self, resources: Option<&'a Path>) -> Setup<'a> {
+        Setup {
+            start_time: self.start_time,
+            resources,
+        }
+    }
+
     /// Checks a deserialized snapshot as `fmi2ExitInitializationMode` checks a fresh one: the
     /// values fit this model and are finite, the parameters are valid, and the model's own
     /// state has those parameters and finite states. A checksum says nothing of validity.
-    pub(crate) fn validate(&self) -> Result<(), String> {
+    pub(crate) fn validate(&self, resources: Option<&Path>) -> Result<(), String> {
         let values = self.values.as_slice();
-        if values.len() != M::DESCRIPTION.variables.len() {
+        let texts = self.values.texts();
+        if values.len() != M::DESCRIPTION.variables.len() || texts.len() != values.len() {
             return Err(format!(
                 "it holds {} values, this model has {} variables",
                 values.len(),
@@ -100,7 +111,7 @@ impl<M: Model> Simulation<M> {
                 Err("it holds a model before initialization ended".into())
             }
             (Some(model), _) => {
-                let built = M::new(&self.values, self.start_time).map_err(|e| e.to_string())?;
+                let built = M::new(&self.values, &self.setup(resources)).map_err(|e| e.to_string())?;
                 model.validate(&built)
             }
         }
@@ -113,7 +124,14 @@ pub(crate) struct Instance<M: Model> {
     pub(crate) sim: Simulation<M>,
     /// The FMU states handed out, freed with the instance at the latest.
     pub(crate) snapshots: Snapshots<M>,
+    /// The FMU's `resources/` folder, from `fmuResourceLocation`.
+    pub(crate) resources: Option<PathBuf>,
+    /// The Strings the last `fmi2GetString` returned: valid until the next call (FMI 2.0).
+    pub(crate) texts_returned: Vec<CString>,
 }
+
+/// The longest String `fmi2SetString` accepts.
+const MAX_TEXT_BYTES: usize = 1 << 20;
 
 /// The tolerance on `currentCommunicationPoint`: masters compute it as `start + n*h` or as a
 /// running sum, which differ by rounding only.
@@ -122,12 +140,18 @@ fn time_tolerance(time: f64) -> f64 {
 }
 
 impl<M: Model> Instance<M> {
-    pub(crate) fn new(log: Logger) -> Self {
+    pub(crate) fn new(log: Logger, resources: Option<PathBuf>) -> Self {
         Instance {
             log,
             sim: Simulation::new(),
             snapshots: Snapshots::new(),
+            resources,
+            texts_returned: Vec::new(),
         }
+    }
+
+    fn build(&self) -> Result<M, ParameterError> {
+        M::new(&self.sim.values, &self.sim.setup(self.resources.as_deref()))
     }
 
     fn identify(&self, vr: ValueReference) -> String {
@@ -188,7 +212,7 @@ impl<M: Model> Instance<M> {
     }
 
     pub(crate) fn exit_initialization_mode(&mut self) -> Outcome {
-        let model = M::new(&self.sim.values, self.sim.start_time).map_err(|e| {
+        let model = self.build().map_err(|e| {
             Failure::error(format!(
                 "fmi2ExitInitializationMode: {e}; set a valid value and call again"
             ))
@@ -219,7 +243,8 @@ impl<M: Model> Instance<M> {
         if self.sim.state != State::InitializationMode || !self.sim.outputs_stale {
             return Ok(());
         }
-        let model = M::new(&self.sim.values, self.sim.start_time)
+        let model = self
+            .build()
             .map_err(|e| Failure::error(format!("cannot compute the initial outputs: {e}")))?;
         model.outputs(&mut self.sim.values);
         self.sim.outputs_stale = false;
@@ -256,28 +281,77 @@ impl<M: Model> Instance<M> {
         values: &[T],
         convert: impl Fn(T) -> f64,
     ) -> Outcome {
-        let stepping = self.sim.state == State::StepComplete;
-        let settable = |v: &Variable| {
-            v.kind == kind
-                && if stepping {
-                    v.settable_while_stepping()
-                } else {
-                    v.settable_before_start()
-                }
-        };
+        let settable = self.settable(kind);
         let variables = M::DESCRIPTION.variables;
         // All or nothing: check every value first; the reasons are worked out only for a refusal.
         let refused = vrs.iter().zip(values).find(|&(&vr, &value)| {
-            !(convert(value).is_finite() && variables.get(vr as usize).is_some_and(settable))
+            !(convert(value).is_finite() && variables.get(vr as usize).is_some_and(&settable))
         });
         if let Some((&vr, &value)) = refused {
-            return Err(self.refuse_set(function, kind, vr, convert(value), settable));
+            return Err(self.refuse_set(function, kind, vr, convert(value), &settable));
         }
         let slots = self.sim.values.as_mut_slice();
         for (&vr, &value) in vrs.iter().zip(values) {
             if let Some(slot) = slots.get_mut(vr as usize) {
                 *slot = convert(value);
             }
+        }
+        self.sim.outputs_stale = true;
+        Ok(Status::Ok)
+    }
+
+    /// Whether a variable of `kind` may be set in the current state.
+    fn settable(&self, kind: Type) -> impl Fn(&Variable) -> bool + use<M> {
+        let stepping = self.sim.state == State::StepComplete;
+        move |v: &Variable| {
+            v.kind == kind
+                && if stepping {
+                    v.settable_while_stepping()
+                } else {
+                    v.settable_before_start()
+                }
+        }
+    }
+
+    /// `fmi2GetString`: the texts are kept in `texts_returned` until the next call.
+    pub(crate) fn get_texts(
+        &mut self,
+        function: &str,
+        vrs: &[ValueReference],
+    ) -> Result<&[CString], Failure> {
+        self.refresh_initial_outputs()?;
+        for &vr in vrs {
+            if !Self::is_of_kind(vr, Type::String) {
+                self.check_reference(vr, Type::String, function)?;
+            }
+        }
+        let values = &self.sim.values;
+        self.texts_returned = vrs
+            .iter()
+            .map(|&vr| CString::new(values.text(vr).replace('\0', "")).unwrap_or_default())
+            .collect();
+        Ok(&self.texts_returned)
+    }
+
+    /// `fmi2SetString`: all values or, if any is refused, none.
+    pub(crate) fn set_texts(&mut self, function: &str, vrs: &[ValueReference], values: &[&str]) -> Outcome {
+        let settable = self.settable(Type::String);
+        let variables = M::DESCRIPTION.variables;
+        for (&vr, value) in vrs.iter().zip(values) {
+            if !variables.get(vr as usize).is_some_and(&settable) {
+                return Err(self.refuse_set(function, Type::String, vr, 0.0, &settable));
+            }
+            if value.len() > MAX_TEXT_BYTES {
+                return Err(Failure::error(format!(
+                    "{function}: {} is {} bytes long, more than the {MAX_TEXT_BYTES} a String may hold; nothing was set",
+                    self.identify(vr),
+                    value.len()
+                )));
+            }
+        }
+        let texts = self.sim.values.texts_mut();
+        for (&vr, value) in vrs.iter().zip(values) {
+            texts[vr as usize] = value.to_string();
         }
         self.sim.outputs_stale = true;
         Ok(Status::Ok)

@@ -19,6 +19,6 @@ mod tests;
 pub use logger::CATEGORIES as LOG_CATEGORIES;
 pub use machine::{Function, State};
 pub use model::{
-    Causality, Check, Description, Model, ParameterError, StepError, Type, ValueReference, Values,
+    Causality, Check, Description, Model, ParameterError, Setup, StepError, Type, ValueReference, Values,
     Variability, Variable,
 };

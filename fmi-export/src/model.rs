@@ -19,14 +19,16 @@ pub struct Variable {
     pub causality: Causality,
     /// Variability.
     pub variability: Variability,
-    /// Start value (Integer and Boolean as f64), `None` where the XML has none.
+    /// Start value (Integer and Boolean as f64), `None` where the XML has none or for a String.
     pub start: Option<f64>,
+    /// The start value of a String variable.
+    pub start_text: Option<&'static str>,
 }
 
 impl Variable {
     /// Whether `fmi2Set*` may change it before initialization ends (it has a start value).
     pub fn settable_before_start(&self) -> bool {
-        self.start.is_some()
+        (self.start.is_some() || self.start_text.is_some())
             && self.variability != Variability::Constant
             && self.causality != Causality::Independent
     }
@@ -66,32 +68,49 @@ impl Description {
 }
 
 /// The values of all variables, indexed by value reference. Integers and Booleans are stored
-/// as f64 (exact for every i32), so one vector serves every type and the FMU state is one blob.
+/// as f64 (exact for every i32), so one vector serves every numeric type; Strings have their own.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Values(Vec<f64>);
+pub struct Values {
+    numbers: Vec<f64>,
+    /// The String variables' values ("" for every other variable).
+    texts: Vec<String>,
+}
 
 impl Values {
-    /// The start values of `description` (0 where there is none).
+    /// The start values of `description` (0 or "" where there is none).
     pub fn start(description: &Description) -> Self {
-        Values(
-            description
-                .variables
-                .iter()
-                .map(|v| v.start.unwrap_or(0.0))
+        let variables = description.variables.iter();
+        Values {
+            numbers: variables.clone().map(|v| v.start.unwrap_or(0.0)).collect(),
+            texts: variables
+                .map(|v| v.start_text.unwrap_or("").to_string())
                 .collect(),
-        )
+        }
+    }
+
+    /// A String.
+    pub fn text(&self, vr: ValueReference) -> &str {
+        &self.texts[vr as usize]
+    }
+
+    pub(crate) fn texts_mut(&mut self) -> &mut [String] {
+        &mut self.texts
+    }
+
+    pub(crate) fn texts(&self) -> &[String] {
+        &self.texts
     }
 
     /// A Real (or any variable as f64).
     #[inline]
     pub fn real(&self, vr: ValueReference) -> f64 {
-        self.0[vr as usize]
+        self.numbers[vr as usize]
     }
 
     /// Sets a Real.
     #[inline]
     pub fn set_real(&mut self, vr: ValueReference, value: f64) {
-        self.0[vr as usize] = value;
+        self.numbers[vr as usize] = value;
     }
 
     /// The Reals of an array variable, `name[1..=N]`.
@@ -121,11 +140,11 @@ impl Values {
     }
 
     pub(crate) fn as_slice(&self) -> &[f64] {
-        &self.0
+        &self.numbers
     }
 
     pub(crate) fn as_mut_slice(&mut self) -> &mut [f64] {
-        &mut self.0
+        &mut self.numbers
     }
 }
 
@@ -134,8 +153,8 @@ impl Values {
 pub struct ParameterError {
     /// The parameter's name.
     pub name: &'static str,
-    /// Its value.
-    pub value: f64,
+    /// Its value, as text.
+    pub value: String,
     /// What it must satisfy, e.g. "must be > 0".
     pub requirement: String,
 }
@@ -147,6 +166,25 @@ impl fmt::Display for ParameterError {
             "parameter {} = {} is invalid: it {}",
             self.name, self.value, self.requirement
         )
+    }
+}
+
+/// What a model may need besides its parameters when it is built.
+#[derive(Debug, Clone, Copy)]
+pub struct Setup<'a> {
+    /// The start time given to `fmi2SetupExperiment`.
+    pub start_time: f64,
+    /// The FMU's `resources/` folder, from `fmuResourceLocation` (`None` if the master gave none).
+    pub resources: Option<&'a std::path::Path>,
+}
+
+impl Setup<'static> {
+    /// A start at `start_time` with no resources folder (for tests and direct use).
+    pub fn at(start_time: f64) -> Self {
+        Setup {
+            start_time,
+            resources: None,
+        }
     }
 }
 
@@ -177,19 +215,20 @@ impl<'a> Check<'a> {
         if ok(value) {
             Ok(value)
         } else {
-            Err(ParameterError {
-                name: self.description.name(vr),
-                value,
-                requirement: requirement.into(),
-            })
+            Err(self.refuse(vr, requirement))
         }
     }
 
     /// An error saying that the value of `vr` `requirement` (for checks no closure expresses).
     pub fn refuse(&self, vr: ValueReference, requirement: &str) -> ParameterError {
+        let variable = self.description.variable(vr);
+        let value = match variable.map(|v| v.kind) {
+            Some(crate::Type::String) => format!("`{}`", fmi2_types::text::cap(self.values.text(vr))),
+            _ => self.values.real(vr).to_string(),
+        };
         ParameterError {
             name: self.description.name(vr),
-            value: self.values.real(vr),
+            value,
             requirement: requirement.into(),
         }
     }
@@ -223,8 +262,8 @@ pub trait Model: Clone + Serialize + DeserializeOwned + Send + 'static {
     /// returns in bounded time (a model that sub-steps sets it from its sub-step limit).
     const MAX_STEP: f64 = f64::INFINITY;
 
-    /// Checks the parameters and builds the state at `start_time`.
-    fn new(values: &Values, start_time: f64) -> Result<Self, ParameterError>;
+    /// Checks the parameters and builds the state at the start of `setup`.
+    fn new(values: &Values, setup: &Setup<'_>) -> Result<Self, ParameterError>;
 
     /// Writes every output at the current instant from the state and the inputs in `values`.
     fn outputs(&self, values: &mut Values);

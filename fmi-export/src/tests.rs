@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 use crate::abi::{self, CallbackFunctions, Component, FmuState, Status};
 use crate::logger::LOGGED;
 use crate::{
-    Causality, Check, Description, LOG_CATEGORIES, Model, ParameterError, StepError, Type, Values,
+    Causality, Check, Description, LOG_CATEGORIES, Model, ParameterError, Setup, StepError, Type, Values,
     Variability, Variable,
 };
 
@@ -27,6 +27,7 @@ const GAIN: u32 = 0;
 const U: u32 = 1;
 const Y: u32 = 2;
 const PANIC_AT: u32 = 3;
+const LABEL: u32 = 4;
 
 const fn variable(name: &'static str, kind: Type, causality: Causality, start: Option<f64>) -> Variable {
     let variability = match causality {
@@ -39,14 +40,19 @@ const fn variable(name: &'static str, kind: Type, causality: Causality, start: O
         causality,
         variability,
         start,
+        start_text: None,
     }
 }
 
-static VARIABLES: [Variable; 4] = [
+static VARIABLES: [Variable; 5] = [
     variable("gain", Type::Real, Causality::Parameter, Some(2.0)),
     variable("u", Type::Real, Causality::Input, Some(0.0)),
     variable("y", Type::Real, Causality::Output, None),
     variable("panic_at", Type::Integer, Causality::Parameter, Some(-1.0)),
+    Variable {
+        start_text: Some("toy"),
+        ..variable("label", Type::String, Causality::Parameter, None)
+    },
 ];
 
 static TOY: Description = Description {
@@ -61,7 +67,7 @@ impl Model for Toy {
     const DESCRIPTION: &'static Description = &TOY;
     const MAX_STEP: f64 = 10.0;
 
-    fn new(values: &Values, _start_time: f64) -> Result<Self, ParameterError> {
+    fn new(values: &Values, _setup: &Setup<'_>) -> Result<Self, ParameterError> {
         Ok(Toy {
             gain: Check::new(values, &TOY).positive(GAIN)?,
             x: 0.0,
@@ -385,5 +391,45 @@ fn a_state_edited_with_a_valid_checksum_is_refused() {
     let (status, _) = deserialize(c, &edited);
     assert_eq!(status, Status::Error);
     assert!(logged().contains("the state is refused: the toy's state is not its parameters'"));
+    free(c);
+}
+
+#[test]
+fn strings_are_set_and_read_back_and_checked() {
+    let c = instantiate("{toy}", false);
+    let read = |c: Component, vr: u32| -> (Status, String) {
+        let mut text: *const c_char = null();
+        // SAFETY: one value reference, one writable pointer; the text is copied at once.
+        let status = unsafe { abi::get_string::<Toy>(c, &vr, 1, &mut text) };
+        let copied = if text.is_null() {
+            String::new()
+        } else {
+            // SAFETY: the FMU returned a NUL-terminated string valid until the next call.
+            unsafe { std::ffi::CStr::from_ptr(text) }
+                .to_string_lossy()
+                .into_owned()
+        };
+        (status, copied)
+    };
+    // SAFETY: `c` is a live toy component.
+    assert_eq!(unsafe { abi::enter_initialization_mode::<Toy>(c) }, Status::Ok);
+    assert_eq!(read(c, LABEL), (Status::Ok, "toy".to_string()));
+    let new = CString::new("a new label").unwrap();
+    // SAFETY: one value reference, one NUL-terminated string.
+    unsafe {
+        assert_eq!(abi::set_string::<Toy>(c, &LABEL, 1, &new.as_ptr()), Status::Ok);
+        assert_eq!(abi::set_string::<Toy>(c, &GAIN, 1, &new.as_ptr()), Status::Error);
+        assert!(logged().contains("is Real, not String"));
+        let long = CString::new("x".repeat((1 << 20) + 1)).unwrap();
+        assert_eq!(
+            abi::set_string::<Toy>(c, &LABEL, 1, &long.as_ptr()),
+            Status::Error
+        );
+        assert!(logged().contains("nothing was set"));
+        let none: *const c_char = null();
+        assert_eq!(abi::set_string::<Toy>(c, &LABEL, 1, &none), Status::Error);
+    }
+    assert_eq!(read(c, LABEL), (Status::Ok, "a new label".to_string()));
+    assert_eq!(read(c, GAIN).0, Status::Error);
     free(c);
 }

@@ -4,6 +4,8 @@
 //! No dependencies: the FMUs link it.
 #![forbid(unsafe_code)]
 
+pub mod text;
+
 use std::ffi::{c_char, c_int, c_void};
 use std::fmt;
 use std::str::FromStr;

@@ -2,7 +2,7 @@
 #![forbid(unsafe_code)]
 
 use arm_dynamics::Arm;
-use fmi_export::{Check, Description, Model, ParameterError, StepError, Values};
+use fmi_export::{Check, Description, Model, ParameterError, Setup, StepError, Values};
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
@@ -85,7 +85,7 @@ impl AdaptiveSmc {
 impl Model for AdaptiveSmc {
     const DESCRIPTION: &'static Description = &DESCRIPTION;
 
-    fn new(values: &Values, _start_time: f64) -> Result<Self, ParameterError> {
+    fn new(values: &Values, _setup: &Setup<'_>) -> Result<Self, ParameterError> {
         let check = Check::new(values, &DESCRIPTION);
         let gains = Gains {
             c1: check.positive(vr::C1)?,

@@ -4,7 +4,7 @@
 
 use std::collections::VecDeque;
 
-use fmi_export::{Check, Description, Model, ParameterError, StepError, Values};
+use fmi_export::{Check, Description, Model, ParameterError, Setup, StepError, Values};
 use serde::{Deserialize, Serialize};
 
 use crate::variables::{DESCRIPTION, vr};
@@ -72,7 +72,7 @@ impl TransportDelay {
 impl Model for TransportDelay {
     const DESCRIPTION: &'static Description = &DESCRIPTION;
 
-    fn new(values: &Values, _start_time: f64) -> Result<Self, ParameterError> {
+    fn new(values: &Values, _setup: &Setup<'_>) -> Result<Self, ParameterError> {
         let delay = Check::new(values, &DESCRIPTION).non_negative(vr::DELAY)?;
         Ok(TransportDelay {
             delay,
@@ -123,7 +123,10 @@ mod tests {
     fn channel(delay: f64) -> (TransportDelay, Values) {
         let mut values = Values::start(&DESCRIPTION);
         values.set_real(vr::DELAY, delay);
-        (TransportDelay::new(&values, 0.0).unwrap(), values)
+        (
+            TransportDelay::new(&values, &fmi_export::Setup::at(0.0)).unwrap(),
+            values,
+        )
     }
 
     fn signal(t: f64) -> f64 {

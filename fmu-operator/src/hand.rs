@@ -3,7 +3,7 @@
 
 use std::f64::consts::PI;
 
-use fmi_export::{Check, Description, Model, ParameterError, StepError, Values};
+use fmi_export::{Check, Description, Model, ParameterError, Setup, StepError, Values};
 use serde::{Deserialize, Serialize};
 
 use crate::variables::{DESCRIPTION, vr};
@@ -70,7 +70,7 @@ impl OperatorForce {
 impl Model for OperatorForce {
     const DESCRIPTION: &'static Description = &DESCRIPTION;
 
-    fn new(values: &Values, start_time: f64) -> Result<Self, ParameterError> {
+    fn new(values: &Values, setup: &Setup<'_>) -> Result<Self, ParameterError> {
         let check = Check::new(values, &DESCRIPTION);
         let profile = match values.integer(vr::PROFILE) {
             0 => Profile::Zero,
@@ -85,7 +85,7 @@ impl Model for OperatorForce {
             profile,
             amplitude: check.finite(vr::AMPLITUDE)?,
             frequency: check.non_negative(vr::FREQUENCY)?,
-            time: start_time,
+            time: setup.start_time,
         })
     }
 

@@ -2,7 +2,7 @@
 #![forbid(unsafe_code)]
 
 use arm_dynamics::Arm;
-use fmi_export::{Check, Description, Model, ParameterError, StepError, Values};
+use fmi_export::{Check, Description, Model, ParameterError, Setup, StepError, Values};
 use nalgebra::Vector2;
 use rand_core::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -112,7 +112,7 @@ impl Model for TwoLinkArm {
     const DESCRIPTION: &'static Description = &DESCRIPTION;
     const MAX_STEP: f64 = MAX_SUBSTEP * MAX_SUBSTEPS;
 
-    fn new(values: &Values, _start_time: f64) -> Result<Self, ParameterError> {
+    fn new(values: &Values, _setup: &Setup<'_>) -> Result<Self, ParameterError> {
         let check = Check::new(values, &DESCRIPTION);
         let arm = Arm::from_parameters(&check, [vr::M1, vr::M2, vr::L1, vr::L2, vr::G])?;
         let noise = check.non_negative(vr::NOISE)?;

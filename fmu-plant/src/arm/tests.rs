@@ -4,7 +4,10 @@ use fmi_export::Values;
 fn arm_at(q0: [f64; 2]) -> (TwoLinkArm, Values) {
     let mut values = Values::start(&DESCRIPTION);
     values.set_reals(vr::Q0, q0);
-    (TwoLinkArm::new(&values, 0.0).unwrap(), values)
+    (
+        TwoLinkArm::new(&values, &fmi_export::Setup::at(0.0)).unwrap(),
+        values,
+    )
 }
 
 fn energy(arm: &TwoLinkArm) -> f64 {
@@ -28,11 +31,16 @@ fn the_free_arm_conserves_its_energy() {
 fn parameters_are_checked_by_name() {
     let mut values = Values::start(&DESCRIPTION);
     values.set_real(vr::M2, 0.0);
-    let err = TwoLinkArm::new(&values, 0.0).unwrap_err();
-    assert_eq!((err.name, err.value), ("m2", 0.0));
+    let err = TwoLinkArm::new(&values, &fmi_export::Setup::at(0.0)).unwrap_err();
+    assert_eq!((err.name, err.value.as_str()), ("m2", "0"));
     let mut values = Values::start(&DESCRIPTION);
     values.set_real(vr::NOISE, -1e-4);
-    assert_eq!(TwoLinkArm::new(&values, 0.0).unwrap_err().name, "noise");
+    assert_eq!(
+        TwoLinkArm::new(&values, &fmi_export::Setup::at(0.0))
+            .unwrap_err()
+            .name,
+        "noise"
+    );
 }
 
 #[test]
@@ -52,7 +60,7 @@ fn noise_is_bounded_seeded_and_only_on_q() {
         let mut values = Values::start(&DESCRIPTION);
         values.set_real(vr::NOISE, 1e-4);
         values.set_real(vr::SEED, f64::from(seed));
-        let mut arm = TwoLinkArm::new(&values, 0.0).unwrap();
+        let mut arm = TwoLinkArm::new(&values, &fmi_export::Setup::at(0.0)).unwrap();
         let mut seen = Vec::new();
         for k in 0..200 {
             arm.step(&mut values, k as f64 * 1e-3, 1e-3).unwrap();

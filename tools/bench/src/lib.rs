@@ -19,7 +19,7 @@ impl<M: Model> Unit<M> {
         for &(vr, value) in parameters {
             values.set_real(vr, value);
         }
-        let model = M::new(&values, 0.0).expect("the paper's parameters are valid");
+        let model = M::new(&values, &fmi_export::Setup::at(0.0)).expect("the paper's parameters are valid");
         model.outputs(&mut values);
         Unit { model, values }
     }

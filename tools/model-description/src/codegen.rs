@@ -42,11 +42,7 @@ fn start_literal(kind: Type, start: Option<&str>, name: &str) -> Result<String, 
         Type::Real => text.parse::<f64>().map_err(|e| e.to_string())?,
         Type::Integer | Type::Enumeration => f64::from(text.parse::<i32>().map_err(|e| e.to_string())?),
         Type::Boolean => f64::from(u8::from(matches!(text, "true" | "1"))),
-        Type::String => {
-            return Err(format!(
-                "`{name}`: String variables are not supported by fmi_export"
-            ));
-        }
+        Type::String => return Ok("None".into()),
     };
     if !value.is_finite() {
         return Err(format!("`{name}`: start value `{text}` is not finite"));
@@ -101,16 +97,20 @@ pub fn generate_rust(md: &ModelDescription, source: &str) -> Result<String, Erro
                 ),
             ));
         }
-        if matches!(v.kind, Type::String | Type::Enumeration) {
+        if v.kind == Type::Enumeration {
             return Err(fail(
                 v.line,
-                format!("`{}`: only Real, Integer and Boolean are supported", v.name),
+                format!("`{}`: Enumerations are not supported by fmi_export", v.name),
             ));
         }
+        let start_text = match (&v.start, v.kind) {
+            (Some(text), Type::String) => format!("Some({text:?})"),
+            _ => "None".to_string(),
+        };
         let start = start_literal(v.kind, v.start.as_deref(), &v.name).map_err(|m| fail(v.line, m))?;
         let _ = writeln!(
             out,
-            "        ::fmi_export::Variable {{ name: {:?}, kind: ::fmi_export::Type::{:?}, causality: ::fmi_export::Causality::{:?}, variability: ::fmi_export::Variability::{:?}, start: {start} }},",
+            "        ::fmi_export::Variable {{ name: {:?}, kind: ::fmi_export::Type::{:?}, causality: ::fmi_export::Causality::{:?}, variability: ::fmi_export::Variability::{:?}, start: {start}, start_text: {start_text} }},",
             v.name, v.kind, v.causality, v.variability
         );
         let (base, index) = split_structured(&v.name).map_err(|m| fail(v.line, m))?;

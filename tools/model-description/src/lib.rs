@@ -3,7 +3,7 @@
 #![forbid(unsafe_code)]
 
 mod codegen;
-pub mod text;
+pub use fmi2_types::text;
 pub mod xml;
 
 use std::fmt;
