@@ -3,7 +3,7 @@
   fmiVersion="2.0"
   modelName="TransportDelay"
   guid="{e41f6b8a-0c27-4d95-a3b6-5d8e9f12c7a4}"
-  description="One direction of the teleoperation channel: y(t) = u(t - delay), six channels"
+  description="One direction of the teleoperation channel, six signals: a transport delay y(t) = u(t - delay), or a packet channel with a send period, jitter, losses and a measured delay trace"
   generationTool="teleop-fmi"
   variableNamingConvention="structured"
   numberOfEventIndicators="0">
@@ -41,6 +41,14 @@
     <!-- 11 --><ScalarVariable name="y[4]" valueReference="10" causality="output" variability="continuous" initial="calculated" description="Signal 4 leaving the channel: u[4](t - delay)"><Real/></ScalarVariable>
     <!-- 12 --><ScalarVariable name="y[5]" valueReference="11" causality="output" variability="continuous" initial="calculated" description="Signal 5 leaving the channel: u[5](t - delay)"><Real/></ScalarVariable>
     <!-- 13 --><ScalarVariable name="y[6]" valueReference="12" causality="output" variability="continuous" initial="calculated" description="Signal 6 leaving the channel: u[6](t - delay)"><Real/></ScalarVariable>
+    <!-- 14 --><ScalarVariable name="packet_period" valueReference="13" causality="parameter" variability="fixed" description="The sender's period; 0: every communication point sends"><Real unit="s" start="0"/></ScalarVariable>
+    <!-- 15 --><ScalarVariable name="jitter" valueReference="14" causality="parameter" variability="fixed" description="Mean of each packet's exponential extra delay"><Real unit="s" start="0"/></ScalarVariable>
+    <!-- 16 --><ScalarVariable name="loss" valueReference="15" causality="parameter" variability="fixed" description="Packet loss rate, 0 to 1"><Real start="0"/></ScalarVariable>
+    <!-- 17 --><ScalarVariable name="loss_burst" valueReference="16" causality="parameter" variability="fixed" description="Mean length of a run of lost packets; 1: independent losses, above 1: a Gilbert-Elliott chain"><Real start="1"/></ScalarVariable>
+    <!-- 18 --><ScalarVariable name="trace" valueReference="17" causality="parameter" variability="fixed" description="A CSV of time, delay rows (relative to resources/ or absolute) replacing delay; empty: none"><String start=""/></ScalarVariable>
+    <!-- 19 --><ScalarVariable name="seed" valueReference="18" causality="parameter" variability="fixed" description="Seed of the channel's random stream"><Integer start="1"/></ScalarVariable>
+    <!-- 20 --><ScalarVariable name="age" valueReference="19" causality="output" variability="continuous" initial="calculated" description="Age of the value in y: the delay the receiver experiences"><Real unit="s"/></ScalarVariable>
+    <!-- 21 --><ScalarVariable name="lost" valueReference="20" causality="output" variability="discrete" initial="calculated" description="Packets lost so far"><Integer/></ScalarVariable>
   </ModelVariables>
 
   <ModelStructure>
@@ -51,6 +59,8 @@
       <Unknown index="11" dependencies=""/>
       <Unknown index="12" dependencies=""/>
       <Unknown index="13" dependencies=""/>
+      <Unknown index="20" dependencies=""/>
+      <Unknown index="21" dependencies=""/>
     </Outputs>
     <InitialUnknowns>
       <Unknown index="8"/>
@@ -59,6 +69,8 @@
       <Unknown index="11"/>
       <Unknown index="12"/>
       <Unknown index="13"/>
+      <Unknown index="20"/>
+      <Unknown index="21"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

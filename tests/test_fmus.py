@@ -51,7 +51,8 @@ def test_model_structure_declares_the_true_dependencies(model, slave_of):
         for n, value in values.items():
             slave.fmu.setReal([slave.vr[n]], [value])
         slave.fmu.doStep(0.02, h)
-        return {o: slave.get(o)[0] for o in declared}
+        getter = {"Real": slave.fmu.getReal, "Integer": slave.fmu.getInteger, "Boolean": slave.fmu.getBoolean}
+        return {o: getter[slave.types[o]]([slave.vr[o]])[0] for o in declared}
 
     reference = outputs_with(base)
     for name in inputs:
@@ -86,7 +87,8 @@ def test_refuses_bad_calls_and_lives_on(model, slave_of):
 def test_serialized_state_restores_in_a_fresh_instance(model, slave_of):
     slave = slave_of(model)
     slave.start()
-    outputs = [v.valueReference for v in slave.description.modelVariables if v.causality == "output"]
+    outputs = [v.valueReference for v in slave.description.modelVariables
+               if v.causality == "output" and v.type == "Real"]
     for k in range(30):
         slave.fmu.doStep(k * 1e-3, 1e-3)
     blob = slave.fmu.serializeFMUstate(slave.fmu.getFMUstate())

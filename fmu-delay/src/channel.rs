@@ -1,5 +1,6 @@
-//! A transport delay on six channels: `y(t) = u(t - delay)` from the samples taken at every
-//! communication point, linearly interpolated between them.
+//! The channel on six signals: a transport delay, `y(t) = u(t - delay)` from the samples taken
+//! at every communication point, linearly interpolated between them; or, when any of its
+//! parameters is set, the packet channel of `packets.rs`.
 #![forbid(unsafe_code)]
 
 use std::collections::VecDeque;
@@ -7,9 +8,36 @@ use std::collections::VecDeque;
 use fmi_export::{Check, Description, Model, ParameterError, Setup, StepError, Values};
 use serde::{Deserialize, Serialize};
 
+use crate::packets::{Link, Packets};
+use crate::trace::Trace;
 use crate::variables::{DESCRIPTION, vr};
 
-const CHANNELS: usize = 6;
+/// The trace named by the `trace` parameter: relative to the resources folder, or absolute.
+fn read_trace(check: &Check<'_>, name: &str, setup: &Setup<'_>) -> Result<Option<Trace>, ParameterError> {
+    if name.is_empty() {
+        return Ok(None);
+    }
+    let given = std::path::Path::new(name);
+    let path = match (given.is_absolute(), setup.resources) {
+        (true, _) => given.to_path_buf(),
+        (false, Some(resources)) => resources.join(given),
+        (false, None) => {
+            return Err(check.refuse(
+                vr::TRACE,
+                "is relative, but the master gave no resources folder; give an absolute path",
+            ));
+        }
+    };
+    Trace::read(&path).map(Some).map_err(|why| {
+        check.refuse(
+            vr::TRACE,
+            &format!("must name a readable `time, delay` CSV: {why}"),
+        )
+    })
+}
+
+/// The signals one direction carries.
+pub const CHANNELS: usize = 6;
 
 /// The inputs as sampled at one communication point.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -18,10 +46,13 @@ struct Sample {
     u: [f64; CHANNELS],
 }
 
-/// The channel: the delay and the samples still needed, oldest first.
+/// The channel: the delay and the samples still needed, oldest first, or the packet channel.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct TransportDelay {
     delay: f64,
+    start: f64,
+    /// The packet channel, when `packet_period`, `jitter`, `loss` or `trace` is set.
+    packets: Option<Box<Packets>>,
     /// The oldest sample is at or before every time still to be looked up, so the buffer holds
     /// at most `delay / step + 2` samples for any run length.
     samples: VecDeque<Sample>,
@@ -63,26 +94,60 @@ impl TransportDelay {
         }
     }
 
-    /// How many samples the channel holds now.
+    /// How many samples (or packets in flight) the channel holds now.
     pub fn samples_held(&self) -> usize {
-        self.samples.len()
+        self.packets
+            .as_ref()
+            .map_or(self.samples.len(), |p| p.in_flight())
     }
 }
 
 impl Model for TransportDelay {
     const DESCRIPTION: &'static Description = &DESCRIPTION;
 
-    fn new(values: &Values, _setup: &Setup<'_>) -> Result<Self, ParameterError> {
-        let delay = Check::new(values, &DESCRIPTION).non_negative(vr::DELAY)?;
+    fn new(values: &Values, setup: &Setup<'_>) -> Result<Self, ParameterError> {
+        let check = Check::new(values, &DESCRIPTION);
+        let delay = check.non_negative(vr::DELAY)?;
+        let link = Link {
+            delay,
+            period: check.non_negative(vr::PACKET_PERIOD)?,
+            jitter: check.non_negative(vr::JITTER)?,
+            loss: check.require(vr::LOSS, |x| (0.0..=1.0).contains(&x), "must be in [0, 1]")?,
+            burst: check.require(vr::LOSS_BURST, |x| x >= 1.0, "must be >= 1")?,
+            trace: read_trace(&check, values.text(vr::TRACE), setup)?,
+        };
+        if link.burst > 1.0 && link.loss < 1.0 && link.burst < link.loss / (1.0 - link.loss) {
+            return Err(check.refuse(
+                vr::LOSS_BURST,
+                &format!(
+                    "is too short for loss = {}: a Gilbert-Elliott chain with that loss rate needs bursts of at least loss / (1 - loss) = {} packets",
+                    link.loss,
+                    link.loss / (1.0 - link.loss)
+                ),
+            ));
+        }
+        let packet_mode = link.period > 0.0 || link.jitter > 0.0 || link.loss > 0.0 || link.trace.is_some();
         Ok(TransportDelay {
             delay,
+            start: setup.start_time,
+            packets: packet_mode
+                .then(|| Box::new(Packets::new(link, values.integer(vr::SEED), setup.start_time))),
             samples: VecDeque::new(),
         })
     }
 
     fn validate(&self, built: &Self) -> Result<(), String> {
-        if self.delay != built.delay {
+        if self.delay != built.delay || self.start != built.start {
             return Err("the delay differs from its parameter value".into());
+        }
+        match (&self.packets, &built.packets) {
+            (None, None) => {}
+            (Some(restored), Some(built)) if restored.is_valid(built) => {}
+            _ => {
+                return Err(
+                    "the packet channel differs from its parameters or is not one it could reach".into(),
+                );
+            }
         }
         let finite = self
             .samples
@@ -102,10 +167,29 @@ impl Model for TransportDelay {
     /// At the start time `y` is the input's start value: `t - delay` is before the start.
     fn outputs(&self, values: &mut Values) {
         values.set_reals(vr::Y, values.reals(vr::U));
+        values.set_real(vr::AGE, 0.0);
+        values.set_real(vr::LOST, 0.0);
     }
 
     fn step(&mut self, values: &mut Values, t: f64, h: f64) -> Result<(), StepError> {
         let u = values.reals(vr::U);
+        if let Some(packets) = &mut self.packets {
+            let received = packets.step(t, h, u);
+            // Before the first arrival `y` keeps its initial value.
+            if let Some(y) = received.y {
+                values.set_reals(vr::Y, y);
+            }
+            values.set_real(vr::AGE, received.age);
+            values.set_real(vr::LOST, received.lost as f64);
+            return Ok(());
+        }
+        let end = t + h;
+        let age = if self.delay < h {
+            h
+        } else {
+            self.delay.min(end - self.start)
+        };
+        values.set_real(vr::AGE, age);
         self.samples.push_back(Sample { t, u });
         let target = t + h - self.delay;
         // A delay shorter than the step acts as one step: y(t + h) = u(t).
@@ -199,6 +283,25 @@ mod tests {
             assert_eq!(values.real(vr::Y[5]), expected, "step {k}");
         }
         assert!(d.samples_held() <= 60_002);
+    }
+
+    #[test]
+    fn packets_in_flight_are_bounded_by_the_longest_delay_over_the_period() {
+        let mut values = Values::start(&DESCRIPTION);
+        values.set_real(vr::DELAY, 2.5);
+        values.set_real(vr::PACKET_PERIOD, 0.01);
+        values.set_real(vr::JITTER, 0.05);
+        values.set_real(vr::LOSS, 0.1);
+        let mut d = TransportDelay::new(&values, &fmi_export::Setup::at(0.0)).unwrap();
+        let mut most = 0;
+        for k in 0..60_000 {
+            values.set_real(vr::U[0], f64::from(k));
+            d.step(&mut values, f64::from(k) * 1e-3, 1e-3).unwrap();
+            most = most.max(d.samples_held());
+        }
+        // 2.5 s of packets every 10 ms, less the 10 % lost, plus the jitter's tail.
+        assert!((200..=320).contains(&most), "{most}");
+        assert!(values.real(vr::LOST) > 500.0 && values.real(vr::AGE) >= 2.5);
     }
 
     #[test]

@@ -35,7 +35,7 @@ impl std::fmt::Display for LogRecord {
             "[{}] {status} {}: {}",
             crate::text::cap(&self.instance),
             crate::text::cap(&self.category),
-            crate::text::cap(&self.message)
+            crate::text::cap_to(&self.message, crate::text::MAX_MESSAGE_CHARS)
         )
     }
 }
@@ -209,7 +209,7 @@ impl Instance {
                 .last_error
                 .borrow_mut()
                 .take()
-                .map(|r| crate::text::cap(&r))
+                .map(|r| crate::text::cap_to(&r, crate::text::MAX_MESSAGE_CHARS))
                 .unwrap_or_else(|| "the FMU logged no reason".into());
             Error::new(
                 ErrorKind::Call(Status::Error),
@@ -254,7 +254,7 @@ impl Instance {
             .last_error
             .borrow_mut()
             .take()
-            .map(|r| format!(": {}", crate::text::cap(&r)))
+            .map(|r| format!(": {}", crate::text::cap_to(&r, crate::text::MAX_MESSAGE_CHARS)))
             .unwrap_or_default();
         let status = Status::from_code(code);
         if status == Some(Status::Fatal) {

@@ -1,0 +1,124 @@
+//! A measured one-way delay trace: `time, delay` rows from a CSV file, linearly interpolated.
+#![forbid(unsafe_code)]
+
+use std::io::Read;
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+/// Largest trace file read.
+const MAX_BYTES: u64 = 16 << 20;
+/// Most rows a trace may have.
+const MAX_ROWS: usize = 1_000_000;
+
+/// The rows of a trace: strictly increasing times, delays >= 0.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Trace {
+    times: Vec<f64>,
+    delays: Vec<f64>,
+}
+
+impl Trace {
+    /// Reads `path`; the reason it cannot, naming a line but never quoting the file.
+    pub fn read(path: &Path) -> Result<Trace, String> {
+        let metadata = std::fs::metadata(path).map_err(|e| format!("it cannot be read ({e})"))?;
+        if !metadata.is_file() {
+            return Err("it is not a regular file".into());
+        }
+        if metadata.len() > MAX_BYTES {
+            return Err(format!(
+                "it has {} bytes, more than the {MAX_BYTES} a trace may have",
+                metadata.len()
+            ));
+        }
+        let mut text = String::new();
+        std::fs::File::open(path)
+            .and_then(|f| f.take(MAX_BYTES + 1).read_to_string(&mut text))
+            .map_err(|e| format!("it cannot be read as text ({e})"))?;
+        Trace::parse(&text)
+    }
+
+    /// Parses `time, delay` rows; an optional first line of text is a header.
+    pub fn parse(text: &str) -> Result<Trace, String> {
+        let mut trace = Trace {
+            times: Vec::new(),
+            delays: Vec::new(),
+        };
+        for (index, line) in text.lines().enumerate() {
+            let number = index + 1;
+            let line = line.trim();
+            if line.is_empty() {
+                continue;
+            }
+            let fields: Vec<&str> = line.split(',').map(str::trim).collect();
+            let parsed: Option<Vec<f64>> = fields.iter().map(|f| f.parse::<f64>().ok()).collect();
+            let (t, d) = match parsed.as_deref() {
+                Some(&[t, d]) => (t, d),
+                None if trace.times.is_empty() && number == 1 => continue, // a header
+                _ => return Err(format!("line {number}: expected two numbers, `time, delay`")),
+            };
+            if !(t.is_finite() && d.is_finite() && d >= 0.0) {
+                return Err(format!(
+                    "line {number}: times must be finite and delays finite and >= 0"
+                ));
+            }
+            if trace.times.last().is_some_and(|&last| t <= last) {
+                return Err(format!("line {number}: times must increase strictly"));
+            }
+            if trace.times.len() == MAX_ROWS {
+                return Err(format!("it has more than {MAX_ROWS} rows"));
+            }
+            trace.times.push(t);
+            trace.delays.push(d);
+        }
+        if trace.times.is_empty() {
+            return Err("it has no `time, delay` rows".into());
+        }
+        Ok(trace)
+    }
+
+    /// The delay at `s`: linear between rows, held before the first and after the last.
+    pub fn delay_at(&self, s: f64) -> f64 {
+        let (times, delays) = (&self.times, &self.delays);
+        let last = times.len() - 1;
+        if s <= times[0] {
+            return delays[0];
+        }
+        if s >= times[last] {
+            return delays[last];
+        }
+        let i = times.partition_point(|&t| t <= s);
+        let (t0, t1, d0, d1) = (times[i - 1], times[i], delays[i - 1], delays[i]);
+        d0 + (s - t0) / (t1 - t0) * (d1 - d0)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rows_interpolate_and_bad_files_name_the_line() {
+        let trace = Trace::parse("time,delay\n0, 0.1\n1, 0.3\n\n3,0.3\n").unwrap();
+        assert_eq!(trace.delay_at(-1.0), 0.1);
+        assert!((trace.delay_at(0.5) - 0.2).abs() < 1e-15);
+        assert_eq!(trace.delay_at(2.0), 0.3);
+        assert_eq!(trace.delay_at(9.0), 0.3);
+        assert_eq!(
+            Trace::parse("0,1\nx,2").unwrap_err(),
+            "line 2: expected two numbers, `time, delay`"
+        );
+        assert!(
+            Trace::parse("0,1\n0,2")
+                .unwrap_err()
+                .contains("increase strictly")
+        );
+        assert!(Trace::parse("0,-1").unwrap_err().contains(">= 0"));
+        assert!(Trace::parse("0,1,2").unwrap_err().contains("line 1"));
+        assert!(
+            Trace::parse("header only")
+                .unwrap_err()
+                .contains("no `time, delay` rows")
+        );
+    }
+}
