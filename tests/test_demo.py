@@ -105,3 +105,44 @@ def test_the_python_plant_as_slave_runs_in_fmpy(python_slave_ssp):
     original, _ = run_fmpy(parameter_set("paper_noiseless"), stop_time=8.0)
     for k in (1, 2):
         assert np.max(np.abs(variant[f"slave_arm.q[{k}]"] - original[f"slave_arm.q[{k}]"])) < 1e-6
+
+
+def test_a_two_axis_sweep_over_seeds_draws_heatmaps_and_marks_failed_cases(tmp_path):
+    """The delay-tolerance atlas's engine: the grid of two axes, each point over seeds (mean and
+    worst equal to single runs with those seeds), a heatmap per metric, and a failing point
+    (a negative mass) recorded and drawn black while the others complete."""
+    from PIL import Image
+
+    out = tmp_path / "atlas"
+    done = cosim("sweep", SSP, "--stop", "2", "--vary", "fwd_delay.delay,bwd_delay.delay=0.5,1",
+                 "--vary", "slave_arm.m2=1,-1,2", "--seeds", "2", "--out", out, check=False)
+    assert "1 of 6 cases failed" not in done.stderr  # two points fail: m2 = -1 at both delays
+    assert "2 of 6 cases failed" in one_error(done)
+    header, rows = read_sweep(out / "sweep.csv")
+    assert header[:2] == ["fwd_delay.delay+bwd_delay.delay", "slave_arm.m2"] and header[-1] == "error"
+    assert [(r[0], r[1]) for r in rows] == [("0.5", "1.0"), ("1.0", "1.0"), ("0.5", "-1.0"), ("1.0", "-1.0"),
+                                            ("0.5", "2.0"), ("1.0", "2.0")]
+    failed = [r for r in rows if r[1] == "-1.0"]
+    assert all(r[2] == "" and "m2 = -1" in r[-1] for r in failed)
+    col = {name: i for i, name in enumerate(header)}
+    runs = []
+    for seed in (1, 2):
+        single = tmp_path / f"seed{seed}"
+        cosim("demo", SSP, "--stop", "2", "--param", "fwd_delay.delay=1", "--param", "bwd_delay.delay=1",
+              "--param", "slave_arm.m2=2", *sum((["--param", f"{c}.seed={seed}"] for c in
+                                                 ["master_arm", "slave_arm", "fwd_delay", "bwd_delay"]), []),
+              "--out", single)
+        runs.append(json.loads((single / "metrics.json").read_text()))
+    row = rows[5]
+    for j in (1, 2):
+        values = [m["tracking_rms_rad"][j - 1] for m in runs]
+        assert float(row[col[f"tracking_rms_rad[{j}]"]]) == (values[0] + values[1]) / 2
+        assert float(row[col[f"tracking_rms_rad[{j}] worst"]]) == max(values)
+    heatmaps = sorted(out.glob("heatmap_*.png"))
+    assert len(heatmaps) == 12
+    image = Image.open(out / "heatmap_tracking_rms_rad.png").convert("RGB")
+    # Cell centres (plot area about x 96-912, y 45-627): the failed row (m2 = -1, the middle
+    # one) is black, the others are coloured.
+    centre = {(i, j): image.getpixel((300 + 408 * i, 530 - 194 * j)) for i in (0, 1) for j in (0, 1, 2)}
+    assert centre[0, 1] == centre[1, 1] == (0, 0, 0), centre
+    assert all(centre[i, j] != (0, 0, 0) for i in (0, 1) for j in (0, 2)), centre

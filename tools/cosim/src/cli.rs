@@ -52,9 +52,14 @@ pub enum Command {
         #[command(flatten)]
         run: RunArgs,
         /// What to vary: `component.variable[,component.variable]=start:stop:step` (stop
-        /// included) or `=v1,v2,...`; e.g. `fwd_delay.delay,bwd_delay.delay=0:5:0.5`.
+        /// included) or `=v1,v2,...`; e.g. `fwd_delay.delay,bwd_delay.delay=0:5:0.5`. Given
+        /// twice, the cases are the grid of both, and a heatmap is drawn per metric.
         #[arg(long, required = true, allow_hyphen_values = true)]
-        vary: String,
+        vary: Vec<String>,
+        /// Run every case with the seeds 1..=N (every component's `seed` parameter) and report
+        /// the mean and the worst (largest) value of each metric.
+        #[arg(long, value_name = "N")]
+        seeds: Option<u32>,
     },
     /// The process an isolated component runs in (started by `cosim run --isolate`).
     #[command(hide = true)]

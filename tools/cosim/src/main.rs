@@ -16,7 +16,7 @@ fn dispatch(command: &Command) -> cosim::error::Result<Finish> {
         }
         Command::Run(args) => run::command(args),
         Command::Demo(args) => teleop::demo::command(args),
-        Command::Sweep { run, vary } => teleop::sweep::command(run, vary),
+        Command::Sweep { run, vary, seeds } => teleop::sweep::command(run, vary, *seeds),
         Command::Worker {
             root,
             shown,

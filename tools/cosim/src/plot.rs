@@ -122,3 +122,156 @@ pub fn line_chart(
         .map_err(|e| fail(&e))?;
     root.present().map_err(|e| fail(&e))
 }
+
+/// A heatmap over a grid of two swept values: `cells[j * x.len() + i]` is the value at
+/// `(x[i], y[j])`, `None` for a case that failed (drawn black).
+pub struct Heatmap<'a> {
+    /// The title.
+    pub title: &'a str,
+    /// The x axis: its label and values.
+    pub x: (&'a str, &'a [f64]),
+    /// The y axis: its label and values.
+    pub y: (&'a str, &'a [f64]),
+    /// What the colour says.
+    pub value_label: &'a str,
+    /// The values, row by row.
+    pub cells: &'a [Option<f64>],
+}
+
+/// A heatmap with a colour bar (logarithmic when the values span more than 20x), 1100x700.
+pub fn heatmap(path: &Path, map: &Heatmap<'_>) -> Result<(), String> {
+    ensure_font()?;
+    let fail = |e: &dyn std::fmt::Display| format!("cannot draw {}: {e}", path.display());
+    let (nx, ny) = (map.x.1.len(), map.y.1.len());
+    if map.cells.len() != nx * ny || nx == 0 || ny == 0 {
+        return Err(format!(
+            "cannot draw {}: the grid is not {nx} x {ny}",
+            path.display()
+        ));
+    }
+    let known: Vec<f64> = map
+        .cells
+        .iter()
+        .flatten()
+        .copied()
+        .filter(|v| v.is_finite())
+        .collect();
+    let lo = known.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = known.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let (lo, hi) = if lo.is_finite() && hi > lo {
+        (lo, hi)
+    } else {
+        (lo.min(0.0), lo.max(0.0) + 1.0)
+    };
+    let log = lo > 0.0 && hi / lo > 20.0;
+    let level = |v: f64| -> f64 {
+        let t = if log {
+            (v.ln() - lo.ln()) / (hi.ln() - lo.ln())
+        } else {
+            (v - lo) / (hi - lo)
+        };
+        t.clamp(0.0, 1.0)
+    };
+    let root = BitMapBackend::new(path, (1100, 700)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| fail(&e))?;
+    let (main, bar) = root.split_horizontally(930);
+    let (x_label, y_label) = (axis_label(map.x.1), axis_label(map.y.1));
+    let mut chart = ChartBuilder::on(&main)
+        .caption(map.title, ("sans-serif", 24))
+        .margin(16)
+        .x_label_area_size(56)
+        .y_label_area_size(80)
+        .build_cartesian_2d(-0.5..nx as f64 - 0.5, -0.5..ny as f64 - 0.5)
+        .map_err(|e| fail(&e))?;
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .x_desc(map.x.0)
+        .y_desc(map.y.0)
+        .x_labels(nx.min(12))
+        .y_labels(ny.min(12))
+        .x_label_formatter(&x_label)
+        .y_label_formatter(&y_label)
+        .axis_desc_style(("sans-serif", 20))
+        .label_style(("sans-serif", 15))
+        .draw()
+        .map_err(|e| fail(&e))?;
+    let cells = (0..ny).flat_map(|j| (0..nx).map(move |i| (i, j)));
+    chart
+        .draw_series(cells.map(|(i, j)| {
+            let color = match map.cells[j * nx + i] {
+                Some(v) if v.is_finite() => ViridisRGB.get_color(level(v) as f32),
+                _ => BLACK,
+            };
+            let (x, y) = (i as f64, j as f64);
+            Rectangle::new([(x - 0.5, y - 0.5), (x + 0.5, y + 0.5)], color.filled())
+        }))
+        .map_err(|e| fail(&e))?;
+    draw_colour_bar(&bar, map.value_label, (lo, hi), log).map_err(|e| fail(&e))?;
+    root.present().map_err(|e| fail(&e))
+}
+
+/// Labels grid index `i` of an axis with its swept value (none between grid points).
+fn axis_label(values: &[f64]) -> impl Fn(&f64) -> String + '_ {
+    move |i: &f64| {
+        let k = i.round();
+        if (i - k).abs() > 1e-6 || k < 0.0 || k as usize >= values.len() {
+            return String::new();
+        }
+        format!("{}", values[k as usize])
+    }
+}
+
+type Area<'a> = DrawingArea<BitMapBackend<'a>, plotters::coord::Shift>;
+
+fn draw_colour_bar(
+    area: &Area<'_>,
+    label: &str,
+    (lo, hi): (f64, f64),
+    log: bool,
+) -> Result<(), Box<dyn std::error::Error>> {
+    const STEPS: usize = 200;
+    let mut builder = ChartBuilder::on(area);
+    builder
+        .margin_top(60)
+        .margin_bottom(72)
+        .margin_right(10)
+        .y_label_area_size(70);
+    let rectangle = |k: usize| {
+        let t0 = k as f64 / STEPS as f64;
+        let t1 = (k + 1) as f64 / STEPS as f64;
+        let at = |t: f64| {
+            if log {
+                (lo.ln() + t * (hi.ln() - lo.ln())).exp()
+            } else {
+                lo + t * (hi - lo)
+            }
+        };
+        let color = ViridisRGB.get_color(((t0 + t1) / 2.0) as f32);
+        Rectangle::new([(0.0, at(t0)), (1.0, at(t1))], color.filled())
+    };
+    if log {
+        let mut chart = builder.build_cartesian_2d(0.0..1.0, (lo..hi).log_scale())?;
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .disable_x_axis()
+            .y_desc(label)
+            .axis_desc_style(("sans-serif", 16))
+            .label_style(("sans-serif", 14))
+            .draw()?;
+        chart.draw_series((0..STEPS).map(rectangle))?;
+    } else {
+        let mut chart = builder.build_cartesian_2d(0.0..1.0, lo..hi)?;
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .disable_x_axis()
+            .y_desc(label)
+            .axis_desc_style(("sans-serif", 16))
+            .label_style(("sans-serif", 14))
+            .draw()?;
+        chart.draw_series((0..STEPS).map(rectangle))?;
+    }
+    Ok(())
+}

@@ -9,13 +9,13 @@ use rayon::prelude::*;
 use crate::cli::RunArgs;
 use crate::error::{Error, Result};
 use crate::master::{End, Watch};
-use crate::plot::{Series, line_chart};
+use crate::plot::{Heatmap, Series, heatmap, line_chart};
 use crate::progress::Progress;
 use crate::run::Finish;
 use crate::setup::{Prepared, prepare};
 use crate::ssp::{Parameter, Value};
 use crate::teleop::forward_delay;
-use crate::teleop::metrics::{Metrics, MetricsSink, NAMES};
+use crate::teleop::metrics::{Metrics, MetricsSink, NAMES, Pair};
 
 /// What varies: one or more parameters set together to each value.
 #[derive(Debug, Clone, PartialEq)]
@@ -71,13 +71,71 @@ pub fn parse_vary(text: &str) -> Result<Vary> {
     Ok(Vary { names, values })
 }
 
-/// The result of one case.
+/// The cases of a sweep: the grid of one or two axes, each point run over the seeds.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Design {
+    /// One or two axes.
+    pub axes: Vec<Vary>,
+    /// `Some(n)`: every point runs with the seeds 1..=n.
+    pub seeds: Option<u32>,
+}
+
+impl Design {
+    /// The grid points in the order given, the first axis varying fastest.
+    pub fn points(&self) -> Vec<Vec<f64>> {
+        match self.axes.as_slice() {
+            [x] => x.values.iter().map(|&a| vec![a]).collect(),
+            [x, y] => y
+                .values
+                .iter()
+                .flat_map(|&b| x.values.iter().map(move |&a| vec![a, b]))
+                .collect(),
+            _ => Vec::new(),
+        }
+    }
+
+    fn seeds(&self) -> Vec<Option<i32>> {
+        match self.seeds {
+            None => vec![None],
+            Some(n) => (1..=n as i32).map(Some).collect(),
+        }
+    }
+}
+
+/// The result of one grid point (over its seeds).
 #[derive(Debug)]
-pub struct Case {
-    /// The value every swept parameter had.
-    pub value: f64,
-    /// Its metrics, or why it failed.
-    pub metrics: Result<Metrics>,
+pub struct Point {
+    /// The value of each axis.
+    pub values: Vec<f64>,
+    /// One run per seed (one run without seeds).
+    pub runs: Vec<Result<Metrics>>,
+}
+
+impl Point {
+    /// The first failure, if any run failed.
+    pub fn failure(&self) -> Option<&Error> {
+        self.runs.iter().find_map(|r| r.as_ref().err())
+    }
+
+    /// Per metric, the mean and the largest value over the runs; `None` if any run failed.
+    pub fn summary(&self) -> Option<Vec<(Pair, Pair)>> {
+        let runs: Vec<&Metrics> = self.runs.iter().map(|r| r.as_ref().ok()).collect::<Option<_>>()?;
+        let rows: Vec<Vec<Pair>> = runs
+            .iter()
+            .map(|m| m.rows().into_iter().map(|(_, p)| p).collect())
+            .collect();
+        let n = rows.len() as f64;
+        Some(
+            (0..NAMES.len())
+                .map(|k| {
+                    let mean = [0, 1].map(|j| rows.iter().map(|r| r[k][j]).sum::<f64>() / n);
+                    let worst =
+                        [0, 1].map(|j| rows.iter().map(|r| r[k][j]).fold(f64::NEG_INFINITY, f64::max));
+                    (mean, worst)
+                })
+                .collect(),
+        )
+    }
 }
 
 impl Vary {
@@ -115,10 +173,30 @@ impl Vary {
     }
 }
 
-fn run_case(prepared: &Prepared, vary: &Vary, value: f64) -> Result<Metrics> {
-    let parameters = vary.parameters(value);
-    let delay = forward_delay(prepared, &parameters).map_err(Error::Invalid)?;
-    let mut master = prepared.master(&parameters)?;
+/// Every component's `seed` parameter set to `seed`.
+fn seed_parameters(prepared: &Prepared, seed: i32) -> Vec<Parameter> {
+    prepared
+        .system
+        .components
+        .iter()
+        .zip(&prepared.fmus)
+        .filter(|(_, fmu)| {
+            fmu.description()
+                .variable("seed")
+                .is_some_and(|v| v.causality == model_description::Causality::Parameter)
+        })
+        .map(|(component, _)| Parameter {
+            component: component.name.clone(),
+            variable: "seed".into(),
+            value: Value::Integer(seed),
+            origin: "--seeds".into(),
+        })
+        .collect()
+}
+
+fn run_case(prepared: &Prepared, parameters: &[Parameter]) -> Result<Metrics> {
+    let delay = forward_delay(prepared, parameters).map_err(Error::Invalid)?;
+    let mut master = prepared.master(parameters)?;
     let mut sink = MetricsSink::new(prepared.grid.step, delay);
     let outcome = master.run(
         &mut sink,
@@ -134,55 +212,116 @@ fn run_case(prepared: &Prepared, vary: &Vary, value: f64) -> Result<Metrics> {
     }
 }
 
-/// Runs every case on all cores; `done()` is called as each case finishes.
-pub fn sweep(prepared: &Prepared, vary: &Vary, done: impl Fn() + Sync) -> Result<Vec<Case>> {
+/// The parameters of one run: each axis at its value, then the seed.
+fn case_parameters(
+    prepared: &Prepared,
+    design: &Design,
+    values: &[f64],
+    seed: Option<i32>,
+) -> Vec<Parameter> {
+    let mut parameters: Vec<Parameter> = design
+        .axes
+        .iter()
+        .zip(values)
+        .flat_map(|(axis, &v)| axis.parameters(v))
+        .collect();
+    if let Some(seed) = seed {
+        parameters.extend(seed_parameters(prepared, seed));
+    }
+    parameters
+}
+
+/// Runs every case (grid point and seed) on all cores; `done()` is called as each finishes.
+pub fn sweep(prepared: &Prepared, design: &Design, done: impl Fn() + Sync) -> Result<Vec<Point>> {
+    if design.seeds.is_some() && seed_parameters(prepared, 1).is_empty() {
+        return Err(Error::Invalid(
+            "--seeds: no component of this system has a `seed` parameter".into(),
+        ));
+    }
+    let points = design.points();
     // Check the names once, before any case runs: an unknown one is an error, not N failures.
-    prepared.plan(&vary.parameters(vary.values[0]))?;
-    Ok(vary
-        .values
+    prepared.plan(&case_parameters(
+        prepared,
+        design,
+        &points[0],
+        design.seeds.map(|_| 1),
+    ))?;
+    let seeds = design.seeds();
+    let cases: Vec<(usize, Option<i32>)> = (0..points.len())
+        .flat_map(|p| seeds.iter().map(move |&s| (p, s)))
+        .collect();
+    let runs: Vec<Result<Metrics>> = cases
         .par_iter()
-        .map(|&value| {
-            let metrics = run_case(prepared, vary, value);
+        .map(|&(p, seed)| {
+            let metrics = run_case(prepared, &case_parameters(prepared, design, &points[p], seed));
             done();
-            Case { value, metrics }
+            metrics
+        })
+        .collect();
+    let mut runs = runs.into_iter();
+    Ok(points
+        .into_iter()
+        .map(|values| Point {
+            values,
+            runs: runs.by_ref().take(seeds.len()).collect(),
         })
         .collect())
 }
 
-/// `sweep.csv`: the swept value, then every metric per joint (empty cells for a failed case,
-/// whose reason is in the last column).
-pub fn write_csv(path: &Path, vary: &Vary, cases: &[Case]) -> Result<()> {
-    let mut out = format!("\"{}\"", vary.names.join("+"));
+fn quoted(text: &str) -> String {
+    format!("\"{}\"", text.replace('"', "\"\""))
+}
+
+/// `sweep.csv`: the value of each axis, then every metric per joint (with `--seeds`, its mean
+/// and, in the column after, its worst value), then the error of a failed point (its metric
+/// cells empty).
+pub fn write_csv(path: &Path, design: &Design, points: &[Point]) -> Result<()> {
+    let mut columns: Vec<String> = design.axes.iter().map(|a| a.names.join("+")).collect();
     for name in NAMES {
-        out.push_str(&format!(",\"{name}[1]\",\"{name}[2]\""));
+        for j in 1..=2 {
+            columns.push(format!("{name}[{j}]"));
+            if design.seeds.is_some() {
+                columns.push(format!("{name}[{j}] worst"));
+            }
+        }
     }
-    out.push_str(",\"error\"\n");
-    for case in cases {
-        out.push_str(&format!("{:?}", case.value));
-        match &case.metrics {
-            Ok(m) => {
-                for (_, [a, b]) in m.rows() {
-                    out.push_str(&format!(",{a:?},{b:?}"));
+    columns.push("error".into());
+    let mut out = columns.iter().map(|c| quoted(c)).collect::<Vec<_>>().join(",");
+    out.push('\n');
+    let per_metric = if design.seeds.is_some() { 4 } else { 2 };
+    for point in points {
+        let values: Vec<String> = point.values.iter().map(|v| format!("{v:?}")).collect();
+        out.push_str(&values.join(","));
+        match (point.summary(), point.failure()) {
+            (Some(summary), _) => {
+                for (mean, worst) in summary {
+                    for j in 0..2 {
+                        out.push_str(&format!(",{:?}", mean[j]));
+                        if design.seeds.is_some() {
+                            out.push_str(&format!(",{:?}", worst[j]));
+                        }
+                    }
                 }
                 out.push_str(",\n");
             }
-            Err(why) => {
-                out.push_str(&",".repeat(2 * NAMES.len()));
-                out.push_str(&format!(",\"{}\"\n", why.to_string().replace('"', "\"\"")));
+            (None, failure) => {
+                out.push_str(&",".repeat(per_metric * NAMES.len()));
+                let why = failure.map_or(String::new(), |e| e.to_string());
+                out.push_str(&format!(",{}\n", quoted(&why)));
             }
         }
     }
     std::fs::write(path, out).map_err(|e| Error::io("write", path, e))
 }
 
-/// `sweep.png`: RMS tracking error per joint against the swept value, every case marked.
-pub fn plot(path: &Path, label: &str, cases: &[Case]) -> Result<()> {
+/// `sweep.png`: RMS tracking error per joint (the mean over seeds) against the swept value.
+pub fn plot(path: &Path, label: &str, points: &[Point]) -> Result<()> {
     let series: Vec<Series> = (0..2)
         .map(|j| Series {
             name: format!("joint {} RMS of q_m(t - h) - q_s(t)", j + 1),
-            points: cases
+            points: points
                 .iter()
-                .filter_map(|c| c.metrics.as_ref().ok().map(|m| (c.value, m.tracking_rms[j])))
+                .filter_map(|p| p.summary().map(|s| (p.values[0], s[0].0[j])))
                 .collect(),
             markers: true,
         })
@@ -197,13 +336,62 @@ pub fn plot(path: &Path, label: &str, cases: &[Case]) -> Result<()> {
     .map_err(Error::Invalid)
 }
 
+/// `heatmap_<metric>.png` for every metric over a two-axis grid: the larger joint's value (the
+/// mean over seeds); a failed point is black.
+pub fn heatmaps(
+    out: &Path,
+    labels: [&str; 2],
+    design: &Design,
+    points: &[Point],
+) -> Result<Vec<std::path::PathBuf>> {
+    let (x, y) = (&design.axes[0].values, &design.axes[1].values);
+    let summaries: Vec<Option<Vec<(Pair, Pair)>>> = points.iter().map(Point::summary).collect();
+    let mut written = Vec::new();
+    for (k, name) in NAMES.iter().enumerate() {
+        let cells: Vec<Option<f64>> = summaries
+            .iter()
+            .map(|s| s.as_ref().map(|s| s[k].0[0].max(s[k].0[1])))
+            .collect();
+        let path = out.join(format!("heatmap_{name}.png"));
+        let title = match design.seeds {
+            Some(n) => format!("{name}, larger joint, mean of {n} seeds (black: failed)"),
+            None => format!("{name}, larger joint (black: failed)"),
+        };
+        heatmap(
+            &path,
+            &Heatmap {
+                title: &title,
+                x: (labels[0], x),
+                y: (labels[1], y),
+                value_label: name,
+                cells: &cells,
+            },
+        )
+        .map_err(Error::Invalid)?;
+        written.push(path);
+    }
+    Ok(written)
+}
+
 /// `cosim sweep`.
-pub fn command(args: &RunArgs, vary: &str) -> Result<Finish> {
-    let vary = parse_vary(vary)?;
+pub fn command(args: &RunArgs, vary: &[String], seeds: Option<u32>) -> Result<Finish> {
+    if vary.len() > 2 {
+        return Err(Error::Invalid(format!(
+            "--vary is given {} times; a sweep has one or two axes",
+            vary.len()
+        )));
+    }
+    if seeds == Some(0) {
+        return Err(Error::Invalid("--seeds 0: give at least one seed".into()));
+    }
+    let design = Design {
+        axes: vary.iter().map(|v| parse_vary(v)).collect::<Result<_>>()?,
+        seeds,
+    };
     let prepared = prepare(args)?;
-    let total = vary.values.len() as u64;
+    let total = (design.points().len() * design.seeds().len()) as u64;
     let progress = std::sync::Mutex::new((Progress::new(total, "cases", args.quiet), 0u64));
-    let cases = sweep(&prepared, &vary, || {
+    let points = sweep(&prepared, &design, || {
         if let Ok(mut p) = progress.lock() {
             p.1 += 1;
             let done = p.1;
@@ -215,27 +403,50 @@ pub fn command(args: &RunArgs, vary: &str) -> Result<Finish> {
     }
     std::fs::create_dir_all(&args.out).map_err(|e| Error::io("create", &args.out, e))?;
     let csv = args.out.join("sweep.csv");
-    write_csv(&csv, &vary, &cases)?;
-    let png = args.out.join("sweep.png");
-    plot(&png, &vary.label(&prepared), &cases)?;
-    let mut table = format!(
-        "{:>10} {:>16} {:>16}   (RMS of q_m(t - h) - q_s(t), rad)\n",
-        vary.names.join("+"),
+    write_csv(&csv, &design, &points)?;
+    let labels: Vec<String> = design.axes.iter().map(|a| a.label(&prepared)).collect();
+    let figures = if design.axes.len() == 2 {
+        heatmaps(&args.out, [&labels[0], &labels[1]], &design, &points)?
+    } else {
+        let png = args.out.join("sweep.png");
+        plot(&png, &labels[0], &points)?;
+        vec![png]
+    };
+    let names: Vec<String> = design.axes.iter().map(|a| a.names.join("+")).collect();
+    let mut table = names
+        .iter()
+        .map(|n| format!("{n:>10}"))
+        .collect::<Vec<_>>()
+        .join(" ");
+    table.push_str(&format!(
+        " {:>16} {:>16}   (RMS of q_m(t - h) - q_s(t), rad{})\n",
         "joint 1",
-        "joint 2"
-    );
-    for case in &cases {
-        if let Ok(m) = &case.metrics {
+        "joint 2",
+        if seeds.is_some() { ", mean over seeds" } else { "" }
+    ));
+    for point in &points {
+        if let Some(summary) = point.summary() {
+            let values: Vec<String> = point.values.iter().map(|v| format!("{v:>10}")).collect();
             table.push_str(&format!(
-                "{:>10} {:>16.6} {:>16.6}\n",
-                case.value, m.tracking_rms[0], m.tracking_rms[1]
+                "{} {:>16.6} {:>16.6}\n",
+                values.join(" "),
+                summary[0].0[0],
+                summary[0].0[1]
             ));
         }
     }
+    let shown: Vec<String> = std::iter::once(&csv)
+        .chain(figures.iter().take(1))
+        .map(|p| fmi_import::text::path(p))
+        .collect();
     table.push_str(&format!(
-        "wrote {} and {}",
-        fmi_import::text::path(&csv),
-        fmi_import::text::path(&png)
+        "wrote {}{}",
+        shown.join(" and "),
+        if figures.len() > 1 {
+            format!(" (and {} more heatmaps)", figures.len() - 1)
+        } else {
+            String::new()
+        }
     ));
     crate::say(&table);
     let signal = crate::interrupt::flag().load(Ordering::Relaxed);
@@ -246,10 +457,15 @@ pub fn command(args: &RunArgs, vary: &str) -> Result<Finish> {
         );
         return Ok(Finish::Interrupted(signal));
     }
-    let failed: Vec<&Case> = cases.iter().filter(|c| c.metrics.is_err()).collect();
-    for case in &failed {
-        if let Err(why) = &case.metrics {
-            eprintln!("case {} = {}: failed: {why}", vary.names.join("+"), case.value);
+    let failed: Vec<&Point> = points.iter().filter(|p| p.failure().is_some()).collect();
+    for point in &failed {
+        if let Some(why) = point.failure() {
+            let at: Vec<String> = names
+                .iter()
+                .zip(&point.values)
+                .map(|(n, v)| format!("{n} = {v}"))
+                .collect();
+            eprintln!("case {}: failed: {why}", at.join(", "));
         }
     }
     if failed.is_empty() {
@@ -258,7 +474,7 @@ pub fn command(args: &RunArgs, vary: &str) -> Result<Finish> {
         Err(Error::Invalid(format!(
             "{} of {} cases failed (listed above; their rows in {} say why)",
             failed.len(),
-            cases.len(),
+            points.len(),
             fmi_import::text::path(&csv)
         )))
     }
