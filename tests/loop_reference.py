@@ -81,3 +81,45 @@ def simulate(stop=20.0, delay=2.5, mass=1.01, h=H):
         qm, vm = rk4(qm, vm, um, force, arm, h)
         qs, vs = rk4(qs, vs, us, np.zeros(2), arm, h)
     return np.array(rows)
+
+
+def operator_step(t, a=3.0):
+    """INTERFACE.md's `step` profile: y rises smoothly from 1 s to 1.2 s."""
+    r = 0.0 if t < 1.0 else (1 - math.cos(math.pi * (t - 1.0) / 0.2)) / 2 if t <= 1.2 else 1.0
+    return np.array([0.0, a * r])
+
+
+def simulate_shared(stop=20.0, delays=(2.5, 1.0), alpha=0.7, mass=1.01, h=H):
+    """Dual-master, single-slave shared control (Multilateral.ssp, INTERFACE.md): two masters,
+    each with its own operator and controller and its own delay each way; the slave's controller
+    tracks alpha * master 1 + (1 - alpha) * master 2 of the delayed states and human torques.
+    Returns per t_k: t, then q, qd of master 1, master 2 and the slave."""
+    arm = dict(m1=mass, m2=mass, l1=1.0, l2=1.0, g=9.81)
+    lags = [int(round(d / h)) for d in delays]
+    n = int(round(stop / h))
+    masters = [[np.zeros(2), np.zeros(2)] for _ in range(2)]
+    qs, vs = np.zeros(2), np.zeros(2)
+    controllers = [Controller(), Controller()]
+    slave = Controller()
+    operators = [operator_pulses, operator_step]
+    fwd, bwd = [[], []], []
+    rows = []
+    for k in range(n):
+        t = k * h
+        forces = [op(t) for op in operators]
+        for i, (q, v) in enumerate(masters):
+            tau_h = arm_matrices(q, v, **arm)[3].T @ forces[i]
+            fwd[i].append(np.concatenate([q, v, tau_h]))
+        bwd.append(np.concatenate([qs, vs]))
+        rows.append(np.concatenate([[t], *masters[0], *masters[1], qs, vs]))
+        received = [fwd[i][max(k - lags[i], 0)] for i in range(2)]
+        blended = alpha * received[0] + (1 - alpha) * received[1]
+        torques = []
+        for i, (q, v) in enumerate(masters):
+            y = bwd[max(k - lags[i], 0)]
+            torques.append(controllers[i].sample(q, v, y[:2], y[2:], np.zeros(2), h))
+        us = slave.sample(qs, vs, blended[:2], blended[2:4], blended[4:], h)
+        for i in range(2):
+            masters[i] = list(rk4(*masters[i], torques[i], forces[i], arm, h))
+        qs, vs = rk4(qs, vs, us, np.zeros(2), arm, h)
+    return np.array(rows)

@@ -11,9 +11,9 @@ H = 1e-3
 DELAY_STEPS = 2500  # 2.5 s at 1 ms
 
 
-def parameter_set(name, **overrides):
+def parameter_set(name, ssp=SSP, **overrides):
     """A parameter set shipped in the archive, with `component.variable` values overridden."""
-    parameters = read_ssv(str(SSP), resource=f"resources/{name}.ssv")
+    parameters = read_ssv(str(ssp), resource=f"resources/{name}.ssv")
     kept = [p for p in parameters.parameters if p.name not in overrides]
     for full_name, value in overrides.items():
         kind = {bool: "Boolean", int: "Integer"}.get(type(value), "Real")
@@ -22,7 +22,7 @@ def parameter_set(name, **overrides):
     return parameters
 
 
-def run_fmpy(parameters, stop_time=20.0, record=()):
+def run_fmpy(parameters, stop_time=20.0, record=(), ssp=SSP):
     """FMPy's simulate_ssp, unchanged; `record` names extra (unconnected) outputs as
     `component.variable`, read after each of the component's steps by wrapping FMPy's own
     per-component step function."""
@@ -40,13 +40,13 @@ def run_fmpy(parameters, stop_time=20.0, record=()):
 
     fmpy_ssp.do_step = do_step
     try:
-        result = fmpy_ssp.simulate_ssp(str(SSP), stop_time=stop_time, step_size=H, parameter_set=parameters)
+        result = fmpy_ssp.simulate_ssp(str(ssp), stop_time=stop_time, step_size=H, parameter_set=parameters)
     finally:
         fmpy_ssp.do_step = original
     return result, {name: np.array(values) for name, values in extra.items()}
 
 
-def run_libcosim(names, steps, initial_values=None):
+def run_libcosim(names, steps, initial_values=None, ssp=SSP):
     """libcosim's own SSP loader (it applies each component's first parameter binding);
     returns the values of `component.variable` after each step, with initial values the caller
     may override."""
@@ -57,7 +57,7 @@ def run_libcosim(names, steps, initial_values=None):
 
     log_output_level(CosimLogLevel.ERROR)
     step_ns = int(round(H * 1e9))
-    execution = CosimExecution.from_ssp_file(str(SSP), step_size=step_ns)
+    execution = CosimExecution.from_ssp_file(str(ssp), step_size=step_ns)
     observer = CosimObserver.create_time_series(buffer_size=steps + 1)
     execution.add_observer(observer)
     index = {info.name.decode(): info.index for info in execution.slave_infos()}

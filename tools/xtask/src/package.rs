@@ -77,28 +77,32 @@ pub fn package_all() -> Result<(), String> {
         write_fmu(&fmu, model, &description, &library)?;
         println!("wrote {}", fmu.display());
     }
-    write_ssp(&out, &fmus)
+    write_ssp(&out, &teleoperation::teleoperation())?;
+    write_ssp(&out, &teleoperation::multilateral())
 }
 
-/// `Teleoperation.ssp`: the SSD, the four FMUs and the parameter sets, beside the FMUs.
-fn write_ssp(out: &Path, fmus: &[FmuCrate]) -> Result<(), String> {
+/// `<System>.ssp`: the SSD, the FMUs its components use and its parameter sets, beside the FMUs.
+fn write_ssp(out: &Path, system: &teleoperation::System) -> Result<(), String> {
     let mut entries = vec![(
         "SystemStructure.ssd".to_string(),
-        teleoperation::ssd().into_bytes(),
+        teleoperation::ssd(system).into_bytes(),
     )];
-    for FmuCrate { model, .. } in fmus {
+    let mut models: Vec<&str> = system.components.iter().map(|(_, m)| *m).collect();
+    models.sort();
+    models.dedup();
+    for model in models {
         entries.push((
             format!("resources/{model}.fmu"),
             read(&out.join(format!("{model}.fmu")))?,
         ));
     }
-    for (name, set) in teleoperation::parameter_sets() {
+    for (name, set) in &system.parameter_sets {
         entries.push((
             format!("resources/{name}.ssv"),
-            teleoperation::ssv(name, &set).into_bytes(),
+            teleoperation::ssv(name, set).into_bytes(),
         ));
     }
-    let ssp = out.join("Teleoperation.ssp");
+    let ssp = out.join(format!("{}.ssp", system.name));
     write_zip(&ssp, &entries)?;
     println!("wrote {}", ssp.display());
     Ok(())

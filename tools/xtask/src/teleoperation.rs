@@ -1,5 +1,6 @@
-//! The wired system of INTERFACE.md: components, connections and the paper's parameter sets,
-//! written as `target/fmu/Teleoperation.ssp` (SSP 1.0).
+//! The wired systems of INTERFACE.md: components, connections and parameter sets, written as
+//! `target/fmu/Teleoperation.ssp` (the paper's bilateral loop) and `Multilateral.ssp` (two
+//! masters sharing one slave through a `Blend`), SSP 1.0.
 
 use std::fmt::Write;
 
@@ -13,7 +14,27 @@ pub enum Value {
 /// One parameter value: (component, variable, value).
 pub type Parameter = (&'static str, &'static str, Value);
 
-/// The seven components: instance name and FMU model identifier.
+/// A connection: (from component, output, to component, input).
+pub type Connection = (String, String, String, String);
+
+/// A system to write as an `.ssp`.
+pub struct System {
+    /// The system's (and the archive's) name.
+    pub name: &'static str,
+    /// What it is.
+    pub description: &'static str,
+    /// Instance names and FMU model identifiers.
+    pub components: Vec<(String, &'static str)>,
+    /// Every connection.
+    pub connections: Vec<Connection>,
+    /// The parameter sets shipped; the first is bound in the SSD.
+    pub parameter_sets: Vec<(&'static str, Vec<OwnedParameter>)>,
+}
+
+/// One parameter value with an owned component name.
+pub type OwnedParameter = (String, &'static str, Value);
+
+/// The seven components of the bilateral loop: instance name and FMU model identifier.
 pub const COMPONENTS: &[(&str, &str)] = &[
     ("operator", "OperatorForce"),
     ("master_arm", "TwoLinkArm"),
@@ -144,6 +165,133 @@ pub fn parameter_sets() -> Vec<(&'static str, Vec<Parameter>)> {
     vec![("paper", paper_case(1e-4)), ("paper_noiseless", paper_case(0.0))]
 }
 
+/// The bilateral loop of the paper.
+pub fn teleoperation() -> System {
+    let own = |set: Vec<Parameter>| set.into_iter().map(|(c, v, x)| (c.to_string(), v, x)).collect();
+    System {
+        name: "Teleoperation",
+        description: "Delayed bilateral teleoperation of two 2-DoF arms, Adhikary et al.",
+        components: COMPONENTS.iter().map(|&(c, m)| (c.to_string(), m)).collect(),
+        connections: connections()
+            .into_iter()
+            .map(|(a, b, c, d)| (a.to_string(), b, c.to_string(), d))
+            .collect(),
+        parameter_sets: parameter_sets()
+            .into_iter()
+            .map(|(name, set)| (name, own(set)))
+            .collect(),
+    }
+}
+
+/// Dual-master, single-slave shared control (trainer and trainee): two operators with different
+/// force profiles, two master arms with their controllers, one slave arm whose controller tracks
+/// the blend `w[1] master_1 + w[2] master_2` of the two delayed master states; each master gets
+/// the slave's state through its own delay. `_1` names the trainer's side, `_2` the trainee's.
+pub fn multilateral() -> System {
+    let mut components: Vec<(String, &'static str)> = Vec::new();
+    let mut connections: Vec<Connection> = Vec::new();
+    let mut wire = |from: &str, output: String, to: &str, input: String| {
+        connections.push((from.into(), output, to.into(), input));
+    };
+    for i in 1..=2 {
+        let name = |base: &str| format!("{base}_{i}");
+        for (base, model) in [
+            ("operator", "OperatorForce"),
+            ("master_arm", "TwoLinkArm"),
+            ("master_ctrl", "AdaptiveSmc"),
+            ("fwd_delay", "TransportDelay"),
+            ("bwd_delay", "TransportDelay"),
+        ] {
+            components.push((name(base), model));
+        }
+        let (op, arm, ctrl, fwd, bwd) = (
+            name("operator"),
+            name("master_arm"),
+            name("master_ctrl"),
+            name("fwd_delay"),
+            name("bwd_delay"),
+        );
+        for k in 1..=2 {
+            wire(&op, format!("F[{k}]"), &arm, format!("F[{k}]"));
+            wire(&arm, format!("q[{k}]"), &ctrl, format!("q[{k}]"));
+            wire(&arm, format!("qd[{k}]"), &ctrl, format!("qd[{k}]"));
+            wire(&arm, format!("q[{k}]"), &fwd, format!("u[{k}]"));
+            wire(&arm, format!("qd[{k}]"), &fwd, format!("u[{}]", k + 2));
+            wire(&arm, format!("tau_ext[{k}]"), &fwd, format!("u[{}]", k + 4));
+            wire("slave_arm", format!("q[{k}]"), &bwd, format!("u[{k}]"));
+            wire("slave_arm", format!("qd[{k}]"), &bwd, format!("u[{}]", k + 2));
+            wire(&bwd, format!("y[{k}]"), &ctrl, format!("q_remote[{k}]"));
+            wire(&bwd, format!("y[{}]", k + 2), &ctrl, format!("qd_remote[{k}]"));
+            wire(&ctrl, format!("u[{k}]"), &arm, format!("tau[{k}]"));
+        }
+        for j in 1..=6 {
+            wire(&fwd, format!("y[{j}]"), "blend", format!("u{i}[{j}]"));
+        }
+    }
+    components.extend([
+        ("blend".to_string(), "Blend"),
+        ("slave_ctrl".to_string(), "AdaptiveSmc"),
+        ("slave_arm".to_string(), "TwoLinkArm"),
+    ]);
+    for k in 1..=2 {
+        wire("blend", format!("y[{k}]"), "slave_ctrl", format!("q_remote[{k}]"));
+        wire(
+            "blend",
+            format!("y[{}]", k + 2),
+            "slave_ctrl",
+            format!("qd_remote[{k}]"),
+        );
+        wire(
+            "blend",
+            format!("y[{}]", k + 4),
+            "slave_ctrl",
+            format!("tau_ff[{k}]"),
+        );
+        wire("slave_arm", format!("q[{k}]"), "slave_ctrl", format!("q[{k}]"));
+        wire("slave_arm", format!("qd[{k}]"), "slave_ctrl", format!("qd[{k}]"));
+        wire("slave_ctrl", format!("u[{k}]"), "slave_arm", format!("tau[{k}]"));
+    }
+    let case = |noise: f64| -> Vec<OwnedParameter> {
+        use Value::{Integer, Real};
+        let mut set = Vec::new();
+        // The paper's arms and controllers on every side; the bilateral set renamed.
+        for (component, variable, value) in paper_case(noise) {
+            let renamed: Vec<String> = match component {
+                "operator" | "master_arm" | "master_ctrl" | "fwd_delay" | "bwd_delay" => {
+                    vec![format!("{component}_1"), format!("{component}_2")]
+                }
+                _ => vec![component.to_string()],
+            };
+            for name in renamed {
+                set.push((name, variable, value));
+            }
+        }
+        let trainee = [
+            // The trainee pushes a smooth step (zero at the start, as the pulses are, so that
+            // masters that pass initial values and masters that start at 0 agree).
+            ("operator_2", "profile", Integer(3)),
+            ("operator_2", "amplitude", Real(3.0)),
+            ("master_arm_2", "seed", Integer(3)),
+            ("fwd_delay_2", "delay", Real(1.0)),
+            ("bwd_delay_2", "delay", Real(1.0)),
+            ("blend", "w[1]", Real(0.7)),
+            ("blend", "w[2]", Real(0.3)),
+        ];
+        for (component, variable, value) in trainee {
+            set.retain(|(c, v, _)| !(c == component && *v == variable));
+            set.push((component.to_string(), variable, value));
+        }
+        set
+    };
+    System {
+        name: "Multilateral",
+        description: "Dual-master, single-slave shared teleoperation: the slave tracks a blend of two delayed masters",
+        components,
+        connections,
+        parameter_sets: vec![("shared", case(1e-4)), ("shared_noiseless", case(0.0))],
+    }
+}
+
 fn escape(text: &str) -> String {
     text.replace('&', "&amp;")
         .replace('<', "&lt;")
@@ -166,7 +314,7 @@ fn parameter_xml(out: &mut String, indent: &str, name: &str, value: Value) {
 const SSV_NS: &str = "xmlns:ssv=\"http://ssp-standard.org/SSP1/SystemStructureParameterValues\"";
 
 /// A stand-alone `.ssv` with system-level names `component.variable` (as FMPy's `read_ssv` expects).
-pub fn ssv(name: &str, set: &[Parameter]) -> String {
+pub fn ssv(name: &str, set: &[OwnedParameter]) -> String {
     let mut out = String::from("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
     let _ = writeln!(out, "<ssv:ParameterSet {SSV_NS} version=\"1.0\" name=\"{name}\">");
     out.push_str("  <ssv:Parameters>\n");
@@ -181,32 +329,37 @@ pub fn ssv(name: &str, set: &[Parameter]) -> String {
 /// declared input to a stale source), each with its type (libcosim requires it). The default
 /// (first) parameter set is bound twice: at system level to its `.ssv` (the SSP way, names
 /// `component.variable`), and per component inline, which is the only binding libcosim reads.
-pub fn ssd() -> String {
-    let connections = connections();
-    let sets = parameter_sets();
+pub fn ssd(system: &System) -> String {
+    let connections = &system.connections;
+    let sets = &system.parameter_sets;
     let mut out = String::from("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
     out.push_str(
         "<ssd:SystemStructureDescription xmlns:ssd=\"http://ssp-standard.org/SSP1/SystemStructureDescription\" \
          xmlns:ssc=\"http://ssp-standard.org/SSP1/SystemStructureCommon\" ",
     );
-    let _ = writeln!(out, "{SSV_NS} version=\"1.0\" name=\"Teleoperation\">");
-    out.push_str("  <ssd:System name=\"Teleoperation\" description=\"Delayed bilateral teleoperation of two 2-DoF arms, Adhikary et al.\">\n");
+    let name = system.name;
+    let _ = writeln!(out, "{SSV_NS} version=\"1.0\" name=\"{name}\">");
+    let _ = writeln!(
+        out,
+        "  <ssd:System name=\"{name}\" description=\"{}\">",
+        escape(system.description)
+    );
     out.push_str("    <ssd:ParameterBindings>\n");
-    for (name, _) in sets.iter().take(1) {
+    for (set_name, _) in sets.iter().take(1) {
         let _ = writeln!(
             out,
-            "      <ssd:ParameterBinding source=\"resources/{name}.ssv\"/>"
+            "      <ssd:ParameterBinding source=\"resources/{set_name}.ssv\"/>"
         );
     }
     out.push_str("    </ssd:ParameterBindings>\n    <ssd:Elements>\n");
-    for (component, model) in COMPONENTS {
+    for (component, model) in &system.components {
         let _ = writeln!(
             out,
             "      <ssd:Component name=\"{component}\" type=\"application/x-fmu-sharedlibrary\" source=\"resources/{model}.fmu\">"
         );
         out.push_str("        <ssd:Connectors>\n");
         let mut declared: Vec<(&str, &str)> = Vec::new();
-        for (from, output, to, input) in &connections {
+        for (from, output, to, input) in connections {
             let connector = if from == component {
                 Some((output.as_str(), "output"))
             } else if to == component {
@@ -220,11 +373,11 @@ pub fn ssd() -> String {
                 declared.push(c);
             }
         }
-        for (name, kind) in declared {
+        for (connector, kind) in declared {
             let _ = writeln!(
                 out,
                 "          <ssd:Connector name=\"{}\" kind=\"{kind}\"><ssc:Real/></ssd:Connector>",
-                escape(name)
+                escape(connector)
             );
         }
         out.push_str("        </ssd:Connectors>\n        <ssd:ParameterBindings>\n");
@@ -244,7 +397,7 @@ pub fn ssd() -> String {
         out.push_str("        </ssd:ParameterBindings>\n      </ssd:Component>\n");
     }
     out.push_str("    </ssd:Elements>\n    <ssd:Connections>\n");
-    for (from, output, to, input) in &connections {
+    for (from, output, to, input) in connections {
         let _ = writeln!(
             out,
             "      <ssd:Connection startElement=\"{from}\" startConnector=\"{}\" endElement=\"{to}\" endConnector=\"{}\"/>",

@@ -1,0 +1,3 @@
+fn main() {
+    model_description::build_script();
+}

@@ -1,0 +1,63 @@
+"""Runs the sweeps of docs/ATLAS.md with target/release/cosim, keeps three heatmaps of each in
+docs/atlas/<name>/, and prints per sweep, for each value of its second axis, the longest delay
+that keeps the RMS tracking error below 0.1 rad and the number of failed (diverged) cases.
+
+    python3 tools/scripts/atlas.py            # all sweeps (a few minutes on 2 cores)
+    python3 tools/scripts/atlas.py jitter     # one of them
+"""
+
+import csv
+import pathlib
+import shutil
+import subprocess
+import sys
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+COSIM = ROOT / "target" / "release" / "cosim"
+SSP = "target/fmu/Teleoperation.ssp"
+DELAY = "fwd_delay.delay,bwd_delay.delay=0:5:0.05"
+SWEEPS = {
+    "jitter": ["--vary", DELAY, "--vary", "fwd_delay.jitter,bwd_delay.jitter=0,0.01,0.05,0.1,0.2", "--seeds", "3"],
+    "loss": ["--vary", DELAY, "--vary", "fwd_delay.loss,bwd_delay.loss=0,0.05,0.1,0.2,0.4", "--seeds", "3"],
+    "packet_period": ["--vary", DELAY, "--vary", "fwd_delay.packet_period,bwd_delay.packet_period=0,0.005,0.01,0.02,0.05,0.1"],
+    "masses": ["--vary", DELAY, "--vary",
+               "master_arm.m1,master_arm.m2,slave_arm.m1,slave_arm.m2=0.5,0.75,0.9,0.99,1.01,1.1,1.25,1.5"],
+    "c2": ["--vary", DELAY, "--vary", "master_ctrl.C2,slave_ctrl.C2=0.001,0.01,0.1,0.5,1,2,5"],
+    "c2_fixed_gain": ["--vary", DELAY, "--vary", "master_ctrl.C2,slave_ctrl.C2=0.001,0.01,0.1,0.5,1,2,5",
+                      "--param", "master_ctrl.adaptive=false", "--param", "slave_ctrl.adaptive=false",
+                      "--param", "master_ctrl.k0=5", "--param", "slave_ctrl.k0=5"],
+}
+KEPT = ["tracking_rms_rad", "tracking_max_rad", "u_slave_total_variation_Nm_per_s"]
+
+
+def command(name):
+    return ["cosim", "sweep", SSP, *SWEEPS[name], "--out", f"out/atlas/{name}", "--quiet"]
+
+
+def run(name):
+    args = command(name)
+    done = subprocess.run([str(COSIM), *args[1:]], cwd=ROOT, capture_output=True, text=True)
+    out = ROOT / "out" / "atlas" / name
+    docs = ROOT / "docs" / "atlas" / name
+    docs.mkdir(parents=True, exist_ok=True)
+    for metric in KEPT:
+        shutil.copy(out / f"heatmap_{metric}.png", docs / f"{metric}.png")
+    with open(out / "sweep.csv", newline="") as f:
+        rows = list(csv.reader(f))
+    header, rows = rows[0], rows[1:]
+    rms = [header.index("tracking_rms_rad[1]"), header.index("tracking_rms_rad[2]")]
+    print(f"## {name}: {' '.join(args)}  (exit {done.returncode})")
+    for second in dict.fromkeys(r[1] for r in rows):
+        cases = [r for r in rows if r[1] == second]
+        failed = [r for r in cases if r[rms[0]] == ""]
+        ok = [(float(r[0]), max(float(r[rms[0]]), float(r[rms[1]]))) for r in cases if r[rms[0]] != ""]
+        below = [d for d, e in ok if e < 0.1]
+        longest = max((d for d in below if all(e < 0.1 for dd, e in ok if dd <= d)), default=None)
+        worst = max((e for _, e in ok), default=float("nan"))
+        print(f"  {header[1]} = {second}: RMS < 0.1 rad for every delay up to {longest}; "
+              f"largest RMS {worst:.3g} rad; {len(failed)} failed")
+
+
+if __name__ == "__main__":
+    for name in sys.argv[1:] or SWEEPS:
+        run(name)
