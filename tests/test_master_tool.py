@@ -301,3 +301,14 @@ def test_messages_name_archive_entries_not_temporary_paths(tmp_path):
         entries["SystemStructure.ssd"] = entries["SystemStructure.ssd"].replace(b"</ssd:Elements>", b"", 1)
     message = one_error(cosim("run", edited(tmp_path, "badssd.ssp", break_ssd), "--out", tmp_path, check=False))
     assert "SystemStructure.ssd line" in message and "modelDescription" not in message
+
+
+def test_plot_draws_chosen_columns_of_a_results_csv(tmp_path):
+    cosim("run", SSP, "--stop", "2", "--out", tmp_path)
+    done = cosim("plot", tmp_path / "Teleoperation.csv", "--columns", "slave_arm.q[?]", "--title", "slave",
+                 "--out", tmp_path / "slave.png")
+    assert "wrote" in done.stdout
+    assert (tmp_path / "slave.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    message = one_error(cosim("plot", tmp_path / "Teleoperation.csv", "--columns", "nobody.*",
+                              "--out", tmp_path / "x.png", check=False))
+    assert "no column of" in message and "matches nobody.*" in message

@@ -45,19 +45,46 @@ def run(name):
     with open(out / "sweep.csv", newline="") as f:
         rows = list(csv.reader(f))
     header, rows = rows[0], rows[1:]
-    rms = [header.index("tracking_rms_rad[1]"), header.index("tracking_rms_rad[2]")]
     print(f"## {name}: {' '.join(args)}  (exit {done.returncode})")
+    summarize(header, rows)
+
+
+SHOWN_DELAYS = ["0.0", "0.1", "0.25", "0.5", "1.0", "2.5", "5.0"]
+
+
+def summarize(header, rows):
+    """A markdown table: per value of the second axis, the larger joint's RMS tracking error at
+    a few delays, the delays up to which it stays below 0.1 rad, and the failed cases."""
+    rms = [header.index("tracking_rms_rad[1]"), header.index("tracking_rms_rad[2]")]
+    tv = [header.index("u_slave_total_variation_Nm_per_s[1]"), header.index("u_slave_total_variation_Nm_per_s[2]")]
+    print(f"| {header[1]} | " + " | ".join(f"RMS at {d} s" for d in SHOWN_DELAYS)
+          + " | RMS < 0.1 rad up to | slave torque variation at 2.5 s | failed |")
+    print("|---" * (len(SHOWN_DELAYS) + 4) + "|")
     for second in dict.fromkeys(r[1] for r in rows):
-        cases = [r for r in rows if r[1] == second]
-        failed = [r for r in cases if r[rms[0]] == ""]
-        ok = [(float(r[0]), max(float(r[rms[0]]), float(r[rms[1]]))) for r in cases if r[rms[0]] != ""]
-        below = [d for d, e in ok if e < 0.1]
-        longest = max((d for d in below if all(e < 0.1 for dd, e in ok if dd <= d)), default=None)
-        worst = max((e for _, e in ok), default=float("nan"))
-        print(f"  {header[1]} = {second}: RMS < 0.1 rad for every delay up to {longest}; "
-              f"largest RMS {worst:.3g} rad; {len(failed)} failed")
+        cases = {f"{float(r[0]):.10g}": r for r in rows if r[1] == second}
+        value = lambda r, cols: max(float(r[c]) for c in cols) if r[cols[0]] != "" else float("nan")
+        ok = sorted((float(d), value(r, rms)) for d, r in cases.items() if r[rms[0]] != "")
+        longest = 0.0
+        for d, e in ok:
+            if e >= 0.1:
+                break
+            longest = d
+        failed = sum(1 for r in cases.values() if r[rms[0]] == "")
+        shown = [cases.get(f"{float(d):.10g}") for d in SHOWN_DELAYS]
+        cells = [f"{value(r, rms):.3g}" if r else "" for r in shown]
+        at = cases.get("2.5")
+        print(f"| {second} | " + " | ".join(cells) + f" | {longest:g} s | "
+              f"{value(at, tv):.3g} N.m/s | {failed} |")
+
+
+def summary_only(name):
+    with open(ROOT / "out" / "atlas" / name / "sweep.csv", newline="") as f:
+        rows = list(csv.reader(f))
+    print(f"## {name}: {' '.join(command(name))}")
+    summarize(rows[0], rows[1:])
 
 
 if __name__ == "__main__":
-    for name in sys.argv[1:] or SWEEPS:
-        run(name)
+    names = [a for a in sys.argv[1:] if a != "--summary"] or list(SWEEPS)
+    for name in names:
+        summary_only(name) if "--summary" in sys.argv else run(name)

@@ -61,6 +61,23 @@ pub enum Command {
         #[arg(long, value_name = "N")]
         seeds: Option<u32>,
     },
+    /// Draw columns of a results CSV (ours or FMPy's) against time as a PNG line chart.
+    Plot {
+        /// The CSV: a `time` column, then one column per variable.
+        csv: PathBuf,
+        /// The columns to draw (`*` any text, `?` one character), e.g. `'slave_arm.q[?]'`.
+        #[arg(long, value_name = "PATTERN", num_args = 1.., required = true)]
+        columns: Vec<String>,
+        /// The PNG to write.
+        #[arg(long, default_value = "plot.png")]
+        out: PathBuf,
+        /// The chart's title.
+        #[arg(long, default_value = "")]
+        title: String,
+        /// The y axis label.
+        #[arg(long, default_value = "")]
+        ylabel: String,
+    },
     /// The process an isolated component runs in (started by `cosim run --isolate`).
     #[command(hide = true)]
     Worker {

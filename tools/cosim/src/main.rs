@@ -17,6 +17,13 @@ fn dispatch(command: &Command) -> cosim::error::Result<Finish> {
         Command::Run(args) => run::command(args),
         Command::Demo(args) => teleop::demo::command(args),
         Command::Sweep { run, vary, seeds } => teleop::sweep::command(run, vary, *seeds),
+        Command::Plot {
+            csv,
+            columns,
+            out,
+            title,
+            ylabel,
+        } => cosim::plot::command(csv, columns, out, title, ylabel).map(|()| Finish::Done),
         Command::Worker {
             root,
             shown,

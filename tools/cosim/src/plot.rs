@@ -275,3 +275,68 @@ fn draw_colour_bar(
     }
     Ok(())
 }
+
+/// Most points drawn per curve (a long run is thinned evenly).
+const MAX_POINTS: usize = 4000;
+
+/// `cosim plot`: the matching columns of `csv` against its first column, time.
+pub fn command(
+    csv: &Path,
+    patterns: &[String],
+    out: &Path,
+    title: &str,
+    y_label: &str,
+) -> crate::error::Result<()> {
+    use crate::error::Error;
+    let shown = fmi_import::text::path(csv);
+    let text = fmi_import::archive::read_limited(csv, 1 << 30)
+        .map_err(|e| Error::Invalid(format!("{shown}: {e}")))?;
+    let mut lines = text.lines();
+    let header: Vec<String> = lines
+        .next()
+        .ok_or_else(|| Error::Invalid(format!("{shown} is empty")))?
+        .split(',')
+        .map(|h| h.trim().trim_matches('"').to_string())
+        .collect();
+    let wanted: Vec<usize> = (1..header.len())
+        .filter(|&i| patterns.iter().any(|p| crate::sink::matches(p, &header[i])))
+        .collect();
+    if wanted.is_empty() {
+        return Err(Error::Invalid(format!(
+            "no column of {shown} matches {}; it has {}",
+            patterns.join(" "),
+            fmi_import::text::cap(&header[1..].join(", "))
+        )));
+    }
+    let mut points: Vec<Vec<(f64, f64)>> = vec![Vec::new(); wanted.len()];
+    for (number, line) in lines.enumerate() {
+        let cells: Vec<&str> = line.split(',').collect();
+        let value = |i: usize| cells.get(i).and_then(|c| c.trim().parse::<f64>().ok());
+        let Some(t) = value(0) else {
+            return Err(Error::Invalid(format!(
+                "{shown} line {}: the time is not a number",
+                number + 2
+            )));
+        };
+        for (series, &i) in points.iter_mut().zip(&wanted) {
+            if let Some(v) = value(i).filter(|v| v.is_finite()) {
+                series.push((t, v));
+            }
+        }
+    }
+    let series: Vec<Series> = wanted
+        .iter()
+        .zip(points)
+        .map(|(&i, points)| {
+            let every = points.len().div_ceil(MAX_POINTS).max(1);
+            Series {
+                name: header[i].clone(),
+                points: points.into_iter().step_by(every).collect(),
+                markers: false,
+            }
+        })
+        .collect();
+    line_chart(out, title, "time (s)", y_label, &series).map_err(Error::Invalid)?;
+    crate::say(&format!("wrote {}", fmi_import::text::path(out)));
+    Ok(())
+}
