@@ -35,3 +35,17 @@ def test_every_documented_command_runs_as_written(document, tmp_path):
     for line in commands(document):
         done = subprocess.run(shlex.split(line), cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600)
         assert done.returncode == 0, f"{line}\n{done.stderr}"
+
+
+def test_the_python_example_runs_as_written(tmp_path):
+    """The README's Python example, after its `pip install tools/python` (here: installed into
+    the test venv by `cargo xtask test`), in a folder with the packaged FMUs."""
+    import sys
+
+    blocks = [b for b in re.findall(r"```python\n(.*?)```", (ROOT / "README.md").read_text(), re.S)
+              if "import teleop_fmi" in b]
+    assert len(blocks) == 1 and len(blocks[0].strip().splitlines()) <= 6
+    (tmp_path / "target").symlink_to(ROOT / "target")
+    done = subprocess.run([sys.executable, "-c", blocks[0]], cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip(), "the example prints its result"

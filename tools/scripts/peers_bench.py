@@ -30,7 +30,23 @@ def main(ssp):
     with tempfile.TemporaryDirectory() as folder:
         write_csv(Path(folder) / "Teleoperation.csv", result)
     fmpy_csv = time.perf_counter() - start
-    print(json.dumps({"libcosim": libcosim, "fmpy": fmpy, "fmpy_csv": fmpy_csv}))
+    import teleop_fmi
+    start = time.perf_counter()
+    teleop_fmi.simulate_ssp(ssp, stop_time=20.0, step_size=1e-3, parameter_set="resources/paper.ssv")
+    python = time.perf_counter() - start
+    cases = [{"fwd_delay.delay": 0.05 * k, "bwd_delay.delay": 0.05 * k} for k in range(100)]
+    start = time.perf_counter()
+    teleop_fmi.sweep(ssp, cases)
+    sweep_local = time.perf_counter() - start
+    from distributed import Client, LocalCluster
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
+            Client(cluster) as client:
+        teleop_fmi.sweep(ssp, cases[:4], executor=client)  # workers warm: imported, FMUs cached
+        start = time.perf_counter()
+        teleop_fmi.sweep(ssp, cases, executor=client)
+        sweep_dask = time.perf_counter() - start
+    print(json.dumps({"libcosim": libcosim, "fmpy": fmpy, "fmpy_csv": fmpy_csv, "python": python,
+                      "sweep_local": sweep_local, "sweep_dask": sweep_dask}))
 
 
 if __name__ == "__main__":

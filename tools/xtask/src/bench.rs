@@ -74,6 +74,7 @@ pub fn bench() -> Result<(), String> {
     let one_isolated = whole_process(3, &["--isolate", "slave_arm"])?;
     let all_isolated = whole_process(1, &["--isolate", "all"])?;
     let python = python::venv()?;
+    python::install_teleop_fmi(&python)?;
     let output = Command::new(python)
         .args(["tools/scripts/peers_bench.py", "target/fmu/Teleoperation.ssp"])
         .current_dir(root())
@@ -90,6 +91,11 @@ pub fn bench() -> Result<(), String> {
     let floor = criterion_mean("floor (model code, no FMI)")?;
     let (libcosim, fmpy) = (peer_seconds(&peers, "libcosim")?, peer_seconds(&peers, "fmpy")?);
     let fmpy_csv = peer_seconds(&peers, "fmpy_csv")?;
+    let from_python = peer_seconds(&peers, "python")?;
+    let (sweep_local, sweep_dask) = (
+        peer_seconds(&peers, "sweep_local")?,
+        peer_seconds(&peers, "sweep_dask")?,
+    );
     let per_step = |s: f64| s / 20_000.0 * 1e6;
     let report = format!(
         "paper case, 20 s at 1 ms (20000 steps, 7 FMUs), this machine, one run:\n\n\
@@ -103,7 +109,10 @@ pub fn bench() -> Result<(), String> {
          ({:.1}x its stepping), FMPy simulate_ssp + write_csv {fmpy_csv:.2} s ({:.0}x ours).\n\n\
          isolation mode (whole process): `--isolate slave_arm` {one_isolated:.2} s (+{:.0} us per step \
          for the one isolated FMU), `--isolate all` {all_isolated:.2} s (+{:.0} us per step, \
-         {:.0} us per FMU-step).\n",
+         {:.0} us per FMU-step).\n\n\
+         from Python, in one process: `teleop_fmi.simulate_ssp` {from_python:.3} s against FMPy's \
+         simulate_ssp {fmpy:.2} s ({:.0}x); a 100-case delay sweep (20 s each) {:.1} cases/s on the \
+         local cores, {:.1} cases/s on a 2-worker Dask LocalCluster.\n",
         per_step(floor),
         floor / ours,
         per_step(ours),
@@ -118,7 +127,10 @@ pub fn bench() -> Result<(), String> {
         fmpy_csv / whole,
         per_step(one_isolated - whole),
         per_step(all_isolated - whole),
-        per_step(all_isolated - whole) / 7.0
+        per_step(all_isolated - whole) / 7.0,
+        fmpy / from_python,
+        100.0 / sweep_local,
+        100.0 / sweep_dask
     );
     print!("{report}");
     let path = root().join("target/bench-build/report.md");

@@ -15,7 +15,7 @@ usage: cargo xtask <command>
 commands:
   package   build the release FMUs, write them and Teleoperation.ssp to target/fmu/
   demo      package, then run the paper's case in our master: out/ gets the CSV, metrics.json, Fig. 2-8
-  test      package, run every Rust test, then the pytest suite (FMPy, libcosim) in target/venv
+  test      package, run every Rust test, install teleop_fmi, then the pytest suite (FMPy, libcosim) in target/venv
   bench     the paper's case in our master, the floor (model code without FMI), libcosim and FMPy
   help      this text
 ";
@@ -51,6 +51,7 @@ fn test() -> Result<(), String> {
     run(cargo().args(["build", "--release", "-p", "cosim"]))?;
     run(cargo().args(["test", "--workspace", "--quiet"]))?;
     let python = python::venv()?;
+    python::install_teleop_fmi(&python)?;
     run(Command::new(python).args(["-m", "pytest", "tests", "-q", "-p", "no:cacheprovider"]))
 }
 

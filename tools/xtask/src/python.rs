@@ -26,3 +26,23 @@ pub fn venv() -> Result<PathBuf, String> {
     fs::write(&stamp, wanted).map_err(|e| format!("cannot write {}: {e}", stamp.display()))?;
     Ok(python)
 }
+
+/// Builds and installs `teleop_fmi` (tools/python, PyO3 + maturin) into the venv, as
+/// `pip install tools/python` does, with the venv's maturin (no download, no isolation).
+pub fn install_teleop_fmi(python: &std::path::Path) -> Result<(), String> {
+    let bin = python.parent().ok_or("the venv's python has no folder")?;
+    let path = std::env::var("PATH").unwrap_or_default();
+    run(Command::new(python)
+        .args([
+            "-m",
+            "pip",
+            "install",
+            "--quiet",
+            "--disable-pip-version-check",
+            "--no-build-isolation",
+            "--no-deps",
+            "--force-reinstall",
+            "./tools/python",
+        ])
+        .env("PATH", format!("{}:{path}", bin.display())))
+}

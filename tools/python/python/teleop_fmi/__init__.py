@@ -1,0 +1,159 @@
+"""teleop_fmi: the teleop-fmi co-simulation master from Python.
+
+Runs SSP 1.0 systems and FMI 2.0 Co-Simulation FMUs with the same master as the `cosim`
+command (exact ordered stepping, or FMPy's Jacobi stepping), returning numpy structured arrays
+shaped like FMPy's results, and runs parameter sweeps on local cores or any
+`concurrent.futures` executor or Dask client::
+
+    import teleop_fmi
+    result = teleop_fmi.simulate_ssp("Teleoperation.ssp", stop_time=5.0)
+    print(result["slave_arm.q[1]"][-1])
+"""
+
+import os
+import pathlib
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+
+from ._teleop_fmi import Error, describe, info_text
+from ._teleop_fmi import metrics as _metrics
+from ._teleop_fmi import simulate as _simulate
+from ._teleop_fmi import simulate_single as _simulate_single
+
+__all__ = ["Error", "simulate_ssp", "simulate_fmu", "info", "sweep"]
+
+_DTYPES = {"Real": np.float64, "Integer": np.int32, "Boolean": np.bool_}
+
+
+def _text(value):
+    if isinstance(value, (bool, np.bool_)):
+        return "true" if value else "false"
+    return str(value)
+
+
+def _parameter_set(parameter_set):
+    """A path (inside the archive or not) stays a path; FMPy's `read_ssv` result becomes
+    `component.variable=value` settings."""
+    if parameter_set is None:
+        return [], []
+    if isinstance(parameter_set, (str, os.PathLike)):
+        return [os.fspath(parameter_set)], []
+    settings = []
+    for p in getattr(parameter_set, "parameters", parameter_set):
+        value = p.value
+        if getattr(p, "type", None) == "Boolean" and isinstance(value, str):
+            value = value.strip().lower() in ("true", "1")
+        settings.append(f"{p.name}={_text(value)}")
+    return [], settings
+
+
+def _result(names, kinds, columns, strip=None):
+    fields, arrays = [], []
+    for name, kind, column in zip(names, kinds, columns):
+        if strip and name.startswith(strip):
+            name = name[len(strip):]
+        if kind == "String":
+            fields.append((name, object))
+            arrays.append(np.array(column, dtype=object))
+        else:
+            fields.append((name, _DTYPES[kind]))
+            arrays.append(np.frombuffer(column, dtype=_DTYPES[kind]))
+    result = np.empty(len(arrays[0]), dtype=fields)
+    for (name, _), values in zip(fields, arrays):
+        result[name] = values
+    return result
+
+
+def simulate_ssp(filename, stop_time=None, step_size=None, parameter_set=None, parameters=None,
+                 output_interval=None, outputs=None, mode="ordered"):
+    """Simulates an SSP system (an .ssp, an .ssd or a folder holding SystemStructure.ssd).
+
+    filename: the system.
+    stop_time: stop time in s (default: the system's DefaultExperiment, else start + 1).
+    step_size: communication step in s (default 0.001).
+    parameter_set: a path to an .ssv (inside the archive, e.g. "resources/paper.ssv", or
+        outside), or what FMPy's `read_ssv` returns.
+    parameters: {"component.variable": value}, applied last.
+    output_interval: a row every this many seconds (a multiple of the step); the row at the
+        stop time is always there.
+    outputs: patterns selecting columns ("slave_arm.*", "master_arm.q[?]"); default all.
+    mode: "ordered" (exact sampled-data stepping, as `cosim run`) or "jacobi" (as FMPy's
+        simulate_ssp: same rows, same values).
+
+    Returns a numpy structured array: a "time" field, then one field per output named
+    "component.variable". Raises teleop_fmi.Error with the master's message on failure.
+    """
+    if mode not in ("ordered", "jacobi"):
+        raise Error(f"mode must be 'ordered' or 'jacobi', not {mode!r}")
+    sets, settings = _parameter_set(parameter_set)
+    settings += [f"{name}={_text(value)}" for name, value in (parameters or {}).items()]
+    names, kinds, columns = _simulate(os.fspath(filename), stop_time, step_size, sets, settings,
+                                      output_interval, list(outputs or []), mode == "jacobi")
+    return _result(names, kinds, columns)
+
+
+def simulate_fmu(filename, stop_time=None, step_size=None, start_values=None, output_interval=None,
+                 outputs=None):
+    """Simulates one FMI 2.0 Co-Simulation FMU (an .fmu or an unpacked folder), as FMPy's
+    simulate_fmu does for Co-Simulation: start values set before initialization, then a row of
+    the outputs read after initialization and after every step, at the time that step reached.
+
+    start_values: {"variable": value} (parameters and inputs).
+    outputs: patterns of variable names to keep (default all outputs).
+    Returns a structured array with "time" and one field per output, named as in the FMU.
+    """
+    component = pathlib.Path(filename).stem
+    settings = [f"{component}.{name}={_text(value)}" for name, value in (start_values or {}).items()]
+    patterns = [f"{component}.{p}" for p in (outputs or [])]
+    names, kinds, columns = _simulate_single(os.fspath(filename), stop_time, step_size, settings,
+                                             output_interval, patterns)
+    return _result(names, kinds, columns, strip=f"{component}.")
+
+
+def info(filename):
+    """What `cosim info` shows, as data: {"name", "components": [{"name", "source", "model",
+    "variables": [{"name", "value_reference", "causality", "variability", "type", "unit",
+    "start"}]}], "connections": [("a.y", "b.u")], "text": what cosim info prints}.
+    No FMU binary is loaded."""
+    data = describe(os.fspath(filename))
+    data["text"] = info_text(os.fspath(filename))
+    return data
+
+
+def _run_case(filename, case, simulate_args, names=None):
+    """One sweep case: its metrics, or the error that stopped it (a module-level function, so
+    that process pools and Dask workers can run it)."""
+    args = dict(simulate_args)
+    sets, settings = _parameter_set(args.pop("parameter_set", None))
+    settings += [f"{name}={_text(value)}" for name, value in (args.pop("parameters", None) or {}).items()]
+    settings += [f"{name}={_text(value)}" for name, value in case.items()]
+    try:
+        found = _metrics(os.fspath(filename), args.pop("stop_time", None), args.pop("step_size", None),
+                         sets, settings)
+    except Error as e:
+        return {"parameters": dict(case), "metrics": None, "error": str(e)}
+    if names is not None:
+        found = {name: found[name] for name in names}
+    return {"parameters": dict(case), "metrics": found, "error": None}
+
+
+def sweep(filename, cases, metrics=None, executor=None, **simulate_args):
+    """Runs the teleoperation system once per case and returns one record per case, in order:
+    {"parameters": the case, "metrics": {name: [joint 1, joint 2]} or None, "error": None or
+    the master's message}. The metrics are `cosim sweep`'s (tracking_rms_rad, ...).
+
+    cases: a list of {"component.variable": value} dicts.
+    metrics: the metric names to keep (default all).
+    executor: None for all local cores (threads; the GIL is released while stepping), any
+        concurrent.futures.Executor, or a dask.distributed Client (anything with `submit`
+        returning futures with `result()`).
+    simulate_args: stop_time, step_size, parameter_set, parameters, as simulate_ssp takes.
+    """
+    cases = [dict(c) for c in cases]
+    if executor is None:
+        with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
+            futures = [pool.submit(_run_case, filename, c, simulate_args, metrics) for c in cases]
+            return [f.result() for f in futures]
+    futures = [executor.submit(_run_case, os.fspath(filename), c, simulate_args, metrics) for c in cases]
+    return [f.result() for f in futures]

@@ -1,0 +1,39 @@
+"""Type stubs of teleop_fmi (see the docstrings in __init__.py)."""
+
+import os
+from concurrent.futures import Executor
+from typing import Any, Iterable, Mapping, Optional, Sequence, Union
+
+import numpy as np
+
+PathLike = Union[str, os.PathLike]
+
+class Error(RuntimeError):
+    """A run that could not be done: the message is the master's one line."""
+
+def simulate_ssp(
+    filename: PathLike,
+    stop_time: Optional[float] = ...,
+    step_size: Optional[float] = ...,
+    parameter_set: Optional[Union[PathLike, Any]] = ...,
+    parameters: Optional[Mapping[str, Union[float, int, bool, str]]] = ...,
+    output_interval: Optional[float] = ...,
+    outputs: Optional[Sequence[str]] = ...,
+    mode: str = ...,
+) -> np.ndarray: ...
+def simulate_fmu(
+    filename: PathLike,
+    stop_time: Optional[float] = ...,
+    step_size: Optional[float] = ...,
+    start_values: Optional[Mapping[str, Union[float, int, bool, str]]] = ...,
+    output_interval: Optional[float] = ...,
+    outputs: Optional[Sequence[str]] = ...,
+) -> np.ndarray: ...
+def info(filename: PathLike) -> dict: ...
+def sweep(
+    filename: PathLike,
+    cases: Iterable[Mapping[str, Union[float, int, bool, str]]],
+    metrics: Optional[Sequence[str]] = ...,
+    executor: Optional[Union[Executor, Any]] = ...,
+    **simulate_args: Any,
+) -> list: ...

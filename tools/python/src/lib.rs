@@ -1,0 +1,447 @@
+//! `teleop_fmi._teleop_fmi`: the master's Rust crates behind a few Python functions. The GIL is
+//! released while a system steps; Python's signals are checked every 1000 steps, so Ctrl-C
+//! raises `KeyboardInterrupt` promptly; every failure is a `teleop_fmi.Error` carrying the
+//! master's one-line message. `python/teleop_fmi/__init__.py` shapes the results like FMPy's.
+
+use std::path::PathBuf;
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use cosim::cli::{Python as PythonPreload, RunArgs};
+use cosim::master::{End, Watch};
+use cosim::plan::{Column, Kind};
+use cosim::setup::{Prepared, prepare};
+use cosim::sink::{Row, Sink};
+use cosim::teleop::metrics::MetricsSink;
+use pyo3::create_exception;
+use pyo3::exceptions::PyRuntimeError;
+use pyo3::prelude::*;
+use pyo3::types::{PyBytes, PyDict, PyList};
+
+create_exception!(
+    _teleop_fmi,
+    Error,
+    PyRuntimeError,
+    "A run that could not be done: the message is the master's one line."
+);
+
+fn error(e: impl std::fmt::Display) -> PyErr {
+    Error::new_err(e.to_string())
+}
+
+/// The options of a run as `cosim run` spells them: `path` from `stop` by `step`, with
+/// `settings` (`component.variable=value`) and parameter sets applied in that order.
+fn run_args(
+    path: PathBuf,
+    stop: Option<f64>,
+    step: Option<f64>,
+    parameter_sets: Vec<PathBuf>,
+    params: Vec<String>,
+) -> RunArgs {
+    RunArgs {
+        path,
+        stop,
+        step,
+        output_interval: None,
+        outputs: Vec::new(),
+        params,
+        parameter_sets,
+        out: PathBuf::new(),
+        jacobi: false,
+        python: PythonPreload::Auto,
+        no_feedthrough: Vec::new(),
+        isolate: Vec::new(),
+        call_timeout: None,
+        allow_non_finite: false,
+        verbose: false,
+        quiet: true,
+    }
+}
+
+/// One column gathered in memory.
+enum Values {
+    Numbers(Vec<f64>),
+    Integers(Vec<i32>),
+    Booleans(Vec<u8>),
+    Texts(Vec<String>),
+}
+
+/// Keeps the selected columns of every written row (as `cosim run` writes them to its CSV).
+struct Gather {
+    patterns: Vec<String>,
+    every: u64,
+    columns: Vec<Column>,
+    time: Vec<f64>,
+    values: Vec<Values>,
+    label: String,
+}
+
+impl Sink for Gather {
+    fn start(&mut self, columns: &[Column]) -> cosim::error::Result<()> {
+        self.columns = cosim::csv::select(columns, &self.patterns)?;
+        self.values = self
+            .columns
+            .iter()
+            .map(|c| match c.kind {
+                Kind::Real => Values::Numbers(Vec::new()),
+                Kind::Integer => Values::Integers(Vec::new()),
+                Kind::Boolean => Values::Booleans(Vec::new()),
+                Kind::String => Values::Texts(Vec::new()),
+            })
+            .collect();
+        Ok(())
+    }
+
+    fn row(&mut self, row: &Row<'_>) -> cosim::error::Result<()> {
+        if !(row.last || row.index.is_multiple_of(self.every)) {
+            return Ok(());
+        }
+        // The time as the CSV prints it (the grid point's shortest decimal), read back.
+        self.label.clear();
+        row.label.write(&mut self.label);
+        self.time
+            .push(self.label.parse().unwrap_or_else(|_| row.label.time()));
+        for (column, values) in self.columns.iter().zip(&mut self.values) {
+            match values {
+                Values::Numbers(v) => v.push(row.real[column.slot]),
+                Values::Integers(v) => v.push(row.integer[column.slot]),
+                Values::Booleans(v) => v.push(u8::from(row.boolean[column.slot])),
+                Values::Texts(v) => v.push(row.string[column.slot].clone()),
+            }
+        }
+        Ok(())
+    }
+
+    fn finish(&mut self) -> cosim::error::Result<()> {
+        Ok(())
+    }
+}
+
+/// Runs `prepared` into `sink` with the GIL released, checking Python's signals now and then.
+fn step_detached(py: Python<'_>, prepared: &Prepared, sink: &mut (dyn Sink + Send)) -> PyResult<()> {
+    let interrupted: Mutex<Option<PyErr>> = Mutex::new(None);
+    let flag = AtomicUsize::new(0);
+    let end = py.detach(|| {
+        let mut master = prepared.master(&[]).map_err(|e| e.to_string())?;
+        let mut check = |_, _| {
+            Python::attach(|py| {
+                if let Err(e) = py.check_signals()
+                    && let Ok(mut slot) = interrupted.lock()
+                {
+                    *slot = Some(e);
+                    flag.store(2, Ordering::Relaxed);
+                }
+            })
+        };
+        let outcome = master.run(
+            sink,
+            &mut Watch {
+                interrupt: &flag,
+                progress: &mut check,
+            },
+        );
+        Ok::<End, String>(outcome.end)
+    });
+    if let Some(e) = interrupted.lock().ok().and_then(|mut s| s.take()) {
+        return Err(e);
+    }
+    match end.map_err(error)? {
+        End::Completed | End::Terminated { .. } => Ok(()),
+        End::Interrupted { time, .. } => Err(error(format!("interrupted at t = {time}"))),
+        End::Failed(e) => Err(error(format!("the run stopped early, {e}"))),
+    }
+}
+
+/// Runs a system (or one FMU); returns (names, kinds, columns): `time` first, each numeric
+/// column as the bytes of a native array, each String column as a list.
+#[pyfunction]
+#[pyo3(signature = (path, stop=None, step=None, parameter_sets=Vec::new(), params=Vec::new(), output_interval=None, outputs=Vec::new(), jacobi=false))]
+#[allow(clippy::too_many_arguments)]
+fn simulate<'py>(
+    py: Python<'py>,
+    path: PathBuf,
+    stop: Option<f64>,
+    step: Option<f64>,
+    parameter_sets: Vec<PathBuf>,
+    params: Vec<String>,
+    output_interval: Option<f64>,
+    outputs: Vec<String>,
+    jacobi: bool,
+) -> PyResult<(Vec<String>, Vec<&'static str>, Bound<'py, PyList>)> {
+    let args = RunArgs {
+        output_interval,
+        outputs,
+        jacobi,
+        ..run_args(path, stop, step, parameter_sets, params)
+    };
+    let prepared = py.detach(|| prepare(&args)).map_err(error)?;
+    let mut gather = Gather {
+        patterns: args.outputs.clone(),
+        every: prepared.every,
+        columns: Vec::new(),
+        time: Vec::new(),
+        values: Vec::new(),
+        label: String::new(),
+    };
+    step_detached(py, &prepared, &mut gather)?;
+    columns_of(py, &gather)
+}
+
+/// (names, kinds, columns) of gathered rows: `time` first, numbers as native-array bytes.
+fn columns_of<'py>(
+    py: Python<'py>,
+    gather: &Gather,
+) -> PyResult<(Vec<String>, Vec<&'static str>, Bound<'py, PyList>)> {
+    let mut names = vec!["time".to_string()];
+    let mut kinds = vec!["Real"];
+    let columns = PyList::empty(py);
+    columns.append(PyBytes::new(py, &bytes_of(&gather.time, f64::to_ne_bytes)))?;
+    for (column, values) in gather.columns.iter().zip(&gather.values) {
+        names.push(column.name.clone());
+        match values {
+            Values::Numbers(v) => {
+                kinds.push("Real");
+                columns.append(PyBytes::new(py, &bytes_of(v, f64::to_ne_bytes)))?;
+            }
+            Values::Integers(v) => {
+                kinds.push("Integer");
+                columns.append(PyBytes::new(py, &bytes_of(v, i32::to_ne_bytes)))?;
+            }
+            Values::Booleans(v) => {
+                kinds.push("Boolean");
+                columns.append(PyBytes::new(py, v))?;
+            }
+            Values::Texts(v) => {
+                kinds.push("String");
+                columns.append(PyList::new(py, v)?)?;
+            }
+        }
+    }
+    Ok((names, kinds, columns))
+}
+
+/// Records one FMU as FMPy's `simulate_fmu` does for Co-Simulation: the outputs read after
+/// initialization, then after every step, each row at the time the step reached.
+fn record_single(
+    prepared: &Prepared,
+    patterns: &[String],
+    check: &mut dyn FnMut() -> bool,
+) -> Result<Gather, String> {
+    use cosim::plan::Scalar;
+    let plan = prepared.plan(&[]).map_err(|e| e.to_string())?;
+    let component = plan.components.first().ok_or("the FMU has no component")?;
+    let grid = &prepared.grid;
+    let fail = |e: fmi_import::Error| e.to_string();
+    let mut instance = component.fmu.instantiate(&component.name, false).map_err(fail)?;
+    instance
+        .setup_experiment(None, grid.start, Some(grid.stop))
+        .map_err(fail)?;
+    for setting in &component.settings {
+        let vr = [setting.vr];
+        match &setting.value {
+            Scalar::Real(x) => instance.set_real(&vr, &[*x]),
+            Scalar::Integer(i) => instance.set_integer(&vr, &[*i]),
+            Scalar::Boolean(b) => instance.set_boolean(&vr, &[*b]),
+            Scalar::String(t) => instance.set_string(&vr, &[t.as_str()]),
+        }
+        .map_err(|e| format!("parameter {}: {e}", setting.endpoint))?;
+    }
+    instance.enter_initialization_mode().map_err(fail)?;
+    instance.exit_initialization_mode().map_err(fail)?;
+    let mut gather = Gather {
+        patterns: patterns.to_vec(),
+        every: prepared.every,
+        columns: Vec::new(),
+        time: Vec::new(),
+        values: Vec::new(),
+        label: String::new(),
+    };
+    gather.start(&plan.columns).map_err(|e| e.to_string())?;
+    let outputs = &component.outputs;
+    let read = |instance: &mut fmi_import::Instance, gather: &mut Gather, t: f64| -> Result<(), String> {
+        let mut real = vec![0.0; outputs.real.len()];
+        let mut integer = vec![0; outputs.integer.len()];
+        let mut boolean = vec![false; outputs.boolean.len()];
+        instance.get_real(&outputs.real, &mut real).map_err(fail)?;
+        instance
+            .get_integer(&outputs.integer, &mut integer)
+            .map_err(fail)?;
+        instance
+            .get_boolean(&outputs.boolean, &mut boolean)
+            .map_err(fail)?;
+        let string = instance.get_string(&outputs.string).map_err(fail)?;
+        if let Some(i) = real.iter().position(|v| !v.is_finite()) {
+            return Err(format!(
+                "{} became {} at t = {t}; a non-finite result is an error",
+                outputs_name(&plan.columns, i),
+                real[i]
+            ));
+        }
+        gather.time.push(t);
+        for (column, values) in gather.columns.iter().zip(&mut gather.values) {
+            match values {
+                Values::Numbers(v) => v.push(real[column.slot]),
+                Values::Integers(v) => v.push(integer[column.slot]),
+                Values::Booleans(v) => v.push(u8::from(boolean[column.slot])),
+                Values::Texts(v) => v.push(string[column.slot].clone()),
+            }
+        }
+        Ok(())
+    };
+    read(&mut instance, &mut gather, grid.start)?;
+    for k in 0..grid.steps() {
+        if k % 1000 == 999 && check() {
+            return Err("interrupted".into());
+        }
+        // FMPy steps by the difference of consecutive grid points, not by the step itself.
+        let (t, next) = (grid.time(k), grid.time(k + 1));
+        if let Err(e) = instance.do_step(t, next - t, false) {
+            let terminated = e.kind == fmi_import::ErrorKind::Call(fmi_import::Status::Discard)
+                && instance.get_boolean_status(3).unwrap_or(false);
+            if terminated {
+                break;
+            }
+            return Err(format!("at t = {t}: {e}"));
+        }
+        if (k + 1) % gather.every == 0 || k + 1 == grid.steps() {
+            read(&mut instance, &mut gather, next)?;
+        }
+    }
+    Ok(gather)
+}
+
+fn outputs_name(columns: &[Column], slot: usize) -> String {
+    columns
+        .iter()
+        .find(|c| c.kind == Kind::Real && c.slot == slot)
+        .map_or_else(|| "an output".into(), |c| c.name.clone())
+}
+
+/// One FMU, recorded as FMPy's `simulate_fmu` records it; returns what `simulate` returns.
+#[pyfunction]
+#[pyo3(signature = (path, stop=None, step=None, params=Vec::new(), output_interval=None, outputs=Vec::new()))]
+fn simulate_single<'py>(
+    py: Python<'py>,
+    path: PathBuf,
+    stop: Option<f64>,
+    step: Option<f64>,
+    params: Vec<String>,
+    output_interval: Option<f64>,
+    outputs: Vec<String>,
+) -> PyResult<(Vec<String>, Vec<&'static str>, Bound<'py, PyList>)> {
+    let args = RunArgs {
+        output_interval,
+        outputs,
+        ..run_args(path, stop, step, Vec::new(), params)
+    };
+    let prepared = py.detach(|| prepare(&args)).map_err(error)?;
+    let interrupted: Mutex<Option<PyErr>> = Mutex::new(None);
+    let recorded = py.detach(|| {
+        let mut check = || {
+            Python::attach(|py| match py.check_signals() {
+                Ok(()) => false,
+                Err(e) => {
+                    if let Ok(mut slot) = interrupted.lock() {
+                        *slot = Some(e);
+                    }
+                    true
+                }
+            })
+        };
+        record_single(&prepared, &args.outputs, &mut check)
+    });
+    if let Some(e) = interrupted.lock().ok().and_then(|mut s| s.take()) {
+        return Err(e);
+    }
+    let gather = recorded.map_err(error)?;
+    columns_of(py, &gather)
+}
+
+fn bytes_of<T: Copy, const N: usize>(values: &[T], bytes: fn(T) -> [u8; N]) -> Vec<u8> {
+    values.iter().flat_map(|&v| bytes(v)).collect()
+}
+
+/// The metrics of the teleoperation system's run (`cosim demo`'s metrics.json), as a dict of
+/// `name: [joint 1, joint 2]`.
+#[pyfunction]
+#[pyo3(signature = (path, stop=None, step=None, parameter_sets=Vec::new(), params=Vec::new()))]
+fn metrics<'py>(
+    py: Python<'py>,
+    path: PathBuf,
+    stop: Option<f64>,
+    step: Option<f64>,
+    parameter_sets: Vec<PathBuf>,
+    params: Vec<String>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let args = run_args(path, stop, step, parameter_sets, params);
+    let prepared = py.detach(|| prepare(&args)).map_err(error)?;
+    let delay = cosim::teleop::forward_delay(&prepared, &[]).map_err(error)?;
+    let mut sink = MetricsSink::new(prepared.grid.step, delay);
+    step_detached(py, &prepared, &mut sink)?;
+    let metrics = sink.metrics().map_err(error)?;
+    let out = PyDict::new(py);
+    for (name, pair) in metrics.rows() {
+        out.set_item(name, pair.to_vec())?;
+    }
+    Ok(out)
+}
+
+/// What `cosim info` shows, as text (the Python side parses nothing from it; see `describe`).
+#[pyfunction]
+fn info_text(py: Python<'_>, path: PathBuf) -> PyResult<String> {
+    py.detach(|| cosim::info::text(&path)).map_err(error)
+}
+
+/// An FMU's or a system's structure as data: components with their FMU's variables, and the
+/// connections. No binary is loaded.
+#[pyfunction]
+fn describe<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyDict>> {
+    let system = py.detach(|| cosim::setup::load(&path)).map_err(error)?;
+    let out = PyDict::new(py);
+    out.set_item("name", &system.name)?;
+    let components = PyList::empty(py);
+    for component in &system.components {
+        let description = fmi_import::read_description(
+            &component.source,
+            &system.entry(&component.shown),
+            fmi_import::Limits::default(),
+        )
+        .map_err(error)?;
+        let entry = PyDict::new(py);
+        entry.set_item("name", &component.name)?;
+        entry.set_item("source", &component.shown)?;
+        entry.set_item("model", &description.model_name)?;
+        let variables = PyList::empty(py);
+        for v in &description.variables {
+            let variable = PyDict::new(py);
+            variable.set_item("name", &v.name)?;
+            variable.set_item("value_reference", v.value_reference)?;
+            variable.set_item("causality", v.causality.as_str())?;
+            variable.set_item("variability", v.variability.as_str())?;
+            variable.set_item("type", v.kind.as_str())?;
+            variable.set_item("unit", v.unit.as_deref())?;
+            variable.set_item("start", v.start.as_deref())?;
+            variables.append(variable)?;
+        }
+        entry.set_item("variables", variables)?;
+        components.append(entry)?;
+    }
+    out.set_item("components", components)?;
+    let connections = PyList::empty(py);
+    for c in &system.connections {
+        connections.append((c.from.to_string(), c.to.to_string()))?;
+    }
+    out.set_item("connections", connections)?;
+    Ok(out)
+}
+
+#[pymodule]
+fn _teleop_fmi(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("Error", m.py().get_type::<Error>())?;
+    m.add_function(wrap_pyfunction!(simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(simulate_single, m)?)?;
+    m.add_function(wrap_pyfunction!(metrics, m)?)?;
+    m.add_function(wrap_pyfunction!(info_text, m)?)?;
+    m.add_function(wrap_pyfunction!(describe, m)?)?;
+    Ok(())
+}
