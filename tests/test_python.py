@@ -2,11 +2,11 @@
 FMPy's, `cosim run`'s where it is ours, sweeps locally, in a process pool and on Dask, errors as
 teleop_fmi.Error, the GIL released while stepping, and Ctrl-C honoured promptly."""
 
-import _thread
 import concurrent.futures
 import csv
 import os
 import pathlib
+import signal
 import threading
 import time
 import zipfile
@@ -165,7 +165,7 @@ def test_the_gil_is_released_while_stepping():
 
 
 def test_ctrl_c_raises_keyboard_interrupt_promptly_and_leaves_no_folders():
-    timer = threading.Timer(0.5, _thread.interrupt_main)
+    timer = threading.Timer(0.5, os.kill, (os.getpid(), signal.SIGINT))  # a real SIGINT, as Ctrl-C sends
     timer.start()
     started = time.monotonic()
     with pytest.raises(KeyboardInterrupt):
