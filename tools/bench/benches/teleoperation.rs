@@ -70,6 +70,9 @@ fn teleoperation(c: &mut Criterion) {
             BatchSize::PerIteration,
         )
     });
+    group.bench_function("monolithic loop (the arithmetic alone)", |b| {
+        b.iter(|| bench::monolith::run(STEPS, H))
+    });
     group.bench_function("floor (model code, no FMI)", |b| {
         b.iter_batched(
             Floor::default,

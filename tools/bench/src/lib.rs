@@ -1,6 +1,8 @@
 //! The floor of the benchmark: the paper's loop with the model code called directly, no FMI,
 //! wired by hand in the order our master finds (controller before arm, arm before delay).
 
+pub mod monolith;
+
 use fmi_export::{Model, ValueReference, Values};
 use fmu_controller::{AdaptiveSmc, vr as ctrl};
 use fmu_delay::{TransportDelay, vr as delay};

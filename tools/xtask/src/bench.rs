@@ -89,6 +89,7 @@ pub fn bench() -> Result<(), String> {
     let peers = String::from_utf8_lossy(&output.stdout).to_string();
     let ours = criterion_mean("cosim master")?;
     let floor = criterion_mean("floor (model code, no FMI)")?;
+    let monolith = criterion_mean("monolithic loop (the arithmetic alone)")?;
     let (libcosim, fmpy) = (peer_seconds(&peers, "libcosim")?, peer_seconds(&peers, "fmpy")?);
     let fmpy_csv = peer_seconds(&peers, "fmpy_csv")?;
     let from_python = peer_seconds(&peers, "python")?;
@@ -100,11 +101,13 @@ pub fn bench() -> Result<(), String> {
     let report = format!(
         "paper case, 20 s at 1 ms (20000 steps, 7 FMUs), this machine, one run:\n\n\
          | runner | time | per step | ratio to our master |\n|---|---|---|---|\n\
+         | monolithic loop: the arithmetic alone | {monolith:.4} s | {:.2} us | {:.2} |\n\
          | floor: model code called directly | {floor:.4} s | {:.2} us | {:.2} |\n\
          | cosim (ours) | {ours:.4} s | {:.2} us | 1 |\n\
          | libcosim 0.0.6 | {libcosim:.3} s | {:.1} us | {:.0} |\n\
          | FMPy 0.3.32 simulate_ssp | {fmpy:.3} s | {:.1} us | {:.0} |\n\n\
-         ours is {:.0}x faster than libcosim and {:.0}x faster than FMPy, and {:.2}x the floor.\n\n\
+         ours is {:.0}x faster than libcosim and {:.0}x faster than FMPy, {:.2}x the floor and \
+         {:.2}x the monolithic loop (the model code alone is {:.2}x it).\n\n\
          whole process, the paper case with its CSV written: `cosim run` {whole:.3} s \
          ({:.1}x its stepping), FMPy simulate_ssp + write_csv {fmpy_csv:.2} s ({:.0}x ours).\n\n\
          isolation mode (whole process): `--isolate slave_arm` {one_isolated:.2} s (+{:.0} us per step \
@@ -113,6 +116,8 @@ pub fn bench() -> Result<(), String> {
          from Python, in one process: `teleop_fmi.simulate_ssp` {from_python:.3} s against FMPy's \
          simulate_ssp {fmpy:.2} s ({:.0}x); a 100-case delay sweep (20 s each) {:.1} cases/s on the \
          local cores, {:.1} cases/s on a 2-worker Dask LocalCluster.\n",
+        per_step(monolith),
+        monolith / ours,
         per_step(floor),
         floor / ours,
         per_step(ours),
@@ -123,6 +128,8 @@ pub fn bench() -> Result<(), String> {
         libcosim / ours,
         fmpy / ours,
         ours / floor,
+        ours / monolith,
+        floor / monolith,
         whole / ours,
         fmpy_csv / whole,
         per_step(one_isolated - whole),

@@ -50,6 +50,10 @@ fn test() -> Result<(), String> {
     package::package_all()?;
     run(cargo().args(["build", "--release", "-p", "cosim"]))?;
     run(cargo().args(["test", "--workspace", "--quiet"]))?;
+    // The bench's own workspace: its monolithic loop must stay an honest limit.
+    run(cargo()
+        .args(["test", "--quiet", "--manifest-path", "tools/bench/Cargo.toml"])
+        .env("CARGO_TARGET_DIR", root().join("target/bench-build")))?;
     let python = python::venv()?;
     python::install_teleop_fmi(&python)?;
     run(Command::new(python).args(["-m", "pytest", "tests", "-q", "-p", "no:cacheprovider"]))
