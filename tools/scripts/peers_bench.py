@@ -38,6 +38,11 @@ def main(ssp):
     start = time.perf_counter()
     teleop_fmi.sweep(ssp, cases)
     sweep_local = time.perf_counter() - start
+    from concurrent.futures import ThreadPoolExecutor
+    with ThreadPoolExecutor(max_workers=1) as one:
+        start = time.perf_counter()
+        teleop_fmi.sweep(ssp, cases, executor=one)
+        sweep_one_core = time.perf_counter() - start
     from distributed import Client, LocalCluster
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
             Client(cluster) as client:
@@ -46,7 +51,7 @@ def main(ssp):
         teleop_fmi.sweep(ssp, cases, executor=client)
         sweep_dask = time.perf_counter() - start
     print(json.dumps({"libcosim": libcosim, "fmpy": fmpy, "fmpy_csv": fmpy_csv, "python": python,
-                      "sweep_local": sweep_local, "sweep_dask": sweep_dask}))
+                      "sweep_local": sweep_local, "sweep_one_core": sweep_one_core, "sweep_dask": sweep_dask}))
 
 
 if __name__ == "__main__":

@@ -93,6 +93,7 @@ pub fn bench() -> Result<(), String> {
     let (libcosim, fmpy) = (peer_seconds(&peers, "libcosim")?, peer_seconds(&peers, "fmpy")?);
     let fmpy_csv = peer_seconds(&peers, "fmpy_csv")?;
     let from_python = peer_seconds(&peers, "python")?;
+    let sweep_one_core = peer_seconds(&peers, "sweep_one_core")?;
     let (sweep_local, sweep_dask) = (
         peer_seconds(&peers, "sweep_local")?,
         peer_seconds(&peers, "sweep_dask")?,
@@ -115,7 +116,7 @@ pub fn bench() -> Result<(), String> {
          {:.0} us per FMU-step).\n\n\
          from Python, in one process: `teleop_fmi.simulate_ssp` {from_python:.3} s against FMPy's \
          simulate_ssp {fmpy:.2} s ({:.0}x); a 100-case delay sweep (20 s each) {:.1} cases/s on the \
-         local cores, {:.1} cases/s on a 2-worker Dask LocalCluster.\n",
+         local cores ({:.2}x one core's {:.1}), {:.1} cases/s on a 2-worker Dask LocalCluster.\n",
         per_step(monolith),
         monolith / ours,
         per_step(floor),
@@ -137,6 +138,8 @@ pub fn bench() -> Result<(), String> {
         per_step(all_isolated - whole) / 7.0,
         fmpy / from_python,
         100.0 / sweep_local,
+        sweep_one_core / sweep_local,
+        100.0 / sweep_one_core,
         100.0 / sweep_dask
     );
     print!("{report}");
