@@ -45,8 +45,9 @@ pub enum Command {
     /// Run the teleoperation system of docs/INTERFACE.md and write its CSV, metrics.json and the
     /// paper's Fig. 2-8 as PNG files, with a summary on the terminal.
     Demo(RunArgs),
-    /// Run a teleoperation system many times in parallel, varying parameters; writes one
-    /// metrics row per case (sweep.csv) and the tracking error against the value (sweep.png).
+    /// Run a teleoperation system many times in parallel, varying one or two parameters;
+    /// writes one metrics row per case (sweep.csv) and the tracking error against the value
+    /// (sweep.png), or a heatmap per metric over two axes.
     Sweep {
         /// The run every case starts from.
         #[command(flatten)]
