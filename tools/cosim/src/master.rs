@@ -20,11 +20,7 @@ use crate::grid::Grid;
 use crate::plan::{Column, ComponentPlan, Kind, Plan, Scalar};
 use crate::sink::{Label, Row, Sink};
 use crate::stepping::Stepping;
-
-/// `fmi2StatusKind` `fmi2LastSuccessfulTime`.
-const LAST_SUCCESSFUL_TIME: i32 = 2;
-/// `fmi2StatusKind` `fmi2Terminated`.
-const TERMINATED: i32 = 3;
+use fmi_import::status_kind::{LAST_SUCCESSFUL_TIME, TERMINATED};
 
 /// How each kind of value crosses the importer.
 trait Value: Clone + Default {

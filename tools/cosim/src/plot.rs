@@ -224,6 +224,15 @@ fn axis_label(values: &[f64]) -> impl Fn(&f64) -> String + '_ {
 
 type Area<'a> = DrawingArea<BitMapBackend<'a>, plotters::coord::Shift>;
 
+/// A value in a few characters: fixed for ordinary magnitudes, else scientific.
+fn short(v: f64) -> String {
+    if v == 0.0 || (0.01..1e4).contains(&v.abs()) {
+        format!("{v:.3}")
+    } else {
+        format!("{v:.2e}")
+    }
+}
+
 fn draw_colour_bar(
     area: &Area<'_>,
     label: &str,
@@ -231,48 +240,34 @@ fn draw_colour_bar(
     log: bool,
 ) -> Result<(), Box<dyn std::error::Error>> {
     const STEPS: usize = 200;
-    let mut builder = ChartBuilder::on(area);
-    builder
+    // The bar is drawn over the colour level in [0, 1]; its labels say the value at each level.
+    let value = |t: f64| {
+        if log {
+            (lo.ln() + t * (hi.ln() - lo.ln())).exp()
+        } else {
+            lo + t * (hi - lo)
+        }
+    };
+    let mut chart = ChartBuilder::on(area)
         .margin_top(60)
         .margin_bottom(72)
         .margin_right(10)
-        .y_label_area_size(70);
-    let rectangle = |k: usize| {
-        let t0 = k as f64 / STEPS as f64;
-        let t1 = (k + 1) as f64 / STEPS as f64;
-        let at = |t: f64| {
-            if log {
-                (lo.ln() + t * (hi.ln() - lo.ln())).exp()
-            } else {
-                lo + t * (hi - lo)
-            }
-        };
+        .y_label_area_size(70)
+        .build_cartesian_2d(0.0..1.0, 0.0..1.0)?;
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .disable_x_axis()
+        .y_desc(label)
+        .y_label_formatter(&|t: &f64| short(value(*t)))
+        .axis_desc_style(("sans-serif", 16))
+        .label_style(("sans-serif", 14))
+        .draw()?;
+    chart.draw_series((0..STEPS).map(|k| {
+        let (t0, t1) = (k as f64 / STEPS as f64, (k + 1) as f64 / STEPS as f64);
         let color = ViridisRGB.get_color(((t0 + t1) / 2.0) as f32);
-        Rectangle::new([(0.0, at(t0)), (1.0, at(t1))], color.filled())
-    };
-    if log {
-        let mut chart = builder.build_cartesian_2d(0.0..1.0, (lo..hi).log_scale())?;
-        chart
-            .configure_mesh()
-            .disable_mesh()
-            .disable_x_axis()
-            .y_desc(label)
-            .axis_desc_style(("sans-serif", 16))
-            .label_style(("sans-serif", 14))
-            .draw()?;
-        chart.draw_series((0..STEPS).map(rectangle))?;
-    } else {
-        let mut chart = builder.build_cartesian_2d(0.0..1.0, lo..hi)?;
-        chart
-            .configure_mesh()
-            .disable_mesh()
-            .disable_x_axis()
-            .y_desc(label)
-            .axis_desc_style(("sans-serif", 16))
-            .label_style(("sans-serif", 14))
-            .draw()?;
-        chart.draw_series((0..STEPS).map(rectangle))?;
-    }
+        Rectangle::new([(0.0, t0), (1.0, t1)], color.filled())
+    }))?;
     Ok(())
 }
 

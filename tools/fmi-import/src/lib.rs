@@ -14,6 +14,7 @@ use std::sync::Arc;
 
 pub use archive::Limits;
 pub use error::{Error, ErrorKind, Result};
+pub use fmi2_types::status_kind;
 pub use instance::{FmuState, Instance, LogRecord, LogSink, Status};
 pub use library::{PythonPreload, preload_libpython};
 pub use model_description::{self as description, ModelDescription};

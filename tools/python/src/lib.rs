@@ -11,8 +11,9 @@ use cosim::cli::{Python as PythonPreload, RunArgs};
 use cosim::master::{End, Watch};
 use cosim::plan::{Column, Kind};
 use cosim::setup::{Prepared, prepare};
-use cosim::sink::{Row, Sink};
+use cosim::sink::{Label, Row, Sink};
 use cosim::teleop::metrics::MetricsSink;
+use fmi_import::status_kind::TERMINATED;
 use pyo3::create_exception;
 use pyo3::exceptions::PyRuntimeError;
 use pyo3::prelude::*;
@@ -117,21 +118,43 @@ impl Sink for Gather {
     }
 }
 
+/// Python's signals, checked now and then from a thread that released the GIL: the first
+/// one raised (Ctrl-C's KeyboardInterrupt) is kept, to be raised once the GIL is back.
+#[derive(Default)]
+struct Signals {
+    raised: Mutex<Option<PyErr>>,
+}
+
+impl Signals {
+    /// Whether a signal arrived (takes the GIL for the check).
+    fn arrived(&self) -> bool {
+        Python::attach(|py| match py.check_signals() {
+            Ok(()) => false,
+            Err(e) => {
+                if let Ok(mut slot) = self.raised.lock() {
+                    *slot = Some(e);
+                }
+                true
+            }
+        })
+    }
+
+    /// The error a signal raised, if one did.
+    fn take(&self) -> Option<PyErr> {
+        self.raised.lock().ok().and_then(|mut slot| slot.take())
+    }
+}
+
 /// Runs `prepared` into `sink` with the GIL released, checking Python's signals now and then.
 fn step_detached(py: Python<'_>, prepared: &Prepared, sink: &mut (dyn Sink + Send)) -> PyResult<()> {
-    let interrupted: Mutex<Option<PyErr>> = Mutex::new(None);
+    let signals = Signals::default();
     let flag = AtomicUsize::new(0);
     let end = py.detach(|| {
         let mut master = prepared.master(&[]).map_err(|e| e.to_string())?;
         let mut check = |_, _| {
-            Python::attach(|py| {
-                if let Err(e) = py.check_signals()
-                    && let Ok(mut slot) = interrupted.lock()
-                {
-                    *slot = Some(e);
-                    flag.store(2, Ordering::Relaxed);
-                }
-            })
+            if signals.arrived() {
+                flag.store(2, Ordering::Relaxed);
+            }
         };
         let outcome = master.run(
             sink,
@@ -142,7 +165,7 @@ fn step_detached(py: Python<'_>, prepared: &Prepared, sink: &mut (dyn Sink + Sen
         );
         Ok::<End, String>(outcome.end)
     });
-    if let Some(e) = interrupted.lock().ok().and_then(|mut s| s.take()) {
+    if let Some(e) = signals.take() {
         return Err(e);
     }
     match end.map_err(error)? {
@@ -258,7 +281,13 @@ fn record_single(
     };
     gather.start(&plan.columns).map_err(|e| e.to_string())?;
     let outputs = &component.outputs;
-    let read = |instance: &mut fmi_import::Instance, gather: &mut Gather, t: f64| -> Result<(), String> {
+    let steps = grid.steps();
+    // The outputs now, as row `index` at `t`, into `gather` (which thins as `cosim run` does).
+    let read = |instance: &mut fmi_import::Instance,
+                gather: &mut Gather,
+                index: u64,
+                t: f64|
+     -> Result<(), String> {
         let mut real = vec![0.0; outputs.real.len()];
         let mut integer = vec![0; outputs.integer.len()];
         let mut boolean = vec![false; outputs.boolean.len()];
@@ -277,19 +306,19 @@ fn record_single(
                 real[i]
             ));
         }
-        gather.time.push(t);
-        for (column, values) in gather.columns.iter().zip(&mut gather.values) {
-            match values {
-                Values::Numbers(v) => v.push(real[column.slot]),
-                Values::Integers(v) => v.push(integer[column.slot]),
-                Values::Booleans(v) => v.push(u8::from(boolean[column.slot])),
-                Values::Texts(v) => v.push(string[column.slot].clone()),
-            }
-        }
-        Ok(())
+        let row = Row {
+            index,
+            last: index == steps,
+            label: Label::Exact(t),
+            real: &real,
+            integer: &integer,
+            boolean: &boolean,
+            string: &string,
+        };
+        gather.row(&row).map_err(|e| e.to_string())
     };
-    read(&mut instance, &mut gather, grid.start)?;
-    for k in 0..grid.steps() {
+    read(&mut instance, &mut gather, 0, grid.start)?;
+    for k in 0..steps {
         if k % 1000 == 999 && check() {
             return Err("interrupted".into());
         }
@@ -297,14 +326,14 @@ fn record_single(
         let (t, next) = (grid.time(k), grid.time(k + 1));
         if let Err(e) = instance.do_step(t, next - t, false) {
             let terminated = e.kind == fmi_import::ErrorKind::Call(fmi_import::Status::Discard)
-                && instance.get_boolean_status(3).unwrap_or(false);
+                && instance.get_boolean_status(TERMINATED).unwrap_or(false);
             if terminated {
                 break;
             }
             return Err(format!("at t = {t}: {e}"));
         }
-        if (k + 1) % gather.every == 0 || k + 1 == grid.steps() {
-            read(&mut instance, &mut gather, next)?;
+        if (k + 1) % gather.every == 0 || k + 1 == steps {
+            read(&mut instance, &mut gather, k + 1, next)?;
         }
     }
     Ok(gather)
@@ -335,22 +364,9 @@ fn simulate_single<'py>(
         ..run_args(path, stop, step, Vec::new(), params)
     };
     let prepared = py.detach(|| prepare(&args)).map_err(error)?;
-    let interrupted: Mutex<Option<PyErr>> = Mutex::new(None);
-    let recorded = py.detach(|| {
-        let mut check = || {
-            Python::attach(|py| match py.check_signals() {
-                Ok(()) => false,
-                Err(e) => {
-                    if let Ok(mut slot) = interrupted.lock() {
-                        *slot = Some(e);
-                    }
-                    true
-                }
-            })
-        };
-        record_single(&prepared, &args.outputs, &mut check)
-    });
-    if let Some(e) = interrupted.lock().ok().and_then(|mut s| s.take()) {
+    let signals = Signals::default();
+    let recorded = py.detach(|| record_single(&prepared, &args.outputs, &mut || signals.arrived()));
+    if let Some(e) = signals.take() {
         return Err(e);
     }
     let gather = recorded.map_err(error)?;
