@@ -2,25 +2,156 @@
 //! Reals print as the shortest text that reads back to the same f64; Integers and Enumerations
 //! as integers; Booleans as 1 and 0 (FMPy's `read_csv` reads all of these back exactly);
 //! Strings quoted per RFC 4180.
-
+//!
+//! Printing the numbers costs more than stepping the paper's system, so it happens on a thread
+//! of its own: the stepping thread copies each row's selected values into a batch (a few tens of
+//! rows, the size of the old write buffer) and hands full batches over; `finish` hands over the
+//! rest and waits until everything is in the file, so an interrupted or failed run keeps every
+//! row it produced.
 use std::fmt::Write as _;
 use std::fs::File;
-use std::io::{BufWriter, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
+use std::thread::JoinHandle;
 
 use crate::error::{Error, Result};
 use crate::plan::{Column, Kind};
 use crate::sink::{Row, Sink, matches};
 
+/// Rows per batch handed to the printing thread: about 60 kB of text for the paper's system.
+const BATCH_ROWS: usize = 64;
+
+/// Batches in flight: the stepping thread may run this far ahead of the file.
+const BATCHES_QUEUED: usize = 2;
+
 /// A CSV file fed row by row: every `every`-th row (and the last), the selected columns.
 pub struct CsvSink {
     path: PathBuf,
-    out: BufWriter<File>,
+    file: Option<File>,
     patterns: Vec<String>,
     every: u64,
     selected: Vec<Column>,
-    line: String,
+    batch: Batch,
+    printer: Option<Printer>,
     rows: u64,
+}
+
+/// Rows copied from the stepping thread: each row's time label and its selected values, kind
+/// by kind, in column order.
+#[derive(Default)]
+struct Batch {
+    labels: String,
+    label_ends: Vec<usize>,
+    real: Vec<f64>,
+    integer: Vec<i32>,
+    boolean: Vec<bool>,
+    string: Vec<String>,
+}
+
+impl Batch {
+    fn rows(&self) -> usize {
+        self.label_ends.len()
+    }
+
+    fn clear(&mut self) {
+        self.labels.clear();
+        self.label_ends.clear();
+        self.real.clear();
+        self.integer.clear();
+        self.boolean.clear();
+        self.string.clear();
+    }
+
+    fn push(&mut self, row: &Row<'_>, columns: &[Column]) {
+        row.label.write(&mut self.labels);
+        self.label_ends.push(self.labels.len());
+        for column in columns {
+            match column.kind {
+                Kind::Real => self.real.push(row.real[column.slot]),
+                Kind::Integer => self.integer.push(row.integer[column.slot]),
+                Kind::Boolean => self.boolean.push(row.boolean[column.slot]),
+                Kind::String => self.string.push(row.string[column.slot].clone()),
+            }
+        }
+    }
+
+    /// Appends the batch's lines to `text`.
+    fn print(&self, columns: &[Column], text: &mut String) {
+        let (mut real, mut integer) = (self.real.iter(), self.integer.iter());
+        let (mut boolean, mut string) = (self.boolean.iter(), self.string.iter());
+        let mut label_start = 0;
+        for &label_end in &self.label_ends {
+            text.push_str(&self.labels[label_start..label_end]);
+            label_start = label_end;
+            for column in columns {
+                text.push(',');
+                match column.kind {
+                    Kind::Real => {
+                        if let Some(&x) = real.next() {
+                            crate::shortest::push_f64(text, x);
+                        }
+                    }
+                    Kind::Integer => {
+                        let _ = write!(text, "{}", integer.next().unwrap_or(&0));
+                    }
+                    Kind::Boolean => text.push(if *boolean.next().unwrap_or(&false) {
+                        '1'
+                    } else {
+                        '0'
+                    }),
+                    Kind::String => quoted(string.next().map_or("", String::as_str), text),
+                }
+            }
+            text.push('\n');
+        }
+    }
+}
+
+/// The printing thread: batches go in, come back empty for reuse; it ends with the first
+/// write error, which `finish` reports.
+struct Printer {
+    full: SyncSender<Batch>,
+    empty: Receiver<Batch>,
+    thread: JoinHandle<Result<()>>,
+}
+
+impl Printer {
+    fn start(mut file: File, path: PathBuf, columns: Vec<Column>) -> Result<Printer> {
+        let (full, batches) = sync_channel::<Batch>(BATCHES_QUEUED);
+        let (recycle, empty) = sync_channel::<Batch>(BATCHES_QUEUED + 2);
+        let shown = path.clone();
+        let print = move || {
+            let mut text = String::new();
+            for mut batch in batches {
+                text.clear();
+                batch.print(&columns, &mut text);
+                file.write_all(text.as_bytes())
+                    .map_err(|e| Error::io("write", &path, e))?;
+                batch.clear();
+                let _ = recycle.try_send(batch);
+            }
+            file.flush().map_err(|e| Error::io("write", &path, e))
+        };
+        let thread = std::thread::Builder::new()
+            .name("csv printer".into())
+            .spawn(print)
+            .map_err(|e| Error::io("start a thread to write", &shown, e))?;
+        Ok(Printer { full, empty, thread })
+    }
+
+    /// Hands `batch` over; `false` if the thread has stopped (its error comes with `finish`).
+    fn hand_over(&self, batch: &mut Batch) -> bool {
+        let next = self.empty.try_recv().unwrap_or_default();
+        self.full.send(std::mem::replace(batch, next)).is_ok()
+    }
+
+    fn finish(self) -> Result<()> {
+        drop(self.full);
+        self.thread
+            .join()
+            .unwrap_or_else(|_| Err(Error::Invalid("the CSV printing thread failed".into())))
+    }
 }
 
 fn quoted(text: &str, out: &mut String) {
@@ -44,11 +175,12 @@ impl CsvSink {
         let file = File::create(path).map_err(|e| Error::io("write", path, e))?;
         Ok(CsvSink {
             path: path.to_path_buf(),
-            out: BufWriter::with_capacity(1 << 16, file),
+            file: Some(file),
             patterns: patterns.to_vec(),
             every: every.max(1),
             selected: Vec::new(),
-            line: String::new(),
+            batch: Batch::default(),
+            printer: None,
             rows: 0,
         })
     }
@@ -58,11 +190,14 @@ impl CsvSink {
         self.rows
     }
 
-    fn write_line(&mut self) -> Result<()> {
-        self.line.push('\n');
-        self.out
-            .write_all(self.line.as_bytes())
-            .map_err(|e| Error::io("write", &self.path, e))
+    fn stopped(&mut self) -> Error {
+        match self.printer.take().map(Printer::finish) {
+            Some(Err(e)) => e,
+            _ => Error::Invalid(format!(
+                "{} is no longer written",
+                fmi_import::text::path(&self.path)
+            )),
+        }
     }
 }
 
@@ -91,40 +226,122 @@ pub fn select(columns: &[Column], patterns: &[String]) -> Result<Vec<Column>> {
 
 impl Sink for CsvSink {
     fn start(&mut self, columns: &[Column]) -> Result<()> {
-        self.selected = select(columns, &self.patterns)?;
-        self.line.clear();
-        self.line.push_str("\"time\"");
-        for column in &self.selected {
-            self.line.push(',');
-            quoted(&column.name, &mut self.line);
+        let selected = select(columns, &self.patterns)?;
+        let mut file = self
+            .file
+            .take()
+            .ok_or_else(|| Error::Invalid("a CSV file takes one run".into()))?;
+        let mut header = String::from("\"time\"");
+        for column in &selected {
+            header.push(',');
+            quoted(&column.name, &mut header);
         }
-        self.write_line()
+        header.push('\n');
+        file.write_all(header.as_bytes())
+            .map_err(|e| Error::io("write", &self.path, e))?;
+        self.printer = Some(Printer::start(file, self.path.clone(), selected.clone())?);
+        self.selected = selected;
+        Ok(())
     }
 
     fn row(&mut self, row: &Row<'_>) -> Result<()> {
         if !(row.last || row.index.is_multiple_of(self.every)) {
             return Ok(());
         }
-        let line = &mut self.line;
-        line.clear();
-        row.label.write(line);
-        for column in &self.selected {
-            line.push(',');
-            let _ = match column.kind {
-                Kind::Real => write!(line, "{:?}", row.real[column.slot]),
-                Kind::Integer => write!(line, "{}", row.integer[column.slot]),
-                Kind::Boolean => write!(line, "{}", u8::from(row.boolean[column.slot])),
-                Kind::String => {
-                    quoted(&row.string[column.slot], line);
-                    Ok(())
-                }
-            };
-        }
+        let Some(printer) = &self.printer else {
+            return Err(self.stopped());
+        };
+        self.batch.push(row, &self.selected);
         self.rows += 1;
-        self.write_line()
+        if self.batch.rows() >= BATCH_ROWS && !printer.hand_over(&mut self.batch) {
+            return Err(self.stopped());
+        }
+        Ok(())
     }
 
     fn finish(&mut self) -> Result<()> {
-        self.out.flush().map_err(|e| Error::io("write", &self.path, e))
+        let Some(printer) = self.printer.take() else {
+            return Ok(());
+        };
+        if self.batch.rows() > 0 {
+            printer.hand_over(&mut self.batch);
+        }
+        printer.finish()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sink::Label;
+
+    fn column(name: &str, kind: Kind, slot: usize) -> Column {
+        Column {
+            name: name.into(),
+            kind,
+            slot,
+            unit: None,
+        }
+    }
+
+    fn feed(sink: &mut CsvSink, rows: u64) -> Result<()> {
+        let columns = [
+            column("a.x", Kind::Real, 0),
+            column("a.n", Kind::Integer, 0),
+            column("a.on", Kind::Boolean, 0),
+            column("a.say", Kind::String, 0),
+            column("a.y", Kind::Real, 1),
+        ];
+        sink.start(&columns)?;
+        let texts = [String::from("he said \"hi\"")];
+        for k in 0..rows {
+            let reals = [k as f64 * 0.1, -1e-7 * k as f64];
+            sink.row(&Row {
+                index: k,
+                last: k + 1 == rows,
+                label: Label::Exact(k as f64 / 8.0),
+                real: &reals,
+                integer: &[k as i32 - 3],
+                boolean: &[k % 2 == 1],
+                string: &texts,
+            })?;
+        }
+        sink.finish()
+    }
+
+    #[test]
+    fn every_kind_is_printed_in_column_order_across_many_batches() {
+        let folder = tempfile::tempdir().unwrap();
+        let path = folder.path().join("r.csv");
+        let rows = 3 * BATCH_ROWS as u64 + 5;
+        let mut sink = CsvSink::create(&path, &[], 1).unwrap();
+        feed(&mut sink, rows).unwrap();
+        assert_eq!(sink.rows(), rows);
+        let text = std::fs::read_to_string(&path).unwrap();
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(lines[0], r#""time","a.x","a.n","a.on","a.say","a.y""#);
+        assert_eq!(lines.len() as u64, rows + 1);
+        for (k, line) in lines[1..].iter().enumerate() {
+            let expected = format!(
+                "{:?},{:?},{},{},\"he said \"\"hi\"\"\",{:?}",
+                k as f64 / 8.0,
+                k as f64 * 0.1,
+                k as i32 - 3,
+                k % 2,
+                -1e-7 * k as f64
+            );
+            assert_eq!(*line, expected);
+        }
+    }
+
+    #[test]
+    fn a_full_disk_is_an_error_naming_the_file() {
+        let full = Path::new("/dev/full");
+        if !full.exists() {
+            return;
+        }
+        let mut sink = CsvSink::create(full, &[], 1).unwrap();
+        let error = feed(&mut sink, 20 * BATCH_ROWS as u64).unwrap_err().to_string();
+        assert!(error.contains("/dev/full"), "{error}");
     }
 }

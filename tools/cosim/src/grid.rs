@@ -2,8 +2,6 @@
 //! shorter step when the stop time is not on the grid, and each point printed as the shortest
 //! decimal of the intended grid point (`0.009`, not `0.009000000000000001`).
 
-use std::fmt::Write;
-
 use crate::error::{Error, Result};
 
 /// Most communication points a run may have: beyond 2^53 an f64 step counter is not exact.
@@ -193,9 +191,7 @@ impl Grid {
         };
         match exact {
             Some(decimal) => decimal.write(out),
-            None => {
-                let _ = write!(out, "{:?}", self.time(k));
-            }
+            None => crate::shortest::push_f64(out, self.time(k)),
         }
     }
 

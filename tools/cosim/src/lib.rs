@@ -15,6 +15,7 @@ pub mod plot;
 pub mod progress;
 pub mod run;
 pub mod setup;
+pub mod shortest;
 pub mod sink;
 pub mod slave;
 pub mod ssp;

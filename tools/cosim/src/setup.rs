@@ -7,6 +7,7 @@ use std::sync::Arc;
 
 use fmi_import::text::cap;
 use fmi_import::{Fmu, LogRecord, PythonPreload, Status};
+use rayon::prelude::*;
 
 use crate::cli::{Python, RunArgs};
 use crate::error::{Error, Result};
@@ -115,31 +116,38 @@ pub fn open_fmus(
             .iter()
             .any(|c| c.source == source && !isolation.applies_to(&c.name))
     };
-    let mut opened: HashMap<&Path, Arc<Fmu>> = HashMap::new();
-    let mut fmus = Vec::with_capacity(system.components.len());
+    let open = |component: &&Component| -> Result<Arc<Fmu>> {
+        let shown = system.entry(&component.shown);
+        let context = || format!("component `{}`", cap(&component.name));
+        if !component.source.exists() {
+            return Err(Error::Invalid(format!("{}: {shown}: no such file", context())));
+        }
+        let mut fmu = Fmu::unpack_as(&component.source, &shown, import)
+            .map_err(|e| Error::from(e).context(context()))?;
+        if loaded_here(&component.source) {
+            fmu.load(import.python)
+                .map_err(|e| Error::from(e).context(context()))?;
+        }
+        Ok(Arc::new(fmu))
+    };
+    // Each FMU once, unpacked in parallel (inflating the binaries is most of a start-up);
+    // the first failure in the system's order is the one reported.
+    let mut first_users: Vec<&Component> = Vec::new();
     for component in &system.components {
-        let fmu = match opened.get(component.source.as_path()) {
-            Some(fmu) => fmu.clone(),
-            None => {
-                let shown = system.entry(&component.shown);
-                let context = || format!("component `{}`", cap(&component.name));
-                if !component.source.exists() {
-                    return Err(Error::Invalid(format!("{}: {shown}: no such file", context())));
-                }
-                let mut fmu = Fmu::unpack_as(&component.source, &shown, import)
-                    .map_err(|e| Error::from(e).context(context()))?;
-                if loaded_here(&component.source) {
-                    fmu.load(import.python)
-                        .map_err(|e| Error::from(e).context(context()))?;
-                }
-                let fmu = Arc::new(fmu);
-                opened.insert(&component.source, fmu.clone());
-                fmu
-            }
-        };
-        fmus.push(fmu);
+        if !first_users.iter().any(|c| c.source == component.source) {
+            first_users.push(component);
+        }
     }
-    Ok(fmus)
+    let unpacked: Vec<Result<Arc<Fmu>>> = first_users.par_iter().map(open).collect();
+    let mut opened: HashMap<&Path, Arc<Fmu>> = HashMap::new();
+    for (component, fmu) in first_users.iter().zip(unpacked) {
+        opened.insert(&component.source, fmu?);
+    }
+    Ok(system
+        .components
+        .iter()
+        .map(|component| opened[component.source.as_path()].clone())
+        .collect())
 }
 
 /// A system with its FMUs opened and its run settings resolved: each case of a sweep starts here.

@@ -112,15 +112,22 @@ fn read(path: &Path) -> Result<Vec<u8>, String> {
     fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))
 }
 
-/// A zip whose bytes depend only on its contents: fixed timestamps, modes and order.
+/// A zip whose bytes depend only on its contents: fixed timestamps, modes and order. FMUs
+/// inside an SSP are stored as they are: they are zips already, and deflating them again saves
+/// nothing but costs every run that opens the SSP an inflate of each.
 pub fn write_zip(path: &Path, entries: &[(String, Vec<u8>)]) -> Result<(), String> {
     let fail = |e: &dyn std::fmt::Display| format!("cannot write {}: {e}", path.display());
     let mut zip = ZipWriter::new(fs::File::create(path).map_err(|e| fail(&e))?);
     let options = SimpleFileOptions::default()
-        .compression_method(CompressionMethod::Deflated)
         .last_modified_time(DateTime::default())
         .unix_permissions(0o644);
     for (name, bytes) in entries {
+        let method = if name.ends_with(".fmu") {
+            CompressionMethod::Stored
+        } else {
+            CompressionMethod::Deflated
+        };
+        let options = options.compression_method(method);
         zip.start_file(name.as_str(), options).map_err(|e| fail(&e))?;
         zip.write_all(bytes).map_err(|e| fail(&e))?;
     }

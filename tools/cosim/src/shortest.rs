@@ -1,0 +1,186 @@
+//! Reals as the shortest text that reads back to the same f64, byte for byte what Rust's
+//! `{:?}` prints (the results' format since the first release, locked by
+//! tests/test_identical.py), about six times faster: the digits come from `zmij`, only the
+//! layout is ours. `{:?}` writes `0.0001` to `9999999999999998.0` (and zero) as a decimal with
+//! at least one fractional digit and everything else as `1.5e-7` / `1e16`; `zmij` agrees on
+//! that decimal range and writes the rest as `1.5e-7` or `1.5e+16`, and `1.5e-5` as
+//! `0.000015`, so those are laid out again from its digits. The two also differ where two
+//! shortest candidates are equally near (`1684464861251291.25`: `{:?}` rounds to even, `.2`,
+//! zmij up, `.3`); such ties need an exact value of at most 18 significant digits, which
+//! [`may_tie`] finds, and those few print through `{:?}` itself.
+
+use std::fmt::Write as _;
+
+/// Appends the shortest round-trip text of `x` to `out`, exactly as `write!(out, "{x:?}")`.
+#[inline]
+pub fn push_f64(out: &mut String, x: f64) {
+    if !x.is_finite() {
+        return push_non_finite(out, x);
+    }
+    let mut buffer = zmij::Buffer::new();
+    let text = buffer.format_finite(x);
+    let abs = x.abs();
+    if may_tie(abs, text) {
+        let _ = write!(out, "{x:?}");
+    } else if abs == 0.0 || (1e-4..1e16).contains(&abs) {
+        out.push_str(text);
+    } else {
+        push_exponential(out, text);
+    }
+}
+
+#[cold]
+fn push_non_finite(out: &mut String, x: f64) {
+    out.push_str(if x.is_nan() {
+        "NaN"
+    } else if x > 0.0 {
+        "inf"
+    } else {
+        "-inf"
+    });
+}
+
+/// Whether two shortest candidates may be equally near the finite `abs`, whose shortest text
+/// (from zmij) is `text`: only if its exact value has one digit more than `text`. `M 2^q`
+/// (M odd) is exactly the digits of `M 5^-q` for q < 0; an integer below 2^53 is its own
+/// shortest text; larger ones are left to `{:?}`.
+#[inline]
+fn may_tie(abs: f64, text: &str) -> bool {
+    if abs >= 9007199254740992.0 {
+        return true;
+    }
+    let bits = abs.to_bits();
+    let (exponent, fraction) = ((bits >> 52) as i32, bits & ((1 << 52) - 1));
+    let (mantissa, q) = match exponent {
+        0 => (fraction, -1074),
+        _ => (fraction | (1 << 52), exponent - 1075),
+    };
+    let shift = mantissa.trailing_zeros() as i32;
+    let q = q + shift;
+    // 5^26 > 10^18: more fraction digits than that make more than 18 significant digits.
+    if mantissa == 0 || q >= 0 || q < -26 {
+        return false;
+    }
+    let exact = u128::from(mantissa >> shift) * 5u128.pow(q.unsigned_abs());
+    exact < 1_000_000_000_000_000_000 && exact.ilog10() == significant_digits(text) as u32
+}
+
+/// The significant digits of zmij's text: no sign, point, exponent, leading or trailing zeros
+/// (a shortest text's digits never end in a zero that matters: `12.0` is `12`).
+#[cold]
+fn significant_digits(text: &str) -> usize {
+    let mantissa = text.split('e').next().unwrap_or(text);
+    let digits = mantissa.bytes().filter(u8::is_ascii_digit);
+    let mut nonzero = digits.enumerate().filter(|&(_, d)| d != b'0').map(|(i, _)| i);
+    match nonzero.next() {
+        Some(first) => nonzero.last().unwrap_or(first) - first + 1,
+        None => 0,
+    }
+}
+
+/// Re-lays zmij's `-1.5e-07`, `1.5e+16` and `0.000015` as `{:?}`'s `-1.5e-7`, `1.5e16` and
+/// `1.5e-5`: the exponent without `+` or leading zeros (it is never 0 here), and the decimals
+/// in [1e-5, 1e-4) as digits with a point after the first.
+fn push_exponential(out: &mut String, text: &str) {
+    if let Some(e) = text.rfind('e') {
+        let (mantissa, exponent) = (&text[..=e], &text[e + 1..]);
+        out.push_str(mantissa);
+        if let Some(negative) = exponent.strip_prefix('-') {
+            out.push('-');
+            out.push_str(negative.trim_start_matches('0'));
+        } else {
+            out.push_str(exponent.trim_start_matches(['+', '0']));
+        }
+        return;
+    }
+    let (sign, unsigned) = match text.strip_prefix('-') {
+        Some(rest) => ("-", rest),
+        None => ("", text),
+    };
+    let digits = unsigned.trim_start_matches(['0', '.']);
+    out.push_str(sign);
+    out.push_str(&digits[..1]);
+    if digits.len() > 1 {
+        out.push('.');
+        out.push_str(&digits[1..]);
+    }
+    out.push_str("e-5");
+}
+
+#[cfg(test)]
+mod tests {
+    use super::push_f64;
+
+    fn check(x: f64) {
+        let mut ours = String::new();
+        push_f64(&mut ours, x);
+        assert_eq!(ours, format!("{x:?}"), "bits {:#018x}", x.to_bits());
+    }
+
+    #[test]
+    fn the_edges_of_both_layouts_print_as_debug_does() {
+        let edges = [
+            0.0,
+            1e-4,
+            1e-5,
+            1e16,
+            1.0,
+            0.1,
+            123456.0,
+            9999999999999998.0,
+            f64::MAX,
+            f64::MIN_POSITIVE,
+            f64::EPSILON,
+            5e-324,
+            f64::NAN,
+            f64::INFINITY,
+        ];
+        for x in edges {
+            for y in [x, x.next_up(), x.next_down(), -x, -x.next_up(), -x.next_down()] {
+                check(y);
+            }
+        }
+        for e in -330..=310 {
+            let p = format!("1e{e}").parse::<f64>().unwrap();
+            for y in [p, p.next_up(), p.next_down(), 1.5 * p, 9.5 * p, -p, -3.25 * p] {
+                check(y);
+            }
+        }
+    }
+
+    #[test]
+    fn random_bit_patterns_and_random_values_print_as_debug_does() {
+        // xorshift: reproducible, no dependency.
+        let mut state: u64 = 0x9E37_79B9_7F4A_7C15;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        for i in 0..300_000 {
+            let bits = next();
+            check(f64::from_bits(bits));
+            let unit = (bits >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
+            check(unit * 10f64.powi((i % 48) - 24));
+            check((unit * 1e6).round() / 1e3);
+            // Few significant bits: where two shortest candidates tie.
+            let dyadic = (bits >> (40 - i % 40)) as f64 * 2f64.powi((i % 90) - 60);
+            check(dyadic);
+            check(-dyadic);
+        }
+    }
+
+    #[test]
+    #[ignore = "a longer campaign: cargo test --release -p cosim shortest -- --ignored"]
+    fn fifty_million_random_values_print_as_debug_does() {
+        let mut state: u64 = 0x2545_F491_4F6C_DD1D;
+        for i in 0..50_000_000u64 {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            check(f64::from_bits(state));
+            check((state >> (11 + i % 42)) as f64 * 2f64.powi((i % 120) as i32 - 80));
+        }
+    }
+}
