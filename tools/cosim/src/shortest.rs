@@ -58,7 +58,7 @@ fn may_tie(abs: f64, text: &str) -> bool {
     let shift = mantissa.trailing_zeros() as i32;
     let q = q + shift;
     // 5^26 > 10^18: more fraction digits than that make more than 18 significant digits.
-    if mantissa == 0 || q >= 0 || q < -26 {
+    if mantissa == 0 || !(-26..0).contains(&q) {
         return false;
     }
     let exact = u128::from(mantissa >> shift) * 5u128.pow(q.unsigned_abs());
