@@ -22,7 +22,7 @@ fn configurations() -> impl Iterator<Item = Vector2<f64>> {
 #[test]
 fn mass_matrix_is_symmetric_positive_definite() {
     for q in configurations() {
-        let m = ARM.mass_matrix(&q);
+        let m = ARM.mass_matrix(&Pose::of(&q));
         assert_eq!(m[(0, 1)], m[(1, 0)]);
         let det = m[(0, 0)] * m[(1, 1)] - m[(0, 1)] * m[(1, 0)];
         assert!(m[(0, 0)] > 0.0 && det > 0.0, "q = {q:?}: M = {m:?}");
@@ -33,7 +33,7 @@ fn mass_matrix_is_symmetric_positive_definite() {
 fn gravity_is_the_gradient_of_the_potential_energy() {
     let step = 1e-6;
     for q in configurations() {
-        let g = ARM.gravity(&q);
+        let g = ARM.gravity(&Pose::of(&q));
         for i in 0..2 {
             let mut e = Vector2::zeros();
             e[i] = step;
@@ -51,11 +51,12 @@ fn gravity_is_the_gradient_of_the_potential_energy() {
 fn jacobian_is_the_derivative_of_the_forward_kinematics() {
     let step = 1e-6;
     for q in configurations() {
-        let j = ARM.jacobian(&q);
+        let j = ARM.jacobian(&Pose::of(&q));
         for col in 0..2 {
             let mut e = Vector2::zeros();
             e[col] = step;
-            let numeric = (ARM.end_effector(&(q + e)) - ARM.end_effector(&(q - e))) / (2.0 * step);
+            let numeric = (ARM.end_effector(&Pose::of(&(q + e))) - ARM.end_effector(&Pose::of(&(q - e))))
+                / (2.0 * step);
             for row in 0..2 {
                 assert!(
                     (numeric[row] - j[(row, col)]).abs() < 1e-8,
@@ -69,8 +70,11 @@ fn jacobian_is_the_derivative_of_the_forward_kinematics() {
 #[test]
 fn hanging_straight_down_is_an_equilibrium_with_a_singular_jacobian() {
     let zero = Vector2::zeros();
-    assert_eq!(ARM.gravity(&zero), zero);
-    assert_eq!(ARM.jacobian(&zero).transpose() * Vector2::new(5.0, 0.0), zero);
+    assert_eq!(ARM.gravity(&Pose::of(&zero)), zero);
+    assert_eq!(
+        ARM.jacobian(&Pose::of(&zero)).transpose() * Vector2::new(5.0, 0.0),
+        zero
+    );
 }
 
 #[test]
@@ -86,13 +90,25 @@ fn coriolis_matches_the_lagrangian_equations() {
             // dT/dq_i
             let dt_dq = (kinetic(&(q + e), &qd) - kinetic(&(q - e), &qd)) / (2.0 * step);
             // d/dt (M qd)_i along qd with qdd = 0: (M(q + qd dt) - M(q - qd dt)) qd / (2 dt)
-            let dm = (ARM.mass_matrix(&(q + qd * step)) - ARM.mass_matrix(&(q - qd * step))) / (2.0 * step);
+            let dm = (ARM.mass_matrix(&Pose::of(&(q + qd * step)))
+                - ARM.mass_matrix(&Pose::of(&(q - qd * step))))
+                / (2.0 * step);
             lagrange[i] = (dm * qd)[i] - dt_dq;
         }
-        let c = ARM.coriolis(&q, &qd);
+        let c = ARM.coriolis(&Pose::of(&q), &qd);
         assert!(
             (lagrange - c).norm() < 1e-6 * (1.0 + c.norm()),
             "{lagrange:?} vs {c:?}"
         );
+    }
+}
+
+#[test]
+fn a_pose_holds_the_sines_and_cosines_of_its_angles() {
+    for q in configurations() {
+        let pose = Pose::of(&q);
+        assert_eq!((pose.s1, pose.c1), (q[0].sin(), q[0].cos()));
+        assert_eq!((pose.s2, pose.c2), (q[1].sin(), q[1].cos()));
+        assert_eq!((pose.s12, pose.c12), ((q[0] + q[1]).sin(), (q[0] + q[1]).cos()));
     }
 }

@@ -4,6 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::abi::Status;
+use crate::access::Access;
 use crate::logger::Logger;
 use crate::machine::State;
 use std::ffi::CString;
@@ -128,6 +129,8 @@ pub(crate) struct Instance<M: Model> {
     pub(crate) resources: Option<PathBuf>,
     /// The Strings the last `fmi2GetString` returned: valid until the next call (FMI 2.0).
     pub(crate) texts_returned: Vec<CString>,
+    /// Each variable's type and when it may be set, for the per-value checks.
+    access: Access,
 }
 
 /// The longest String `fmi2SetString` accepts.
@@ -147,6 +150,7 @@ impl<M: Model> Instance<M> {
             snapshots: Snapshots::new(),
             resources,
             texts_returned: Vec::new(),
+            access: Access::of(M::DESCRIPTION),
         }
     }
 
@@ -156,12 +160,6 @@ impl<M: Model> Instance<M> {
 
     fn identify(&self, vr: ValueReference) -> String {
         format!("`{}` (value reference {vr})", M::DESCRIPTION.name(vr))
-    }
-
-    /// Whether `vr` is a variable of this `kind`: the common case, inlined.
-    #[inline]
-    fn is_of_kind(vr: ValueReference, kind: Type) -> bool {
-        M::DESCRIPTION.variable(vr).is_some_and(|v| v.kind == kind)
     }
 
     #[cold]
@@ -263,7 +261,7 @@ impl<M: Model> Instance<M> {
         let values = self.sim.values.as_slice();
         for (slot, &vr) in out.iter_mut().zip(vrs) {
             match values.get(vr as usize) {
-                Some(&value) if Self::is_of_kind(vr, kind) => *slot = convert(value),
+                Some(&value) if self.access.is(vr, kind) => *slot = convert(value),
                 _ => {
                     self.check_reference(vr, kind, function)?;
                 }
@@ -281,14 +279,14 @@ impl<M: Model> Instance<M> {
         values: &[T],
         convert: impl Fn(T) -> f64,
     ) -> Outcome {
-        let settable = self.settable(kind);
-        let variables = M::DESCRIPTION.variables;
+        let stepping = self.sim.state == State::StepComplete;
         // All or nothing: check every value first; the reasons are worked out only for a refusal.
-        let refused = vrs.iter().zip(values).find(|&(&vr, &value)| {
-            !(convert(value).is_finite() && variables.get(vr as usize).is_some_and(&settable))
-        });
+        let refused = vrs
+            .iter()
+            .zip(values)
+            .find(|&(&vr, &value)| !(convert(value).is_finite() && self.access.settable(vr, kind, stepping)));
         if let Some((&vr, &value)) = refused {
-            return Err(self.refuse_set(function, kind, vr, convert(value), &settable));
+            return Err(self.refuse_set(function, kind, vr, convert(value), self.settable(kind)));
         }
         let slots = self.sim.values.as_mut_slice();
         for (&vr, &value) in vrs.iter().zip(values) {
@@ -321,7 +319,7 @@ impl<M: Model> Instance<M> {
     ) -> Result<&[CString], Failure> {
         self.refresh_initial_outputs()?;
         for &vr in vrs {
-            if !Self::is_of_kind(vr, Type::String) {
+            if !self.access.is(vr, Type::String) {
                 self.check_reference(vr, Type::String, function)?;
             }
         }
@@ -434,6 +432,8 @@ impl<M: Model> Instance<M> {
 fn check_outputs<M: Model>(values: &Values, time: f64, function: &str) -> Result<(), Failure> {
     let description = M::DESCRIPTION;
     // Integer and Boolean outputs are stored exactly, so every output is checked as an f64.
+    // One value at a time: the model has just written them one by one, and wider (vector)
+    // loads of fresh scalar stores stall on store forwarding.
     if description.outputs.iter().all(|&vr| values.real(vr).is_finite()) {
         return Ok(());
     }

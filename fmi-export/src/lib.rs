@@ -7,6 +7,7 @@
 //! instance is one heap object owned by the master.
 
 pub mod abi;
+mod access;
 mod export;
 mod instance;
 mod logger;

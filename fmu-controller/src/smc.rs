@@ -1,7 +1,7 @@
 //! The sampled adaptive sliding-mode controller: eq. (15)-(18), (24)-(26), (33).
 #![forbid(unsafe_code)]
 
-use arm_dynamics::Arm;
+use arm_dynamics::{Arm, Pose};
 use fmi_export::{Check, Description, Model, ParameterError, Setup, StepError, Values};
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
@@ -66,9 +66,10 @@ impl AdaptiveSmc {
         // eq. (24): v = -K sign(s) - W s - C2 sigma, with the remote acceleration taken as 0.
         let v = -self.k_hat.component_mul(&s.map(sign)) - s * w - sigma * c2;
         // eq. (25)-(26): u = Mn(q) v + Cn(q, qd) qd + Gn(q) + tau_ff.
-        let u = self.nominal.mass_matrix(&q) * v
-            + self.nominal.coriolis(&q, &qd)
-            + self.nominal.gravity(&q)
+        let pose = Pose::of(&q);
+        let u = self.nominal.mass_matrix(&pose) * v
+            + self.nominal.coriolis(&pose, &qd)
+            + self.nominal.gravity(&pose)
             + tau_ff;
         Law { e, sigma, s, u }
     }

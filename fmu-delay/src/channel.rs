@@ -73,7 +73,10 @@ impl TransportDelay {
         if target <= first.t || same_instant(target, first.t) {
             return first.u;
         }
-        for (older, newer) in self.samples.iter().zip(self.samples.iter().skip(1)) {
+        // After `forget_before`, the target is usually the second sample (one step later).
+        let (front, back) = self.samples.as_slices();
+        let (mut older, rest) = (first, front.get(1..).unwrap_or_default().iter().chain(back));
+        for newer in rest {
             if same_instant(target, newer.t) {
                 return newer.u;
             }
@@ -81,6 +84,7 @@ impl TransportDelay {
                 let w = (target - older.t) / (newer.t - older.t);
                 return std::array::from_fn(|k| older.u[k] + w * (newer.u[k] - older.u[k]));
             }
+            older = newer;
         }
         self.samples.back().map_or(first.u, |s| s.u)
     }

@@ -1,7 +1,7 @@
 //! The plant: eq. (1) integrated over each communication step with the inputs held.
 #![forbid(unsafe_code)]
 
-use arm_dynamics::Arm;
+use arm_dynamics::{Arm, Pose};
 use fmi_export::{Check, Description, Model, ParameterError, Setup, StepError, Values};
 use nalgebra::Vector2;
 use rand_core::{Rng, SeedableRng};
@@ -26,6 +26,9 @@ pub struct TwoLinkArm {
     arm: Arm,
     q: Vector2<f64>,
     qd: Vector2<f64>,
+    /// The sines and cosines of `q`, kept with it: the next RK4 stage, `x` and the next
+    /// step's `tau_ext` all need them.
+    pose: Pose,
     noise: f64,
     rng: Xoshiro256PlusPlus,
     /// The noise on the current `q` output, drawn once per communication point.
@@ -61,29 +64,34 @@ impl TwoLinkArm {
     }
 
     /// `qdd` of eq. (1) with `J(q)^T F` evaluated along the trajectory.
-    fn acceleration(&self, q: &Vector2<f64>, qd: &Vector2<f64>, inputs: &Inputs) -> Vector2<f64> {
-        let tau_h = self.arm.jacobian(q).transpose() * inputs.force;
-        self.arm.acceleration(q, qd, &(inputs.tau + tau_h + inputs.d))
+    fn acceleration(&self, pose: &Pose, qd: &Vector2<f64>, inputs: &Inputs) -> Vector2<f64> {
+        let tau_h = self.arm.jacobian(pose).transpose() * inputs.force;
+        self.arm.acceleration(pose, qd, &(inputs.tau + tau_h + inputs.d))
     }
 
     /// One classic Runge-Kutta step of length `dt` on `(q, qd)`.
     fn rk4(&mut self, dt: f64, inputs: &Inputs) {
         let (q, qd) = (self.q, self.qd);
-        let k1v = self.acceleration(&q, &qd, inputs);
+        let k1v = self.acceleration(&self.pose, &qd, inputs);
         let (q2, qd2) = (q + qd * (dt / 2.0), qd + k1v * (dt / 2.0));
-        let k2v = self.acceleration(&q2, &qd2, inputs);
+        let k2v = self.acceleration(&Pose::of(&q2), &qd2, inputs);
         let (q3, qd3) = (q + qd2 * (dt / 2.0), qd + k2v * (dt / 2.0));
-        let k3v = self.acceleration(&q3, &qd3, inputs);
+        let k3v = self.acceleration(&Pose::of(&q3), &qd3, inputs);
         let (q4, qd4) = (q + qd3 * dt, qd + k3v * dt);
-        let k4v = self.acceleration(&q4, &qd4, inputs);
+        let k4v = self.acceleration(&Pose::of(&q4), &qd4, inputs);
         self.q = q + (qd + qd2 * 2.0 + qd3 * 2.0 + qd4) * (dt / 6.0);
         self.qd = qd + (k1v + k2v * 2.0 + k3v * 2.0 + k4v) * (dt / 6.0);
+        self.pose = Pose::of(&self.q);
     }
 
     /// Advances the true state by `h` with the inputs held.
     pub fn integrate(&mut self, h: f64, inputs_values: &Values) {
         let inputs = Inputs::read(inputs_values);
-        let substeps = (h / MAX_SUBSTEP).ceil().max(1.0);
+        if h <= MAX_SUBSTEP {
+            // One sub-step (the usual 1 ms step): `h / 1.0` is `h`.
+            return self.rk4(h, &inputs);
+        }
+        let substeps = (h / MAX_SUBSTEP).ceil();
         let dt = h / substeps;
         for _ in 0..substeps as u64 {
             self.rk4(dt, &inputs);
@@ -98,13 +106,13 @@ impl TwoLinkArm {
 
     /// `J(q)^T F`: the human torque `tau_h` at the current state.
     fn tau_ext(&self, values: &Values) -> Vector2<f64> {
-        self.arm.jacobian(&self.q).transpose() * Vector2::from(values.reals(vr::F))
+        self.arm.jacobian(&self.pose).transpose() * Vector2::from(values.reals(vr::F))
     }
 
     fn write_state_outputs(&self, values: &mut Values) {
         values.set_reals(vr::Q, (self.q + self.q_noise).into());
         values.set_reals(vr::QD, self.qd.into());
-        values.set_reals(vr::X, self.arm.end_effector(&self.q).into());
+        values.set_reals(vr::X, self.arm.end_effector(&self.pose).into());
     }
 }
 
@@ -117,9 +125,11 @@ impl Model for TwoLinkArm {
         let arm = Arm::from_parameters(&check, [vr::M1, vr::M2, vr::L1, vr::L2, vr::G])?;
         let noise = check.non_negative(vr::NOISE)?;
         let seed = values.integer(vr::SEED) as u32 as u64;
+        let q = values.reals(vr::Q0).into();
         let mut arm = TwoLinkArm {
             arm,
-            q: values.reals(vr::Q0).into(),
+            q,
+            pose: Pose::of(&q),
             qd: values.reals(vr::QD0).into(),
             noise,
             rng: Xoshiro256PlusPlus::seed_from_u64(seed),
@@ -136,6 +146,9 @@ impl Model for TwoLinkArm {
         let states = self.q.iter().chain(&self.qd).chain(&self.q_noise);
         if !states.into_iter().all(|x| x.is_finite()) {
             return Err("the arm's state is not finite".into());
+        }
+        if self.pose != Pose::of(&self.q) {
+            return Err("the arm's pose does not belong to its angles".into());
         }
         if self.q_noise.iter().any(|x| x.abs() > self.noise) {
             return Err("the measurement noise exceeds its amplitude".into());

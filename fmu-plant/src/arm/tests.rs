@@ -48,7 +48,7 @@ fn tau_ext_is_reported_at_the_start_of_the_step() {
     let (mut arm, mut values) = arm_at([0.4, 0.3]);
     values.set_reals(vr::F, [1.0, 2.0]);
     let (q_start, _) = arm.state();
-    let expected = arm.arm().jacobian(&q_start).transpose() * Vector2::new(1.0, 2.0);
+    let expected = arm.arm().jacobian(&arm_dynamics::Pose::of(&q_start)).transpose() * Vector2::new(1.0, 2.0);
     arm.step(&mut values, 0.0, 0.1).unwrap();
     assert_eq!(values.reals(vr::TAU_EXT), <[f64; 2]>::from(expected));
     assert_ne!(arm.state().0, q_start);

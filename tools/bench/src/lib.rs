@@ -1,5 +1,6 @@
 //! The floor of the benchmark: the paper's loop with the model code called directly, no FMI,
-//! wired by hand in the order our master finds (controller before arm, arm before delay).
+//! wired by hand in the order our master finds (controller before arm, arm before delay), every
+//! output gathered into a row each step as the master does.
 
 pub mod monolith;
 
@@ -121,34 +122,31 @@ impl Floor {
         self.bwd_delay.step(t, h);
         self.operator.step(t, h);
 
+        // The master's bank: each unit's outputs copied to their slots.
         row.extend_from_slice(&force);
         for values in [&self.master_arm.values, &self.slave_arm.values] {
-            row.extend(
-                values
-                    .reals(arm::Q)
-                    .into_iter()
-                    .chain(values.reals(arm::QD))
-                    .chain(values.reals(arm::X)),
-            );
-            row.extend(values.reals(arm::TAU_EXT));
+            for vrs in [arm::Q, arm::QD, arm::X, arm::TAU_EXT] {
+                row.extend_from_slice(&values.reals(vrs));
+            }
         }
         for values in [&self.master_ctrl.values, &self.slave_ctrl.values] {
             for vrs in [ctrl::U, ctrl::E, ctrl::SIGMA, ctrl::S, ctrl::K_HAT] {
-                row.extend(values.reals(vrs));
+                row.extend_from_slice(&values.reals(vrs));
             }
         }
-        row.extend(self.fwd_delay.values.reals(delay::Y));
-        row.extend(self.bwd_delay.values.reals(delay::Y));
+        row.extend_from_slice(&self.fwd_delay.values.reals(delay::Y));
+        row.extend_from_slice(&self.bwd_delay.values.reals(delay::Y));
     }
 
-    /// The whole run; returns the rows.
-    pub fn run(mut self, steps: usize, h: f64) -> Vec<Vec<f64>> {
-        let mut rows = Vec::with_capacity(steps);
+    /// The whole run, every row gathered into one buffer as the master's bank does and handed
+    /// to nobody (as the master's benchmark hands its rows to a sink that only counts them);
+    /// returns the last row.
+    pub fn run(mut self, steps: usize, h: f64) -> Vec<f64> {
         let mut row = Vec::with_capacity(51);
         for k in 0..steps {
             self.step(k as f64 * h, h, &mut row);
-            rows.push(row.clone());
+            std::hint::black_box(&row);
         }
-        rows
+        row
     }
 }

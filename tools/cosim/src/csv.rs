@@ -13,6 +13,7 @@ use std::fs::File;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
+use std::sync::{Arc, Condvar, Mutex};
 use std::thread::JoinHandle;
 
 use crate::error::{Error, Result};
@@ -108,50 +109,113 @@ impl Batch {
     }
 }
 
-/// The printing thread: batches go in, come back empty for reuse; it ends with the first
-/// write error, which `finish` reports.
+/// The printing threads, one per core (up to [`MAX_LANES`]): batch `k` goes to lane `k % n`,
+/// lanes print at once and write in batch order; printed batches come back for reuse. The first
+/// write error stops every lane, and `finish` reports it.
 struct Printer {
-    full: SyncSender<Batch>,
+    lanes: Vec<SyncSender<Batch>>,
+    handed: u64,
     empty: Receiver<Batch>,
-    thread: JoinHandle<Result<()>>,
+    threads: Vec<JoinHandle<Result<()>>>,
+}
+
+/// More printing threads than this gain nothing for one file.
+const MAX_LANES: usize = 4;
+
+/// The file and whose turn it is to write to it.
+struct Turn {
+    file: File,
+    next: u64,
+    failed: bool,
 }
 
 impl Printer {
-    fn start(mut file: File, path: PathBuf, columns: Vec<Column>) -> Result<Printer> {
-        let (full, batches) = sync_channel::<Batch>(BATCHES_QUEUED);
-        let (recycle, empty) = sync_channel::<Batch>(BATCHES_QUEUED + 2);
-        let shown = path.clone();
-        let print = move || {
-            let mut text = String::new();
-            for mut batch in batches {
-                text.clear();
-                batch.print(&columns, &mut text);
-                file.write_all(text.as_bytes())
-                    .map_err(|e| Error::io("write", &path, e))?;
-                batch.clear();
-                let _ = recycle.try_send(batch);
-            }
-            file.flush().map_err(|e| Error::io("write", &path, e))
-        };
-        let thread = std::thread::Builder::new()
-            .name("csv printer".into())
-            .spawn(print)
-            .map_err(|e| Error::io("start a thread to write", &shown, e))?;
-        Ok(Printer { full, empty, thread })
+    fn start(file: File, path: PathBuf, columns: Vec<Column>) -> Result<Printer> {
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let count = cores.clamp(1, MAX_LANES);
+        let turn = Arc::new((
+            Mutex::new(Turn {
+                file,
+                next: 0,
+                failed: false,
+            }),
+            Condvar::new(),
+        ));
+        let (recycle, empty) = sync_channel::<Batch>(count * (BATCHES_QUEUED + 1));
+        let (mut lanes, mut threads) = (Vec::new(), Vec::new());
+        for lane in 0..count {
+            let (full, batches) = sync_channel::<Batch>(BATCHES_QUEUED);
+            let (turn, recycle, columns, shown) =
+                (turn.clone(), recycle.clone(), columns.clone(), path.clone());
+            let print = move || {
+                let mut text = String::new();
+                for (k, mut batch) in (lane as u64..).step_by(count).zip(batches) {
+                    text.clear();
+                    batch.print(&columns, &mut text);
+                    if !write_in_turn(&turn, k, &text).map_err(|e| Error::io("write", &shown, e))? {
+                        // Another lane failed: its error is the one reported.
+                        return Ok(());
+                    }
+                    batch.clear();
+                    let _ = recycle.try_send(batch);
+                }
+                Ok(())
+            };
+            let thread = std::thread::Builder::new()
+                .name(format!("csv printer {lane}"))
+                .spawn(print)
+                .map_err(|e| Error::io("start a thread to write", &path, e))?;
+            lanes.push(full);
+            threads.push(thread);
+        }
+        Ok(Printer {
+            lanes,
+            handed: 0,
+            empty,
+            threads,
+        })
     }
 
-    /// Hands `batch` over; `false` if the thread has stopped (its error comes with `finish`).
-    fn hand_over(&self, batch: &mut Batch) -> bool {
+    /// Hands `batch` over; `false` if its lane has stopped (the error comes with `finish`).
+    fn hand_over(&mut self, batch: &mut Batch) -> bool {
         let next = self.empty.try_recv().unwrap_or_default();
-        self.full.send(std::mem::replace(batch, next)).is_ok()
+        let lane = &self.lanes[(self.handed % self.lanes.len() as u64) as usize];
+        self.handed += 1;
+        lane.send(std::mem::replace(batch, next)).is_ok()
     }
 
     fn finish(self) -> Result<()> {
-        drop(self.full);
-        self.thread
-            .join()
-            .unwrap_or_else(|_| Err(Error::Invalid("the CSV printing thread failed".into())))
+        drop(self.lanes);
+        let mut outcome = Ok(());
+        for thread in self.threads {
+            let result = thread
+                .join()
+                .unwrap_or_else(|_| Err(Error::Invalid("a CSV printing thread failed".into())));
+            if outcome.is_ok() {
+                outcome = result;
+            }
+        }
+        outcome
     }
+}
+
+/// Writes batch `k`'s `text` once batches `0..k` are written; `false` if an earlier batch
+/// failed (nothing more is written then).
+fn write_in_turn(turn: &(Mutex<Turn>, Condvar), k: u64, text: &str) -> std::io::Result<bool> {
+    let (lock, written) = turn;
+    let poisoned = || std::io::Error::other("a CSV printing thread failed");
+    let mut state = lock.lock().map_err(|_| poisoned())?;
+    while state.next != k && !state.failed {
+        state = written.wait(state).map_err(|_| poisoned())?;
+    }
+    if state.failed {
+        return Ok(false);
+    }
+    let result = state.file.write_all(text.as_bytes());
+    state.failed = result.is_err();
+    state.next += 1;
+    written.notify_all();
+    result.map(|()| true)
 }
 
 fn quoted(text: &str, out: &mut String) {
@@ -171,6 +235,14 @@ impl CsvSink {
     pub fn create(path: &Path, patterns: &[String], every: u64) -> Result<CsvSink> {
         if let Some(parent) = path.parent() {
             std::fs::create_dir_all(parent).map_err(|e| Error::io("create", parent, e))?;
+        }
+        // A previous run's file (a regular one: not a link, pipe or device) is removed, not
+        // truncated: after a truncation ext4 writes the whole new file out when it is closed
+        // (its replace-by-truncate safeguard), which made rewriting a result cost a fifth more
+        // than writing it anew.
+        let regular = std::fs::symlink_metadata(path).is_ok_and(|m| m.file_type().is_file());
+        if regular {
+            std::fs::remove_file(path).map_err(|e| Error::io("replace", path, e))?;
         }
         let file = File::create(path).map_err(|e| Error::io("write", path, e))?;
         Ok(CsvSink {
@@ -248,7 +320,7 @@ impl Sink for CsvSink {
         if !(row.last || row.index.is_multiple_of(self.every)) {
             return Ok(());
         }
-        let Some(printer) = &self.printer else {
+        let Some(printer) = &mut self.printer else {
             return Err(self.stopped());
         };
         self.batch.push(row, &self.selected);
@@ -260,7 +332,7 @@ impl Sink for CsvSink {
     }
 
     fn finish(&mut self) -> Result<()> {
-        let Some(printer) = self.printer.take() else {
+        let Some(mut printer) = self.printer.take() else {
             return Ok(());
         };
         if self.batch.rows() > 0 {

@@ -63,6 +63,7 @@ impl Slave {
     }
 
     /// `fmi2GetInteger`.
+    #[inline]
     pub fn get_integer(&mut self, vrs: &[u32], out: &mut [i32]) -> Result<()> {
         forward!(self, get_integer(vrs, out))
     }

@@ -145,15 +145,21 @@ fn c_string(text: &str, what: &str) -> Result<CString> {
         .map_err(|_| Error::new(ErrorKind::Usage, format!("{what} `{text}` contains a NUL byte")))
 }
 
+#[inline]
 fn check_lengths(vrs: usize, values: usize) -> Result<()> {
     if vrs == values {
         Ok(())
     } else {
-        Err(Error::new(
-            ErrorKind::Usage,
-            format!("{vrs} value references but {values} values"),
-        ))
+        Err(different_lengths(vrs, values))
     }
+}
+
+#[cold]
+fn different_lengths(vrs: usize, values: usize) -> Error {
+    Error::new(
+        ErrorKind::Usage,
+        format!("{vrs} value references but {values} values"),
+    )
 }
 
 /// Calls the FMU's `$function` on this instance and checks its status, the function named in
@@ -355,6 +361,7 @@ impl Instance {
     }
 
     /// `fmi2GetInteger`.
+    #[inline]
     pub fn get_integer(&mut self, vrs: &[u32], values: &mut [i32]) -> Result<Status> {
         check_lengths(vrs.len(), values.len())?;
         // Both slices hold vrs.len() elements.
