@@ -241,6 +241,11 @@ impl<M: Model> Instance<M> {
         if self.sim.state != State::InitializationMode || !self.sim.outputs_stale {
             return Ok(());
         }
+        self.compute_initial_outputs()
+    }
+
+    #[cold]
+    fn compute_initial_outputs(&mut self) -> Result<(), Failure> {
         let model = self
             .build()
             .map_err(|e| Failure::error(format!("cannot compute the initial outputs: {e}")))?;

@@ -3,28 +3,31 @@
 //! as integers; Booleans as 1 and 0 (FMPy's `read_csv` reads all of these back exactly);
 //! Strings quoted per RFC 4180.
 //!
-//! Printing the numbers costs more than stepping the paper's system, so it happens on a thread
-//! of its own: the stepping thread copies each row's selected values into a batch (a few tens of
-//! rows, the size of the old write buffer) and hands full batches over; `finish` hands over the
-//! rest and waits until everything is in the file, so an interrupted or failed run keeps every
-//! row it produced.
+//! Printing the numbers costs twice as much as stepping the paper's system, so it happens on
+//! threads of their own: the stepping thread copies each row's selected values into a batch and
+//! hands full batches over; `finish` hands over the rest and waits until everything is in the
+//! file, so an interrupted or failed run keeps every row it produced. (A crash of the whole
+//! process, which `--isolate` prevents, loses the rows still in flight: at most
+//! `BATCH_ROWS * (BATCHES_QUEUED + 1)` per printing thread.)
+
+use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::fs::File;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
-use std::sync::{Arc, Condvar, Mutex};
+use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 
 use crate::error::{Error, Result};
 use crate::plan::{Column, Kind};
 use crate::sink::{Row, Sink, matches};
 
-/// Rows per batch handed to the printing thread: about 60 kB of text for the paper's system.
-const BATCH_ROWS: usize = 64;
+/// Rows per batch handed to the printing threads: about 110 kB of text for the paper's system.
+const BATCH_ROWS: usize = 128;
 
-/// Batches in flight: the stepping thread may run this far ahead of the file.
-const BATCHES_QUEUED: usize = 2;
+/// Batches in flight per printing thread: the stepping thread may run this far ahead.
+const BATCHES_QUEUED: usize = 4;
 
 /// A CSV file fed row by row: every `every`-th row (and the last), the selected columns.
 pub struct CsvSink {
@@ -109,11 +112,12 @@ impl Batch {
     }
 }
 
-/// The printing threads, one per core (up to [`MAX_LANES`]): batch `k` goes to lane `k % n`,
-/// lanes print at once and write in batch order; printed batches come back for reuse. The first
-/// write error stops every lane, and `finish` reports it.
+/// The printing threads, one per core (up to [`MAX_LANES`]): each takes the next batch
+/// waiting, prints it, and files the text in order; whoever holds the next text in line writes
+/// it (and any that follow), so no thread idles waiting for another's turn. Printed batches come
+/// back for reuse. The first write error stops every thread, and `finish` reports it.
 struct Printer {
-    lanes: Vec<SyncSender<Batch>>,
+    batches: SyncSender<(u64, Batch)>,
     handed: u64,
     empty: Receiver<Batch>,
     threads: Vec<JoinHandle<Result<()>>>,
@@ -122,70 +126,100 @@ struct Printer {
 /// More printing threads than this gain nothing for one file.
 const MAX_LANES: usize = 4;
 
-/// The file and whose turn it is to write to it.
-struct Turn {
+/// The file, the next batch it takes, and the texts printed ahead of it.
+struct Output {
     file: File,
     next: u64,
+    ahead: BTreeMap<u64, String>,
+    spare: Vec<String>,
     failed: bool,
+}
+
+impl Output {
+    /// Files batch `k`'s `text` and writes every text now in line; `false` once a write failed
+    /// (this one's or another thread's: only the failing thread reports the error).
+    fn file(&mut self, k: u64, text: String) -> std::io::Result<bool> {
+        if self.failed {
+            return Ok(false);
+        }
+        self.ahead.insert(k, text);
+        while let Some(mut text) = self.ahead.remove(&self.next) {
+            if let Err(e) = self.file.write_all(text.as_bytes()) {
+                self.failed = true;
+                return Err(e);
+            }
+            self.next += 1;
+            text.clear();
+            self.spare.push(text);
+        }
+        Ok(true)
+    }
 }
 
 impl Printer {
     fn start(file: File, path: PathBuf, columns: Vec<Column>) -> Result<Printer> {
         let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
         let count = cores.clamp(1, MAX_LANES);
-        let turn = Arc::new((
-            Mutex::new(Turn {
-                file,
-                next: 0,
-                failed: false,
-            }),
-            Condvar::new(),
-        ));
+        let (batches, queue) = sync_channel::<(u64, Batch)>(count * BATCHES_QUEUED);
+        let queue = Arc::new(Mutex::new(queue));
+        let output = Arc::new(Mutex::new(Output {
+            file,
+            next: 0,
+            ahead: BTreeMap::new(),
+            spare: Vec::new(),
+            failed: false,
+        }));
         let (recycle, empty) = sync_channel::<Batch>(count * (BATCHES_QUEUED + 1));
-        let (mut lanes, mut threads) = (Vec::new(), Vec::new());
+        let mut threads = Vec::new();
         for lane in 0..count {
-            let (full, batches) = sync_channel::<Batch>(BATCHES_QUEUED);
-            let (turn, recycle, columns, shown) =
-                (turn.clone(), recycle.clone(), columns.clone(), path.clone());
-            let print = move || {
-                let mut text = String::new();
-                for (k, mut batch) in (lane as u64..).step_by(count).zip(batches) {
-                    text.clear();
+            let (queue, output, recycle) = (queue.clone(), output.clone(), recycle.clone());
+            let (columns, shown) = (columns.clone(), path.clone());
+            let poisoned = || Error::Invalid("a CSV printing thread failed".into());
+            let print = move || -> Result<()> {
+                loop {
+                    let next = queue.lock().map_err(|_| poisoned())?.recv();
+                    let Ok((k, mut batch)) = next else {
+                        return Ok(());
+                    };
+                    let mut text = output
+                        .lock()
+                        .map_err(|_| poisoned())?
+                        .spare
+                        .pop()
+                        .unwrap_or_default();
                     batch.print(&columns, &mut text);
-                    if !write_in_turn(&turn, k, &text).map_err(|e| Error::io("write", &shown, e))? {
-                        // Another lane failed: its error is the one reported.
+                    let filed = output.lock().map_err(|_| poisoned())?.file(k, text);
+                    if !filed.map_err(|e| Error::io("write", &shown, e))? {
                         return Ok(());
                     }
                     batch.clear();
                     let _ = recycle.try_send(batch);
                 }
-                Ok(())
             };
             let thread = std::thread::Builder::new()
                 .name(format!("csv printer {lane}"))
                 .spawn(print)
                 .map_err(|e| Error::io("start a thread to write", &path, e))?;
-            lanes.push(full);
             threads.push(thread);
         }
         Ok(Printer {
-            lanes,
+            batches,
             handed: 0,
             empty,
             threads,
         })
     }
 
-    /// Hands `batch` over; `false` if its lane has stopped (the error comes with `finish`).
+    /// Hands `batch` over; `false` if the printers have stopped (the error comes with `finish`).
     fn hand_over(&mut self, batch: &mut Batch) -> bool {
         let next = self.empty.try_recv().unwrap_or_default();
-        let lane = &self.lanes[(self.handed % self.lanes.len() as u64) as usize];
+        let k = self.handed;
         self.handed += 1;
-        lane.send(std::mem::replace(batch, next)).is_ok()
+        self.batches.send((k, std::mem::replace(batch, next))).is_ok()
     }
 
     fn finish(self) -> Result<()> {
-        drop(self.lanes);
+        drop(self.batches);
         let mut outcome = Ok(());
         for thread in self.threads {
             let result = thread
@@ -197,25 +231,6 @@ impl Printer {
         }
         outcome
     }
-}
-
-/// Writes batch `k`'s `text` once batches `0..k` are written; `false` if an earlier batch
-/// failed (nothing more is written then).
-fn write_in_turn(turn: &(Mutex<Turn>, Condvar), k: u64, text: &str) -> std::io::Result<bool> {
-    let (lock, written) = turn;
-    let poisoned = || std::io::Error::other("a CSV printing thread failed");
-    let mut state = lock.lock().map_err(|_| poisoned())?;
-    while state.next != k && !state.failed {
-        state = written.wait(state).map_err(|_| poisoned())?;
-    }
-    if state.failed {
-        return Ok(false);
-    }
-    let result = state.file.write_all(text.as_bytes());
-    state.failed = result.is_err();
-    state.next += 1;
-    written.notify_all();
-    result.map(|()| true)
 }
 
 fn quoted(text: &str, out: &mut String) {

@@ -17,12 +17,16 @@ pub fn push_f64(out: &mut String, x: f64) {
     if !x.is_finite() {
         return push_non_finite(out, x);
     }
+    if x == 0.0 {
+        // A fifth of a teleoperation result is zeros (forces and torques at rest).
+        return out.push_str(if x.is_sign_negative() { "-0.0" } else { "0.0" });
+    }
     let mut buffer = zmij::Buffer::new();
     let text = buffer.format_finite(x);
     let abs = x.abs();
     if may_tie(abs, text) {
         let _ = write!(out, "{x:?}");
-    } else if abs == 0.0 || (1e-4..1e16).contains(&abs) {
+    } else if (1e-4..1e16).contains(&abs) {
         out.push_str(text);
     } else {
         push_exponential(out, text);
@@ -82,15 +86,18 @@ fn significant_digits(text: &str) -> usize {
 /// `1.5e-5`: the exponent without `+` or leading zeros (it is never 0 here), and the decimals
 /// in [1e-5, 1e-4) as digits with a point after the first.
 fn push_exponential(out: &mut String, text: &str) {
-    if let Some(e) = text.rfind('e') {
-        let (mantissa, exponent) = (&text[..=e], &text[e + 1..]);
+    // zmij's exponent is `e`, a sign and one to three digits: look for the `e` there only.
+    let bytes = text.as_bytes();
+    let e = (3..=5)
+        .filter_map(|back| bytes.len().checked_sub(back))
+        .find(|&i| bytes[i] == b'e');
+    if let Some(e) = e {
+        let (mantissa, sign, digits) = (&text[..=e], bytes[e + 1], &text[e + 2..]);
         out.push_str(mantissa);
-        if let Some(negative) = exponent.strip_prefix('-') {
+        if sign == b'-' {
             out.push('-');
-            out.push_str(negative.trim_start_matches('0'));
-        } else {
-            out.push_str(exponent.trim_start_matches(['+', '0']));
         }
+        out.push_str(digits.strip_prefix('0').unwrap_or(digits));
         return;
     }
     let (sign, unsigned) = match text.strip_prefix('-') {
@@ -99,10 +106,13 @@ fn push_exponential(out: &mut String, text: &str) {
     };
     let digits = unsigned.trim_start_matches(['0', '.']);
     out.push_str(sign);
-    out.push_str(&digits[..1]);
-    if digits.len() > 1 {
+    let mut rest = digits.chars();
+    if let Some(first) = rest.next() {
+        out.push(first);
+    }
+    if !rest.as_str().is_empty() {
         out.push('.');
-        out.push_str(&digits[1..]);
+        out.push_str(rest.as_str());
     }
     out.push_str("e-5");
 }
