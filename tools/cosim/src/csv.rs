@@ -11,7 +11,6 @@
 //! `BATCH_ROWS * (BATCHES_QUEUED + 1)` per printing thread.)
 
 use std::collections::BTreeMap;
-use std::fmt::Write as _;
 use std::fs::File;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -35,7 +34,7 @@ pub struct CsvSink {
     file: Option<File>,
     patterns: Vec<String>,
     every: u64,
-    selected: Vec<Column>,
+    slots: Slots,
     batch: Batch,
     printer: Option<Printer>,
     rows: u64,
@@ -67,49 +66,83 @@ impl Batch {
         self.string.clear();
     }
 
-    fn push(&mut self, row: &Row<'_>, columns: &[Column]) {
+    fn push(&mut self, row: &Row<'_>, slots: &Slots) {
         row.label.write(&mut self.labels);
         self.label_ends.push(self.labels.len());
-        for column in columns {
-            match column.kind {
-                Kind::Real => self.real.push(row.real[column.slot]),
-                Kind::Integer => self.integer.push(row.integer[column.slot]),
-                Kind::Boolean => self.boolean.push(row.boolean[column.slot]),
-                Kind::String => self.string.push(row.string[column.slot].clone()),
-            }
-        }
+        self.real.extend(slots.real.iter().map(|&slot| row.real[slot]));
+        self.integer.extend(slots.integer.iter().map(|&slot| row.integer[slot]));
+        self.boolean.extend(slots.boolean.iter().map(|&slot| row.boolean[slot]));
+        self.string.extend(slots.string.iter().map(|&slot| row.string[slot].clone()));
     }
 
     /// Appends the batch's lines to `text`.
-    fn print(&self, columns: &[Column], text: &mut String) {
+    fn print(&self, columns: &[Column], text: &mut Vec<u8>) {
         let (mut real, mut integer) = (self.real.iter(), self.integer.iter());
         let (mut boolean, mut string) = (self.boolean.iter(), self.string.iter());
         let mut label_start = 0;
         for &label_end in &self.label_ends {
-            text.push_str(&self.labels[label_start..label_end]);
+            text.extend_from_slice(&self.labels.as_bytes()[label_start..label_end]);
             label_start = label_end;
             for column in columns {
-                text.push(',');
+                text.push(b',');
                 match column.kind {
                     Kind::Real => {
                         if let Some(&x) = real.next() {
                             crate::shortest::push_f64(text, x);
                         }
                     }
-                    Kind::Integer => {
-                        let _ = write!(text, "{}", integer.next().unwrap_or(&0));
-                    }
+                    Kind::Integer => push_i32(text, *integer.next().unwrap_or(&0)),
                     Kind::Boolean => text.push(if *boolean.next().unwrap_or(&false) {
-                        '1'
+                        b'1'
                     } else {
-                        '0'
+                        b'0'
                     }),
                     Kind::String => quoted(string.next().map_or("", String::as_str), text),
                 }
             }
-            text.push('\n');
+            text.push(b'\n');
         }
     }
+}
+
+/// The slots of the selected columns, kind by kind, in column order.
+#[derive(Default)]
+struct Slots {
+    real: Vec<usize>,
+    integer: Vec<usize>,
+    boolean: Vec<usize>,
+    string: Vec<usize>,
+}
+
+impl Slots {
+    fn of(columns: &[Column]) -> Slots {
+        let slots = |kind| columns.iter().filter(|c| c.kind == kind).map(|c| c.slot).collect();
+        Slots {
+            real: slots(Kind::Real),
+            integer: slots(Kind::Integer),
+            boolean: slots(Kind::Boolean),
+            string: slots(Kind::String),
+        }
+    }
+}
+
+/// Appends `value` in decimal.
+fn push_i32(out: &mut Vec<u8>, value: i32) {
+    let mut digits = [0u8; 10];
+    let mut rest = value.unsigned_abs();
+    let mut start = digits.len();
+    loop {
+        start -= 1;
+        digits[start] = b'0' + (rest % 10) as u8;
+        rest /= 10;
+        if rest == 0 {
+            break;
+        }
+    }
+    if value < 0 {
+        out.push(b'-');
+    }
+    out.extend_from_slice(&digits[start..]);
 }
 
 /// The printing threads, one per core (up to [`MAX_LANES`]): each takes the next batch
@@ -130,21 +163,21 @@ const MAX_LANES: usize = 4;
 struct Output {
     file: File,
     next: u64,
-    ahead: BTreeMap<u64, String>,
-    spare: Vec<String>,
+    ahead: BTreeMap<u64, Vec<u8>>,
+    spare: Vec<Vec<u8>>,
     failed: bool,
 }
 
 impl Output {
     /// Files batch `k`'s `text` and writes every text now in line; `false` once a write failed
     /// (this one's or another thread's: only the failing thread reports the error).
-    fn file(&mut self, k: u64, text: String) -> std::io::Result<bool> {
+    fn file(&mut self, k: u64, text: Vec<u8>) -> std::io::Result<bool> {
         if self.failed {
             return Ok(false);
         }
         self.ahead.insert(k, text);
         while let Some(mut text) = self.ahead.remove(&self.next) {
-            if let Err(e) = self.file.write_all(text.as_bytes()) {
+            if let Err(e) = self.file.write_all(&text) {
                 self.failed = true;
                 return Err(e);
             }
@@ -233,15 +266,15 @@ impl Printer {
     }
 }
 
-fn quoted(text: &str, out: &mut String) {
-    out.push('"');
-    for c in text.chars() {
-        if c == '"' {
-            out.push('"');
+fn quoted(text: &str, out: &mut Vec<u8>) {
+    out.push(b'"');
+    for &byte in text.as_bytes() {
+        if byte == b'"' {
+            out.push(b'"');
         }
-        out.push(c);
+        out.push(byte);
     }
-    out.push('"');
+    out.push(b'"');
 }
 
 impl CsvSink {
@@ -265,7 +298,7 @@ impl CsvSink {
             file: Some(file),
             patterns: patterns.to_vec(),
             every: every.max(1),
-            selected: Vec::new(),
+            slots: Slots::default(),
             batch: Batch::default(),
             printer: None,
             rows: 0,
@@ -318,16 +351,16 @@ impl Sink for CsvSink {
             .file
             .take()
             .ok_or_else(|| Error::Invalid("a CSV file takes one run".into()))?;
-        let mut header = String::from("\"time\"");
+        let mut header = b"\"time\"".to_vec();
         for column in &selected {
-            header.push(',');
+            header.push(b',');
             quoted(&column.name, &mut header);
         }
-        header.push('\n');
-        file.write_all(header.as_bytes())
+        header.push(b'\n');
+        file.write_all(&header)
             .map_err(|e| Error::io("write", &self.path, e))?;
-        self.printer = Some(Printer::start(file, self.path.clone(), selected.clone())?);
-        self.selected = selected;
+        self.slots = Slots::of(&selected);
+        self.printer = Some(Printer::start(file, self.path.clone(), selected)?);
         Ok(())
     }
 
@@ -338,7 +371,7 @@ impl Sink for CsvSink {
         let Some(printer) = &mut self.printer else {
             return Err(self.stopped());
         };
-        self.batch.push(row, &self.selected);
+        self.batch.push(row, &self.slots);
         self.rows += 1;
         if self.batch.rows() >= BATCH_ROWS && !printer.hand_over(&mut self.batch) {
             return Err(self.stopped());

@@ -191,7 +191,7 @@ impl Grid {
         };
         match exact {
             Some(decimal) => decimal.write(out),
-            None => crate::shortest::push_f64(out, self.time(k)),
+            None => crate::shortest::push_f64_text(out, self.time(k)),
         }
     }
 

@@ -9,39 +9,44 @@
 //! zmij up, `.3`); such ties need an exact value of at most 18 significant digits, which
 //! [`may_tie`] finds, and those few print through `{:?}` itself.
 
-use std::fmt::Write as _;
-
-/// Appends the shortest round-trip text of `x` to `out`, exactly as `write!(out, "{x:?}")`.
+/// Appends the shortest round-trip text of `x` to `out`, exactly as `format!("{x:?}")`.
 #[inline]
-pub fn push_f64(out: &mut String, x: f64) {
+pub fn push_f64(out: &mut Vec<u8>, x: f64) {
     if !x.is_finite() {
-        return push_non_finite(out, x);
+        return out.extend_from_slice(non_finite(x).as_bytes());
     }
     if x == 0.0 {
         // A fifth of a teleoperation result is zeros (forces and torques at rest).
-        return out.push_str(if x.is_sign_negative() { "-0.0" } else { "0.0" });
+        return out.extend_from_slice(if x.is_sign_negative() { b"-0.0" } else { b"0.0" });
     }
     let mut buffer = zmij::Buffer::new();
     let text = buffer.format_finite(x);
     let abs = x.abs();
     if may_tie(abs, text) {
-        let _ = write!(out, "{x:?}");
+        out.extend_from_slice(format!("{x:?}").as_bytes());
     } else if (1e-4..1e16).contains(&abs) {
-        out.push_str(text);
+        out.extend_from_slice(text.as_bytes());
     } else {
-        push_exponential(out, text);
+        push_exponential(out, text.as_bytes());
     }
 }
 
+/// [`push_f64`] onto text.
+pub fn push_f64_text(out: &mut String, x: f64) {
+    let mut bytes = Vec::with_capacity(32);
+    push_f64(&mut bytes, x);
+    out.push_str(std::str::from_utf8(&bytes).unwrap_or(non_finite(f64::NAN)));
+}
+
 #[cold]
-fn push_non_finite(out: &mut String, x: f64) {
-    out.push_str(if x.is_nan() {
+fn non_finite(x: f64) -> &'static str {
+    if x.is_nan() {
         "NaN"
     } else if x > 0.0 {
         "inf"
     } else {
         "-inf"
-    });
+    }
 }
 
 /// Whether two shortest candidates may be equally near the finite `abs`, whose shortest text
@@ -85,36 +90,39 @@ fn significant_digits(text: &str) -> usize {
 /// Re-lays zmij's `-1.5e-07`, `1.5e+16` and `0.000015` as `{:?}`'s `-1.5e-7`, `1.5e16` and
 /// `1.5e-5`: the exponent without `+` or leading zeros (it is never 0 here), and the decimals
 /// in [1e-5, 1e-4) as digits with a point after the first.
-fn push_exponential(out: &mut String, text: &str) {
+fn push_exponential(out: &mut Vec<u8>, text: &[u8]) {
     // zmij's exponent is `e`, a sign and one to three digits: look for the `e` there only.
-    let bytes = text.as_bytes();
     let e = (3..=5)
-        .filter_map(|back| bytes.len().checked_sub(back))
-        .find(|&i| bytes[i] == b'e');
+        .filter_map(|back| text.len().checked_sub(back))
+        .find(|&i| text[i] == b'e');
     if let Some(e) = e {
-        let (mantissa, sign, digits) = (&text[..=e], bytes[e + 1], &text[e + 2..]);
-        out.push_str(mantissa);
-        if sign == b'-' {
-            out.push('-');
+        out.extend_from_slice(&text[..=e]);
+        if text[e + 1] == b'-' {
+            out.push(b'-');
         }
-        out.push_str(digits.strip_prefix('0').unwrap_or(digits));
+        let digits = &text[e + 2..];
+        for &digit in digits.strip_prefix(b"0").unwrap_or(digits) {
+            out.push(digit);
+        }
         return;
     }
-    let (sign, unsigned) = match text.strip_prefix('-') {
-        Some(rest) => ("-", rest),
-        None => ("", text),
+    let (negative, unsigned) = match text.strip_prefix(b"-") {
+        Some(rest) => (true, rest),
+        None => (false, text),
     };
-    let digits = unsigned.trim_start_matches(['0', '.']);
-    out.push_str(sign);
-    let mut rest = digits.chars();
-    if let Some(first) = rest.next() {
-        out.push(first);
+    let leading = unsigned.iter().take_while(|&&c| c == b'0' || c == b'.').count();
+    let digits = &unsigned[leading..];
+    if negative {
+        out.push(b'-');
     }
-    if !rest.as_str().is_empty() {
-        out.push('.');
-        out.push_str(rest.as_str());
+    if let Some((first, rest)) = digits.split_first() {
+        out.push(*first);
+        if !rest.is_empty() {
+            out.push(b'.');
+            out.extend_from_slice(rest);
+        }
     }
-    out.push_str("e-5");
+    out.extend_from_slice(b"e-5");
 }
 
 #[cfg(test)]
@@ -122,9 +130,12 @@ mod tests {
     use super::push_f64;
 
     fn check(x: f64) {
-        let mut ours = String::new();
+        let mut ours = Vec::new();
         push_f64(&mut ours, x);
-        assert_eq!(ours, format!("{x:?}"), "bits {:#018x}", x.to_bits());
+        assert_eq!(String::from_utf8(ours).unwrap(), format!("{x:?}"), "bits {:#018x}", x.to_bits());
+        let mut text = String::from("t=");
+        super::push_f64_text(&mut text, x);
+        assert_eq!(text, format!("t={x:?}"));
     }
 
     #[test]

@@ -30,7 +30,7 @@ impl Label<'_> {
     pub fn write(&self, out: &mut String) {
         match *self {
             Label::Grid(grid, k) => grid.write_label(k, out),
-            Label::Exact(t) => crate::shortest::push_f64(out, t),
+            Label::Exact(t) => crate::shortest::push_f64_text(out, t),
         }
     }
 }

@@ -45,22 +45,58 @@ fn peer_seconds(json: &str, key: &str) -> Result<f64, String> {
 /// The best of `runs` whole `cosim run`s of the paper case writing its CSV, with `extra`
 /// options, in seconds.
 fn whole_process(runs: usize, extra: &[&str]) -> Result<f64, String> {
-    let binary = root().join("target/release/cosim");
     let mut best = f64::INFINITY;
     for _ in 0..runs {
-        let start = std::time::Instant::now();
-        run(Command::new(&binary)
-            .args([
-                "run",
-                "target/fmu/Teleoperation.ssp",
-                "--quiet",
-                "--out",
-                "target/bench-build/whole",
-            ])
-            .args(extra))?;
-        best = best.min(start.elapsed().as_secs_f64());
+        best = best.min(timed(
+            Command::new(root().join("target/release/cosim"))
+                .args([
+                    "run",
+                    "target/fmu/Teleoperation.ssp",
+                    "--quiet",
+                    "--out",
+                    "target/bench-build/whole",
+                ])
+                .args(extra),
+        )?);
     }
     Ok(best)
+}
+
+/// How long `command` takes, in seconds.
+fn timed(command: &mut Command) -> Result<f64, String> {
+    let start = std::time::Instant::now();
+    run(command.stdout(std::process::Stdio::null()))?;
+    Ok(start.elapsed().as_secs_f64())
+}
+
+/// The best of three `cosim sweep`s of 100 delays (0 to 4.95 s, 20 s each) on `threads`
+/// threads (`None`: one per core), in seconds.
+fn delay_sweep(threads: Option<usize>) -> Result<f64, String> {
+    let mut best = f64::INFINITY;
+    for _ in 0..3 {
+        let mut command = Command::new(root().join("target/release/cosim"));
+        command.args([
+            "sweep",
+            "target/fmu/Teleoperation.ssp",
+            "--stop",
+            "20",
+            "--vary",
+            "fwd_delay.delay,bwd_delay.delay=0:4.95:0.05",
+            "--quiet",
+            "--out",
+            "target/bench-build/sweep",
+        ]);
+        if let Some(n) = threads {
+            command.env("RAYON_NUM_THREADS", n.to_string());
+        }
+        best = best.min(timed(&mut command)?);
+    }
+    Ok(best)
+}
+
+/// A target of issue 12 and whether this run meets it.
+fn target(met: bool, what: &str) -> String {
+    format!("| {what} | {} |\n", if met { "met" } else { "not met" })
 }
 
 /// Runs everything and prints (and writes) the table.
@@ -70,9 +106,10 @@ pub fn bench() -> Result<(), String> {
         .args(["bench", "--quiet", "--manifest-path", "tools/bench/Cargo.toml"])
         .env("CARGO_TARGET_DIR", root().join("target/bench-build")))?;
     run(cargo().args(["build", "--release", "-p", "cosim"]))?;
-    let whole = whole_process(3, &[])?;
+    let whole = whole_process(5, &[])?;
     let one_isolated = whole_process(3, &["--isolate", "slave_arm"])?;
     let all_isolated = whole_process(1, &["--isolate", "all"])?;
+    let (sweep_one, sweep_all) = (delay_sweep(Some(1))?, delay_sweep(None)?);
     let python = python::venv()?;
     python::install_teleop_fmi(&python)?;
     let output = Command::new(python)
@@ -141,6 +178,25 @@ pub fn bench() -> Result<(), String> {
         sweep_one_core / sweep_local,
         100.0 / sweep_one_core,
         100.0 / sweep_dask
+    );
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let targets = [
+        target(ours / monolith <= 2.0, &format!("our master within 2.0x of the monolithic loop: {:.2}x", ours / monolith)),
+        target(floor / monolith <= 1.3, &format!("the model code within 1.3x of it: {:.2}x", floor / monolith)),
+        target(libcosim / ours >= 50.0, &format!("at least 50x libcosim: {:.0}x", libcosim / ours)),
+        target(fmpy / ours >= 150.0, &format!("at least 150x FMPy: {:.0}x", fmpy / ours)),
+        target(whole / ours <= 3.0, &format!("the whole `cosim run` with its CSV within 3x of its stepping: {:.2}x", whole / ours)),
+        target(
+            sweep_one / sweep_all >= 1.8,
+            &format!("a 100-case delay sweep on {cores} cores at least 1.8x one core: {:.2}x", sweep_one / sweep_all),
+        ),
+    ];
+    let report = format!(
+        "{report}\n`cosim sweep`, 100 delays of 20 s: {sweep_all:.2} s on {cores} cores ({:.0} cases/s), {sweep_one:.2} s \
+         on one ({:.2}x).\n\n| target (issue 12) | this run |\n|---|---|\n{}",
+        100.0 / sweep_all,
+        sweep_one / sweep_all,
+        targets.concat()
     );
     print!("{report}");
     let path = root().join("target/bench-build/report.md");
