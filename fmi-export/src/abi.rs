@@ -140,12 +140,8 @@ fn call<M: Model>(
         );
         return Status::Error;
     }
-    // The status comes out through its own variable, not inside the closure's result: copying
-    // a Result<Status, _> out of catch_unwind reads a whole word where the status was written
-    // as four bytes, and that store-forwarding stall cost every call a dozen cycles.
-    let mut status = Status::Ok;
-    match catch_unwind(AssertUnwindSafe(|| body(instance).map(|s| status = s))) {
-        Ok(Ok(())) => {
+    match catch_unwind(AssertUnwindSafe(|| body(instance))) {
+        Ok(Ok(status)) => {
             if instance.log.enabled(Category::Calls) {
                 instance
                     .log

@@ -87,11 +87,12 @@ impl TwoLinkArm {
     /// Advances the true state by `h` with the inputs held.
     pub fn integrate(&mut self, h: f64, inputs_values: &Values) {
         let inputs = Inputs::read(inputs_values);
-        if h <= MAX_SUBSTEP {
-            // One sub-step (the usual 1 ms step): `h / 1.0` is `h`.
-            return self.rk4(h, &inputs);
-        }
-        let substeps = (h / MAX_SUBSTEP).ceil();
+        // One sub-step at the usual 1 ms step (`h / 1.0` is `h`), without a call to `ceil`.
+        let substeps = if h <= MAX_SUBSTEP {
+            1.0
+        } else {
+            (h / MAX_SUBSTEP).ceil()
+        };
         let dt = h / substeps;
         for _ in 0..substeps as u64 {
             self.rk4(dt, &inputs);
