@@ -53,3 +53,28 @@ def test_the_export_layer_in_process_under_valgrind():
                           capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr[-4000:] + done.stdout[-2000:]
     assert "test result: ok. " in done.stdout and " 0 failed" in done.stdout, done.stdout
+
+
+def test_the_instruction_profile_accounts_for_every_component():
+    """tools/scripts/profile.py (the README's "where the time goes"): from three callgrind runs
+    it attributes each step's instructions to the arms, controllers, delays, operator, libm
+    and the master, and each row's printing to the CSV writer."""
+    import sys
+    done = subprocess.run([sys.executable, ROOT / "tools" / "scripts" / "profile.py", "--steps", "300"],
+                          capture_output=True, text=True, timeout=600, cwd=ROOT)
+    assert done.returncode == 0, done.stderr[-2000:]
+    table = {}
+    for line in done.stdout.splitlines():
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        if len(cells) == 4 and cells[1].replace(",", "").isdigit():
+            table[cells[0]] = (int(cells[1].replace(",", "")), int(cells[3].replace(",", "")))
+    for part in ["arms (TwoLinkArm x2)", "controllers (AdaptiveSmc x2)", "delays (TransportDelay x2)",
+                 "operator (OperatorForce)", "the master (setting, stepping, getting, checking)"]:
+        assert table[part][0] > 100, (part, done.stdout)
+    # The arms integrate (RK4, four evaluations a step): more than the operator's pulse.
+    assert table["arms (TwoLinkArm x2)"][0] > 3 * table["operator (OperatorForce)"][0]
+    # Printing a row of 53 shortest round-trip numbers is the CSV writer's, not the FMUs'.
+    assert table["printing the CSV"][1] > 53 * 50
+    assert table["arms (TwoLinkArm x2)"][1] == 0
+    total = table["all"][0]
+    assert abs(total - sum(v[0] for k, v in table.items() if k != "all")) <= len(table), done.stdout

@@ -70,9 +70,12 @@ impl Batch {
         row.label.write(&mut self.labels);
         self.label_ends.push(self.labels.len());
         self.real.extend(slots.real.iter().map(|&slot| row.real[slot]));
-        self.integer.extend(slots.integer.iter().map(|&slot| row.integer[slot]));
-        self.boolean.extend(slots.boolean.iter().map(|&slot| row.boolean[slot]));
-        self.string.extend(slots.string.iter().map(|&slot| row.string[slot].clone()));
+        self.integer
+            .extend(slots.integer.iter().map(|&slot| row.integer[slot]));
+        self.boolean
+            .extend(slots.boolean.iter().map(|&slot| row.boolean[slot]));
+        self.string
+            .extend(slots.string.iter().map(|&slot| row.string[slot].clone()));
     }
 
     /// Appends the batch's lines to `text`.
@@ -116,7 +119,13 @@ struct Slots {
 
 impl Slots {
     fn of(columns: &[Column]) -> Slots {
-        let slots = |kind| columns.iter().filter(|c| c.kind == kind).map(|c| c.slot).collect();
+        let slots = |kind| {
+            columns
+                .iter()
+                .filter(|c| c.kind == kind)
+                .map(|c| c.slot)
+                .collect()
+        };
         Slots {
             real: slots(Kind::Real),
             integer: slots(Kind::Integer),

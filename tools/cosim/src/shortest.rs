@@ -132,7 +132,12 @@ mod tests {
     fn check(x: f64) {
         let mut ours = Vec::new();
         push_f64(&mut ours, x);
-        assert_eq!(String::from_utf8(ours).unwrap(), format!("{x:?}"), "bits {:#018x}", x.to_bits());
+        assert_eq!(
+            String::from_utf8(ours).unwrap(),
+            format!("{x:?}"),
+            "bits {:#018x}",
+            x.to_bits()
+        );
         let mut text = String::from("t=");
         super::push_f64_text(&mut text, x);
         assert_eq!(text, format!("t={x:?}"));

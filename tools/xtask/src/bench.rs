@@ -181,14 +181,38 @@ pub fn bench() -> Result<(), String> {
     );
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let targets = [
-        target(ours / monolith <= 2.0, &format!("our master within 2.0x of the monolithic loop: {:.2}x", ours / monolith)),
-        target(floor / monolith <= 1.3, &format!("the model code within 1.3x of it: {:.2}x", floor / monolith)),
-        target(libcosim / ours >= 50.0, &format!("at least 50x libcosim: {:.0}x", libcosim / ours)),
-        target(fmpy / ours >= 150.0, &format!("at least 150x FMPy: {:.0}x", fmpy / ours)),
-        target(whole / ours <= 3.0, &format!("the whole `cosim run` with its CSV within 3x of its stepping: {:.2}x", whole / ours)),
+        target(
+            ours / monolith <= 2.0,
+            &format!(
+                "our master within 2.0x of the monolithic loop: {:.2}x",
+                ours / monolith
+            ),
+        ),
+        target(
+            floor / monolith <= 1.3,
+            &format!("the model code within 1.3x of it: {:.2}x", floor / monolith),
+        ),
+        target(
+            libcosim / ours >= 50.0,
+            &format!("at least 50x libcosim: {:.0}x", libcosim / ours),
+        ),
+        target(
+            fmpy / ours >= 150.0,
+            &format!("at least 150x FMPy: {:.0}x", fmpy / ours),
+        ),
+        target(
+            whole / ours <= 3.0,
+            &format!(
+                "the whole `cosim run` with its CSV within 3x of its stepping: {:.2}x",
+                whole / ours
+            ),
+        ),
         target(
             sweep_one / sweep_all >= 1.8,
-            &format!("a 100-case delay sweep on {cores} cores at least 1.8x one core: {:.2}x", sweep_one / sweep_all),
+            &format!(
+                "a 100-case delay sweep on {cores} cores at least 1.8x one core: {:.2}x",
+                sweep_one / sweep_all
+            ),
         ),
     ];
     let report = format!(

@@ -114,7 +114,9 @@ fn read(path: &Path) -> Result<Vec<u8>, String> {
 
 /// A zip whose bytes depend only on its contents: fixed timestamps, modes and order. FMUs
 /// inside an SSP are stored as they are: they are zips already, and deflating them again saves
-/// nothing but costs every run that opens the SSP an inflate of each.
+/// nothing but costs every run that opens the SSP an inflate of each. The FMUs' binaries are
+/// stored too (as Android stores native libraries in an APK): inflating four of them was 40 %
+/// of a run's start-up, for 0.3 MB saved per FMU. Any zip reader takes either method.
 pub fn write_zip(path: &Path, entries: &[(String, Vec<u8>)]) -> Result<(), String> {
     let fail = |e: &dyn std::fmt::Display| format!("cannot write {}: {e}", path.display());
     let mut zip = ZipWriter::new(fs::File::create(path).map_err(|e| fail(&e))?);
@@ -122,7 +124,7 @@ pub fn write_zip(path: &Path, entries: &[(String, Vec<u8>)]) -> Result<(), Strin
         .last_modified_time(DateTime::default())
         .unix_permissions(0o644);
     for (name, bytes) in entries {
-        let method = if name.ends_with(".fmu") {
+        let method = if name.ends_with(".fmu") || name.starts_with("binaries/") {
             CompressionMethod::Stored
         } else {
             CompressionMethod::Deflated
