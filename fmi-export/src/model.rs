@@ -122,6 +122,13 @@ impl Values {
     /// Sets the Reals of an array variable.
     #[inline]
     pub fn set_reals<const N: usize>(&mut self, vrs: [ValueReference; N], values: [f64; N]) {
+        // An array's elements are neighbours: one wide store, which the wide load that reads
+        // them back can forward from (two narrow stores cannot be).
+        let first = vrs.first().map_or(0, |&vr| vr as usize);
+        let neighbours = vrs.iter().enumerate().all(|(i, &vr)| vr as usize == first + i);
+        if neighbours && let Some(run) = self.numbers.get_mut(first..first + N) {
+            return run.copy_from_slice(&values);
+        }
         for (vr, value) in vrs.into_iter().zip(values) {
             self.set_real(vr, value);
         }
