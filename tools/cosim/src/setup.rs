@@ -7,7 +7,6 @@ use std::sync::Arc;
 
 use fmi_import::text::cap;
 use fmi_import::{Fmu, LogRecord, PythonPreload, Status};
-use rayon::prelude::*;
 
 use crate::cli::{Python, RunArgs};
 use crate::error::{Error, Result};
@@ -130,15 +129,15 @@ pub fn open_fmus(
         }
         Ok(Arc::new(fmu))
     };
-    // Each FMU once, unpacked in parallel (inflating the binaries is most of a start-up);
-    // the first failure in the system's order is the one reported.
+    // Each FMU once, unpacked in parallel (unpacking is most of a start-up); the first failure
+    // in the system's order is the one reported.
     let mut first_users: Vec<&Component> = Vec::new();
     for component in &system.components {
         if !first_users.iter().any(|c| c.source == component.source) {
             first_users.push(component);
         }
     }
-    let unpacked: Vec<Result<Arc<Fmu>>> = first_users.par_iter().map(open).collect();
+    let unpacked = in_parallel(&first_users, open);
     let mut opened: HashMap<&Path, Arc<Fmu>> = HashMap::new();
     for (component, fmu) in first_users.iter().zip(unpacked) {
         opened.insert(&component.source, fmu?);
@@ -148,6 +147,42 @@ pub fn open_fmus(
         .iter()
         .map(|component| opened[component.source.as_path()].clone())
         .collect())
+}
+
+/// `work` on every item, on up to one scoped thread per core, results in the items' order.
+/// Scoped threads, not a pool: nothing outlives the call, so a process that forks afterwards
+/// (Python's multiprocessing) finds no pool whose threads its child lacks.
+fn in_parallel<T: Sync, R: Send>(items: &[T], work: impl Fn(&T) -> Result<R> + Sync) -> Vec<Result<R>> {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let done: Vec<(usize, Result<R>)> = std::thread::scope(|scope| {
+        let workers: Vec<_> = (0..cores.min(items.len()))
+            .map(|_| {
+                scope.spawn(|| {
+                    let mut mine = Vec::new();
+                    loop {
+                        let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                        let Some(item) = items.get(i) else {
+                            return mine;
+                        };
+                        mine.push((i, work(item)));
+                    }
+                })
+            })
+            .collect();
+        workers
+            .into_iter()
+            .flat_map(|worker| worker.join().unwrap_or_default())
+            .collect()
+    });
+    let mut results: Vec<Option<Result<R>>> = (0..items.len()).map(|_| None).collect();
+    for (i, result) in done {
+        results[i] = Some(result);
+    }
+    results
+        .into_iter()
+        .map(|r| r.unwrap_or_else(|| Err(Error::Invalid("unpacking an FMU failed unexpectedly".into()))))
+        .collect()
 }
 
 /// A system with its FMUs opened and its run settings resolved: each case of a sweep starts here.
