@@ -8,7 +8,7 @@
 //! hands full batches over; `finish` hands over the rest and waits until everything is in the
 //! file, so an interrupted or failed run keeps every row it produced. (A crash of the whole
 //! process, which `--isolate` prevents, loses the rows still in flight: at most
-//! `BATCH_ROWS * (BATCHES_QUEUED + 1)` per printing thread.)
+//! `BATCH_ROWS * (threads * (BATCHES_QUEUED + 1) + 1)`.)
 
 use std::collections::BTreeMap;
 use std::fs::File;
