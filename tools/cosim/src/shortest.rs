@@ -10,7 +10,7 @@
 //! [`may_tie`] finds, and those few print through `{:?}` itself.
 
 /// Appends the shortest round-trip text of `x` to `out`, exactly as `format!("{x:?}")`.
-#[inline]
+#[inline(always)]
 pub fn push_f64(out: &mut Vec<u8>, x: f64) {
     if !x.is_finite() {
         return out.extend_from_slice(non_finite(x).as_bytes());
@@ -90,6 +90,7 @@ fn significant_digits(text: &str) -> usize {
 /// Re-lays zmij's `-1.5e-07`, `1.5e+16` and `0.000015` as `{:?}`'s `-1.5e-7`, `1.5e16` and
 /// `1.5e-5`: the exponent without `+` or leading zeros (it is never 0 here), and the decimals
 /// in [1e-5, 1e-4) as digits with a point after the first.
+#[inline(always)]
 fn push_exponential(out: &mut Vec<u8>, text: &[u8]) {
     // zmij's exponent is `e`, a sign and one to three digits: look for the `e` there only.
     let e = (3..=5)
