@@ -10,7 +10,7 @@ use crate::machine::State;
 use std::ffi::CString;
 use std::path::{Path, PathBuf};
 
-use crate::model::{Model, ParameterError, Setup, Type, ValueReference, Values, Variable};
+use crate::model::{Model, ParameterError, Setup, Type, ValueReference, Values};
 use crate::snapshots::Snapshots;
 
 /// A refused or failed call: the status to return and what to log.
@@ -284,14 +284,14 @@ impl<M: Model> Instance<M> {
         values: &[T],
         convert: impl Fn(T) -> f64,
     ) -> Outcome {
-        let stepping = self.sim.state == State::StepComplete;
+        let stepping = self.stepping();
         // All or nothing: check every value first; the reasons are worked out only for a refusal.
         let refused = vrs
             .iter()
             .zip(values)
             .find(|&(&vr, &value)| !(convert(value).is_finite() && self.access.settable(vr, kind, stepping)));
         if let Some((&vr, &value)) = refused {
-            return Err(self.refuse_set(function, kind, vr, convert(value), self.settable(kind)));
+            return Err(self.refuse_set(function, kind, vr, convert(value)));
         }
         let slots = self.sim.values.as_mut_slice();
         for (&vr, &value) in vrs.iter().zip(values) {
@@ -303,17 +303,9 @@ impl<M: Model> Instance<M> {
         Ok(Status::Ok)
     }
 
-    /// Whether a variable of `kind` may be set in the current state.
-    fn settable(&self, kind: Type) -> impl Fn(&Variable) -> bool + use<M> {
-        let stepping = self.sim.state == State::StepComplete;
-        move |v: &Variable| {
-            v.kind == kind
-                && if stepping {
-                    v.settable_while_stepping()
-                } else {
-                    v.settable_before_start()
-                }
-        }
+    /// Whether the instance is in Step Mode (what may be set depends on it).
+    fn stepping(&self) -> bool {
+        self.sim.state == State::StepComplete
     }
 
     /// `fmi2GetString`: the texts are kept in `texts_returned` until the next call.
@@ -338,11 +330,10 @@ impl<M: Model> Instance<M> {
 
     /// `fmi2SetString`: all values or, if any is refused, none.
     pub(crate) fn set_texts(&mut self, function: &str, vrs: &[ValueReference], values: &[&str]) -> Outcome {
-        let settable = self.settable(Type::String);
-        let variables = M::DESCRIPTION.variables;
+        let stepping = self.stepping();
         for (&vr, value) in vrs.iter().zip(values) {
-            if !variables.get(vr as usize).is_some_and(&settable) {
-                return Err(self.refuse_set(function, Type::String, vr, 0.0, &settable));
+            if !self.access.settable(vr, Type::String, stepping) {
+                return Err(self.refuse_set(function, Type::String, vr, 0.0));
             }
             if value.len() > MAX_TEXT_BYTES {
                 return Err(Failure::error(format!(
@@ -361,19 +352,12 @@ impl<M: Model> Instance<M> {
     }
 
     #[cold]
-    fn refuse_set(
-        &self,
-        function: &str,
-        kind: Type,
-        vr: ValueReference,
-        value: f64,
-        settable: impl Fn(&Variable) -> bool,
-    ) -> Failure {
+    fn refuse_set(&self, function: &str, kind: Type, vr: ValueReference, value: f64) -> Failure {
         if let Err(failure) = self.check_reference(vr, kind, function) {
             return failure;
         }
         let variable = &M::DESCRIPTION.variables[vr as usize];
-        if !settable(variable) {
+        if !self.access.settable(vr, kind, self.stepping()) {
             return Failure::error(format!(
                 "{function}: {} ({:?} {:?}) cannot be set in state {}",
                 self.identify(vr),

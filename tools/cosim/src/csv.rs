@@ -216,21 +216,20 @@ impl Printer {
         for lane in 0..count {
             let (queue, output, recycle) = (queue.clone(), output.clone(), recycle.clone());
             let (columns, shown) = (columns.clone(), path.clone());
-            let poisoned = || Error::Invalid("a CSV printing thread failed".into());
             let print = move || -> Result<()> {
                 loop {
-                    let next = queue.lock().map_err(|_| poisoned())?.recv();
+                    let next = queue.lock().map_err(|_| printer_failed())?.recv();
                     let Ok((k, mut batch)) = next else {
                         return Ok(());
                     };
                     let mut text = output
                         .lock()
-                        .map_err(|_| poisoned())?
+                        .map_err(|_| printer_failed())?
                         .spare
                         .pop()
                         .unwrap_or_default();
                     batch.print(&columns, &mut text);
-                    let filed = output.lock().map_err(|_| poisoned())?.file(k, text);
+                    let filed = output.lock().map_err(|_| printer_failed())?.file(k, text);
                     if !filed.map_err(|e| Error::io("write", &shown, e))? {
                         return Ok(());
                     }
@@ -264,15 +263,18 @@ impl Printer {
         drop(self.batches);
         let mut outcome = Ok(());
         for thread in self.threads {
-            let result = thread
-                .join()
-                .unwrap_or_else(|_| Err(Error::Invalid("a CSV printing thread failed".into())));
+            let result = thread.join().unwrap_or_else(|_| Err(printer_failed()));
             if outcome.is_ok() {
                 outcome = result;
             }
         }
         outcome
     }
+}
+
+/// A printing thread panicked (or left a lock poisoned): a bug, not the file's fault.
+fn printer_failed() -> Error {
+    Error::Invalid("a CSV printing thread failed (please report it); the rows before are in the file".into())
 }
 
 fn quoted(text: &str, out: &mut Vec<u8>) {

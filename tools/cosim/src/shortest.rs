@@ -1,7 +1,7 @@
 //! Reals as the shortest text that reads back to the same f64, byte for byte what Rust's
 //! `{:?}` prints (the results' format since the first release, locked by
-//! tests/test_identical.py), about six times faster: the digits come from `zmij`, only the
-//! layout is ours. `{:?}` writes `0.0001` to `9999999999999998.0` (and zero) as a decimal with
+//! tests/test_identical.py), but faster: the digits come from `zmij` (Schubfach, not std's
+//! Grisu with Dragon fallback), only the layout is ours. `{:?}` writes `0.0001` to `9999999999999998.0` (and zero) as a decimal with
 //! at least one fractional digit and everything else as `1.5e-7` / `1e16`; `zmij` agrees on
 //! that decimal range and writes the rest as `1.5e-7` or `1.5e+16`, and `1.5e-5` as
 //! `0.000015`, so those are laid out again from its digits. The two also differ where two
@@ -31,11 +31,11 @@ pub fn push_f64(out: &mut Vec<u8>, x: f64) {
     }
 }
 
-/// [`push_f64`] onto text.
+/// [`push_f64`] onto text (the text is ASCII, so each byte is its character).
 pub fn push_f64_text(out: &mut String, x: f64) {
     let mut bytes = Vec::with_capacity(32);
     push_f64(&mut bytes, x);
-    out.push_str(std::str::from_utf8(&bytes).unwrap_or(non_finite(f64::NAN)));
+    out.extend(bytes.iter().map(|&byte| char::from(byte)));
 }
 
 #[cold]

@@ -115,8 +115,8 @@ fn read(path: &Path) -> Result<Vec<u8>, String> {
 /// A zip whose bytes depend only on its contents: fixed timestamps, modes and order. FMUs
 /// inside an SSP are stored as they are: they are zips already, and deflating them again saves
 /// nothing but costs every run that opens the SSP an inflate of each. The FMUs' binaries are
-/// stored too (as Android stores native libraries in an APK): inflating four of them was 40 %
-/// of a run's start-up, for 0.3 MB saved per FMU. Any zip reader takes either method.
+/// stored too (as Android stores native libraries in an APK): inflating four of them was a third
+/// of a run's start-up (CPU), for 0.3 MB saved per FMU. Any zip reader takes either method.
 pub fn write_zip(path: &Path, entries: &[(String, Vec<u8>)]) -> Result<(), String> {
     let fail = |e: &dyn std::fmt::Display| format!("cannot write {}: {e}", path.display());
     let mut zip = ZipWriter::new(fs::File::create(path).map_err(|e| fail(&e))?);
