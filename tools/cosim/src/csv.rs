@@ -8,7 +8,7 @@
 //! hands full batches over; `finish` hands over the rest and waits until everything is in the
 //! file, so an interrupted or failed run keeps every row it produced. (A crash of the whole
 //! process, which `--isolate` prevents, loses the rows still in flight: at most
-//! `BATCH_ROWS * (threads * (BATCHES_QUEUED + 1) + 1)`.)
+//! `BATCH_ROWS * (threads * BATCHES_PER_LANE + 1)`.)
 
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -22,11 +22,14 @@ use crate::error::{Error, Result};
 use crate::plan::{Column, Kind};
 use crate::sink::{Row, Sink, matches};
 
-/// Rows per batch handed to the printing threads: about 110 kB of text for the paper's system.
-const BATCH_ROWS: usize = 128;
+/// Rows per batch handed to the printing threads: about 450 kB of text for the paper's system
+/// (fewer hand-overs, each of which may wake a thread, than with smaller batches).
+const BATCH_ROWS: usize = 512;
 
-/// Batches in flight per printing thread: the stepping thread may run this far ahead.
-const BATCHES_QUEUED: usize = 4;
+/// Batches per printing thread, plus one: the stepping thread fills one while the others wait
+/// to be printed or are being printed, and waits when none is free. A fixed set, reused: their
+/// memory is touched once (a first touch of a page costs the kernel a fault).
+const BATCHES_PER_LANE: usize = 2;
 
 /// A CSV file fed row by row: every `every`-th row (and the last), the selected columns.
 pub struct CsvSink {
@@ -53,6 +56,19 @@ struct Batch {
 }
 
 impl Batch {
+    /// An empty batch with room for `BATCH_ROWS` rows of `slots`' values, so that filling it
+    /// never reallocates.
+    fn with_room(slots: &Slots) -> Batch {
+        Batch {
+            labels: String::with_capacity(BATCH_ROWS * 8),
+            label_ends: Vec::with_capacity(BATCH_ROWS),
+            real: Vec::with_capacity(BATCH_ROWS * slots.real.len()),
+            integer: Vec::with_capacity(BATCH_ROWS * slots.integer.len()),
+            boolean: Vec::with_capacity(BATCH_ROWS * slots.boolean.len()),
+            string: Vec::with_capacity(BATCH_ROWS * slots.string.len()),
+        }
+    }
+
     fn rows(&self) -> usize {
         self.label_ends.len()
     }
@@ -199,10 +215,11 @@ impl Output {
 }
 
 impl Printer {
-    fn start(file: File, path: PathBuf, columns: Vec<Column>) -> Result<Printer> {
+    fn start(file: File, path: PathBuf, columns: Vec<Column>, slots: &Slots) -> Result<Printer> {
         let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
         let count = cores.clamp(1, MAX_LANES);
-        let (batches, queue) = sync_channel::<(u64, Batch)>(count * BATCHES_QUEUED);
+        let pool = count * BATCHES_PER_LANE + 1;
+        let (batches, queue) = sync_channel::<(u64, Batch)>(pool);
         let queue = Arc::new(Mutex::new(queue));
         let output = Arc::new(Mutex::new(Output {
             file,
@@ -211,7 +228,11 @@ impl Printer {
             spare: Vec::new(),
             failed: false,
         }));
-        let (recycle, empty) = sync_channel::<Batch>(count * (BATCHES_QUEUED + 1));
+        let (recycle, empty) = sync_channel::<Batch>(pool);
+        // The first batch is the sink's own; the rest wait here.
+        for _ in 1..pool {
+            let _ = recycle.try_send(Batch::with_room(slots));
+        }
         let mut threads = Vec::new();
         for lane in 0..count {
             let (queue, output, recycle) = (queue.clone(), output.clone(), recycle.clone());
@@ -251,15 +272,30 @@ impl Printer {
         })
     }
 
-    /// Hands `batch` over; `false` if the printers have stopped (the error comes with `finish`).
+    /// Hands `batch` over and takes an empty one (waiting for a printer to free one);
+    /// `false` if the printers have stopped (the error comes with `finish`).
     fn hand_over(&mut self, batch: &mut Batch) -> bool {
-        let next = self.empty.try_recv().unwrap_or_default();
         let k = self.handed;
         self.handed += 1;
-        self.batches.send((k, std::mem::replace(batch, next))).is_ok()
+        let full = std::mem::take(batch);
+        if self.batches.send((k, full)).is_err() {
+            return false;
+        }
+        // Every printer holds a sender: none left means every printer has stopped.
+        match self.empty.recv() {
+            Ok(next) => {
+                *batch = next;
+                true
+            }
+            Err(_) => false,
+        }
     }
 
-    fn finish(self) -> Result<()> {
+    /// Hands over the `last` rows and waits until every row is in the file.
+    fn finish(self, last: Batch) -> Result<()> {
+        if last.rows() > 0 {
+            let _ = self.batches.send((self.handed, last));
+        }
         drop(self.batches);
         let mut outcome = Ok(());
         for thread in self.threads {
@@ -322,7 +358,7 @@ impl CsvSink {
     }
 
     fn stopped(&mut self) -> Error {
-        match self.printer.take().map(Printer::finish) {
+        match self.printer.take().map(|p| p.finish(Batch::default())) {
             Some(Err(e)) => e,
             _ => Error::Invalid(format!(
                 "{} is no longer written",
@@ -371,7 +407,8 @@ impl Sink for CsvSink {
         file.write_all(&header)
             .map_err(|e| Error::io("write", &self.path, e))?;
         self.slots = Slots::of(&selected);
-        self.printer = Some(Printer::start(file, self.path.clone(), selected)?);
+        self.batch = Batch::with_room(&self.slots);
+        self.printer = Some(Printer::start(file, self.path.clone(), selected, &self.slots)?);
         Ok(())
     }
 
@@ -391,13 +428,10 @@ impl Sink for CsvSink {
     }
 
     fn finish(&mut self) -> Result<()> {
-        let Some(mut printer) = self.printer.take() else {
+        let Some(printer) = self.printer.take() else {
             return Ok(());
         };
-        if self.batch.rows() > 0 {
-            printer.hand_over(&mut self.batch);
-        }
-        printer.finish()
+        printer.finish(std::mem::take(&mut self.batch))
     }
 }
 

@@ -44,23 +44,33 @@ impl Decimal {
         self.mantissa.checked_mul(10i128.checked_pow(scale - self.scale)?)
     }
 
+    /// Appends the decimal, without trailing fractional zeros (`0.25`, `-1`, `20`); digits are
+    /// laid out on the stack, as this runs for every row.
     fn write(self, out: &mut String) {
-        let digits = self.mantissa.unsigned_abs().to_string();
+        // u128::MAX has 39 digits; a scale of up to 36 pads to at most 37.
+        let mut digits = [b'0'; 40];
+        let mut start = digits.len();
+        let mut rest = self.mantissa.unsigned_abs();
+        while rest > 0 {
+            start -= 1;
+            digits[start] = b'0' + (rest % 10) as u8;
+            rest /= 10;
+        }
+        let scale = self.scale as usize;
+        // At least one digit before the point.
+        start = start.min(digits.len() - scale - 1);
+        let point = digits.len() - scale;
+        let mut end = digits.len();
+        while end > point && digits[end - 1] == b'0' {
+            end -= 1;
+        }
         if self.mantissa < 0 {
             out.push('-');
         }
-        let scale = self.scale as usize;
-        if scale == 0 {
-            out.push_str(&digits);
-            return;
-        }
-        let padded = format!("{digits:0>width$}", width = scale + 1);
-        let (int, frac) = padded.split_at(padded.len() - scale);
-        out.push_str(int);
-        let frac = frac.trim_end_matches('0');
-        if !frac.is_empty() {
+        out.extend(digits[start..point].iter().map(|&d| char::from(d)));
+        if end > point {
             out.push('.');
-            out.push_str(frac);
+            out.extend(digits[point..end].iter().map(|&d| char::from(d)));
         }
     }
 }
@@ -227,6 +237,51 @@ mod tests {
         assert_eq!(grid.label_of(1429), "1");
         assert!((grid.step_from(1428) - 0.0004).abs() < 1e-12);
         assert_eq!(grid.time(1429), 1.0);
+    }
+
+    /// The decimal's text by string operations, as it was printed before `write` laid the
+    /// digits out on the stack.
+    fn by_strings(mantissa: i128, scale: usize) -> String {
+        let digits = mantissa.unsigned_abs().to_string();
+        let sign = if mantissa < 0 { "-" } else { "" };
+        if scale == 0 {
+            return format!("{sign}{digits}");
+        }
+        let padded = format!("{digits:0>width$}", width = scale + 1);
+        let (int, frac) = padded.split_at(padded.len() - scale);
+        let frac = frac.trim_end_matches('0');
+        match frac {
+            "" => format!("{sign}{int}"),
+            _ => format!("{sign}{int}.{frac}"),
+        }
+    }
+
+    #[test]
+    fn decimals_print_as_their_digits_say() {
+        let mantissas = [
+            0,
+            1,
+            -1,
+            7,
+            10,
+            -250,
+            1000,
+            123_456_789,
+            -98_765_432_100,
+            i128::MAX,
+            -i128::MAX,
+        ];
+        for mantissa in mantissas {
+            for scale in 0..=36 {
+                let mut text = String::new();
+                Decimal { mantissa, scale }.write(&mut text);
+                assert_eq!(
+                    text,
+                    by_strings(mantissa, scale as usize),
+                    "{mantissa} scale {scale}"
+                );
+            }
+        }
     }
 
     #[test]

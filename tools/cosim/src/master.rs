@@ -70,12 +70,15 @@ impl Value for String {
     }
 }
 
-/// The values of one kind: `[previous step's end | this step | a default]`, and the row buffer.
+/// The values of one kind: two halves of `slots` values and a default, `[A | B | default]`.
+/// One half holds this step's values, the other the previous step's end; they swap roles at
+/// each step instead of being copied, and a row is one of them, not a copy.
 struct Bank<T> {
     values: Vec<T>,
     slots: usize,
+    /// The half holding this step's values (0 or 1).
+    current: usize,
     dependent: Vec<usize>,
-    row: Vec<T>,
 }
 
 impl<T: Value> Bank<T> {
@@ -83,38 +86,52 @@ impl<T: Value> Bank<T> {
         Bank {
             values: vec![T::default(); 2 * slots + 1],
             slots,
+            current: 0,
             dependent: dependent.to_vec(),
-            row: vec![T::default(); slots],
         }
+    }
+
+    fn half(&self, which: usize) -> std::ops::Range<usize> {
+        which * self.slots..(which + 1) * self.slots
+    }
+
+    fn previous(&self) -> usize {
+        1 - self.current
     }
 
     /// The row at the step's start: the previous step's end, but input-dependent outputs from
-    /// this step (they are reported at the sample instant).
+    /// this step (they are reported at the sample instant). It is laid out in the previous
+    /// half, which nothing reads any more: the next step overwrites it before reading it.
     fn row_at_start(&mut self) -> &[T] {
-        self.row.clone_from_slice(&self.values[..self.slots]);
+        let (previous, current) = (self.half(self.previous()), self.half(self.current));
         for &slot in &self.dependent {
-            self.row[slot] = self.values[self.slots + slot].clone();
+            self.values[previous.start + slot] = self.values[current.start + slot].clone();
         }
-        &self.row
+        &self.values[previous]
     }
 
     /// The row of this step's values.
-    fn row_current(&mut self) -> &[T] {
-        self.row
-            .clone_from_slice(&self.values[self.slots..2 * self.slots]);
-        &self.row
+    fn row_current(&self) -> &[T] {
+        &self.values[self.half(self.current)]
+    }
+
+    /// This step's values, or the previous step's.
+    fn values_mut(&mut self, current: bool) -> &mut [T] {
+        let range = self.half(if current { self.current } else { self.previous() });
+        &mut self.values[range]
     }
 
     /// The previous step's values become this step's too (before the first step).
     fn seed(&mut self) {
-        let (previous, rest) = self.values.split_at_mut(self.slots);
-        rest[..self.slots].clone_from_slice(previous);
+        let (previous, current) = (self.half(self.previous()), self.half(self.current));
+        for (to, from) in current.zip(previous) {
+            self.values[to] = self.values[from].clone();
+        }
     }
 
     /// This step's values become the previous step's.
     fn advance(&mut self) {
-        let (previous, rest) = self.values.split_at_mut(self.slots);
-        previous.clone_from_slice(&rest[..self.slots]);
+        self.current = self.previous();
     }
 }
 
@@ -123,22 +140,30 @@ struct Port<T> {
     output_vrs: Vec<u32>,
     first_slot: usize,
     input_vrs: Vec<u32>,
-    input_index: Vec<usize>,
+    /// Where each input reads its value in the bank, for either half being the current one.
+    input_index: [Vec<usize>; 2],
     inputs: Vec<T>,
 }
 
 impl<T: Value> Port<T> {
     fn new(plan: &ComponentPlan, kind: Kind, stepping: Stepping, slots: usize) -> Port<T> {
         let mut input_vrs = Vec::new();
-        let mut input_index = Vec::new();
+        let mut input_index = [Vec::new(), Vec::new()];
         for input in plan.inputs.get(kind) {
             input_vrs.push(input.vr);
-            input_index.push(stepping.source(input, slots));
+            for (current, index) in input_index.iter_mut().enumerate() {
+                let half = if stepping.reads_current(input) {
+                    current
+                } else {
+                    1 - current
+                };
+                index.push(half * slots + input.slot);
+            }
         }
         if stepping.zeroes_open_inputs() {
             for &vr in plan.open_inputs.get(kind) {
                 input_vrs.push(vr);
-                input_index.push(2 * slots);
+                input_index.iter_mut().for_each(|index| index.push(2 * slots));
             }
         }
         Port {
@@ -150,13 +175,14 @@ impl<T: Value> Port<T> {
         }
     }
 
-    /// Sets the inputs from `values` read at their resolved sources.
+    /// Sets the inputs from `bank` read at their resolved sources.
     #[inline]
-    fn set_inputs(&mut self, instance: &mut Instance, values: &[T]) -> fmi_import::Result<()> {
+    fn set_inputs(&mut self, instance: &mut Instance, bank: &Bank<T>) -> fmi_import::Result<()> {
         if self.input_vrs.is_empty() {
             return Ok(());
         }
-        for (value, &index) in self.inputs.iter_mut().zip(&self.input_index) {
+        let values = &bank.values;
+        for (value, &index) in self.inputs.iter_mut().zip(&self.input_index[bank.current]) {
             *value = values[index].clone();
         }
         T::set(instance, &self.input_vrs, &self.inputs)
@@ -172,9 +198,10 @@ impl<T: Value> Port<T> {
         if inputs.is_empty() {
             return Ok(());
         }
+        let current = bank.current * bank.slots;
         let values: Vec<T> = inputs
             .iter()
-            .map(|i| bank.values[bank.slots + i.slot].clone())
+            .map(|i| bank.values[current + i.slot].clone())
             .collect();
         let vrs: Vec<u32> = inputs.iter().map(|i| i.vr).collect();
         T::set(instance, &vrs, &values)
@@ -191,13 +218,30 @@ impl<T: Value> Port<T> {
         if self.output_vrs.is_empty() {
             return Ok(());
         }
-        let first = if current { bank.slots } else { 0 } + self.first_slot;
+        let first = self.first_slot;
         T::get(
             instance,
             &self.output_vrs,
-            &mut bank.values[first..first + self.output_vrs.len()],
+            &mut bank.values_mut(current)[first..first + self.output_vrs.len()],
         )
     }
+}
+
+/// Whether every value is finite: summed four at a time rather than tested one by one (a
+/// non-finite value makes the sum NaN, finite ones add zeros).
+fn all_finite(values: &[f64]) -> bool {
+    let mut lanes = [0.0; 4];
+    let chunks = values.chunks_exact(4);
+    let rest = chunks.remainder();
+    for chunk in chunks {
+        for (lane, x) in lanes.iter_mut().zip(chunk) {
+            *lane += x * 0.0;
+        }
+    }
+    for (lane, x) in lanes.iter_mut().zip(rest) {
+        *lane += x * 0.0;
+    }
+    lanes.iter().sum::<f64>() == 0.0
 }
 
 /// One component of the system being simulated: its instance and its ports.
@@ -239,12 +283,10 @@ impl Banks {
 impl Member {
     #[inline]
     fn set_inputs(&mut self, banks: &Banks) -> fmi_import::Result<()> {
-        self.real.set_inputs(&mut self.instance, &banks.real.values)?;
-        self.integer
-            .set_inputs(&mut self.instance, &banks.integer.values)?;
-        self.boolean
-            .set_inputs(&mut self.instance, &banks.boolean.values)?;
-        self.string.set_inputs(&mut self.instance, &banks.string.values)
+        self.real.set_inputs(&mut self.instance, &banks.real)?;
+        self.integer.set_inputs(&mut self.instance, &banks.integer)?;
+        self.boolean.set_inputs(&mut self.instance, &banks.boolean)?;
+        self.string.set_inputs(&mut self.instance, &banks.string)
     }
 
     #[inline]
@@ -444,11 +486,11 @@ impl Master {
             return Ok(());
         }
         let bank = &self.banks.real;
-        let values = match after {
-            Some(_) => &bank.values[bank.slots..2 * bank.slots],
-            None => &bank.values[..bank.slots],
-        };
-        if values.iter().all(|v| v.is_finite()) {
+        let values = &bank.values[bank.half(match after {
+            Some(_) => bank.current,
+            None => bank.previous(),
+        })];
+        if all_finite(values) {
             return Ok(());
         }
         let slot = values.iter().position(|v| !v.is_finite()).unwrap_or(0);
@@ -545,6 +587,9 @@ impl Master {
                     time: grid.label_of(k),
                 };
             }
+            if k > 0 {
+                self.banks.advance();
+            }
             let (t, h) = (grid.time(k), grid.step_from(k));
             let at = Label::Grid(&grid, k);
             let stepped = self.step(t, h).and_then(|terminated| {
@@ -560,7 +605,6 @@ impl Master {
                 return End::Failed(e);
             }
             *rows += 1;
-            self.banks.advance();
             if k % 1000 == 999 {
                 (watch.progress)(k + 1, steps);
             }
@@ -593,7 +637,6 @@ impl Master {
         let written = self.emit(sink, k, reached.is_none(), at, false).and_then(|()| {
             *rows += 1;
             if let Some(time) = reached {
-                self.banks.advance();
                 self.emit(sink, k + 1, true, Label::Exact(time), true)?;
                 *rows += 1;
             }
@@ -617,6 +660,9 @@ impl Master {
         let mut k = 0;
         // FMPy adds the step to a running sum and stops once it reaches the stop time.
         while t < stop {
+            if k > 0 {
+                self.banks.advance();
+            }
             let at = Label::Exact(t);
             let signal = watch.interrupt.load(Ordering::Relaxed);
             if signal != 0 {
@@ -644,7 +690,6 @@ impl Master {
                     time: at.to_string(),
                 };
             }
-            self.banks.advance();
             k += 1;
             t += step;
             if k % 1000 == 0 {

@@ -26,13 +26,10 @@ impl Stepping {
         }
     }
 
-    /// Where `input` reads its value in a bank of `[previous | current | default]` slots.
-    #[inline]
-    pub fn source(self, input: &Input, slots: usize) -> usize {
-        match self {
-            Stepping::Ordered if input.fresh => slots + input.slot,
-            _ => input.slot,
-        }
+    /// Whether `input` reads its source's value of this step (its producer has stepped
+    /// before it), not the previous step's.
+    pub fn reads_current(self, input: &Input) -> bool {
+        self == Stepping::Ordered && input.fresh
     }
 
     /// Whether declared but unconnected input connectors are set to zero at every step.
