@@ -80,7 +80,7 @@ fn describe_system(system: &System, out: &mut String) {
         system.connections.len()
     );
     for c in &system.components {
-        let missing = if c.source.is_file() || c.source.is_dir() {
+        let missing = if system.has_fmu(c) {
             ""
         } else {
             "   (warning: missing)"
@@ -129,8 +129,11 @@ pub fn text(path: &Path) -> Result<String> {
     let mut out = String::new();
     let system = load(path)?;
     if is_fmu(path) {
-        let md =
-            fmi_import::read_description(path, &fmi_import::text::path(path), fmi_import::Limits::default())?;
+        let md = fmi_import::read_description(
+            fmi_import::Source::Path(path),
+            &fmi_import::text::path(path),
+            fmi_import::Limits::default(),
+        )?;
         describe_fmu(&md, &mut out);
     } else {
         describe_system(&system, &mut out);

@@ -103,11 +103,15 @@ impl<T: Value> Bank<T> {
     /// this step (they are reported at the sample instant). It is laid out in the previous
     /// half, which nothing reads any more: the next step overwrites it before reading it.
     fn row_at_start(&mut self) -> &[T] {
-        let (previous, current) = (self.half(self.previous()), self.half(self.current));
+        let (low, high) = self.values.split_at_mut(self.slots);
+        let (previous, current) = match self.current {
+            0 => (&mut high[..self.slots], &*low),
+            _ => (low, &high[..self.slots]),
+        };
         for &slot in &self.dependent {
-            self.values[previous.start + slot] = self.values[current.start + slot].clone();
+            previous[slot] = current[slot].clone();
         }
-        &self.values[previous]
+        previous
     }
 
     /// The row of this step's values.
@@ -115,10 +119,13 @@ impl<T: Value> Bank<T> {
         &self.values[self.half(self.current)]
     }
 
-    /// This step's values, or the previous step's.
-    fn values_mut(&mut self, current: bool) -> &mut [T] {
-        let range = self.half(if current { self.current } else { self.previous() });
-        &mut self.values[range]
+    /// Where this step's values (or the previous step's) start.
+    fn start_of(&self, current: bool) -> usize {
+        if current == (self.current == 0) {
+            0
+        } else {
+            self.slots
+        }
     }
 
     /// The previous step's values become this step's too (before the first step).
@@ -218,11 +225,11 @@ impl<T: Value> Port<T> {
         if self.output_vrs.is_empty() {
             return Ok(());
         }
-        let first = self.first_slot;
+        let first = bank.start_of(current) + self.first_slot;
         T::get(
             instance,
             &self.output_vrs,
-            &mut bank.values_mut(current)[first..first + self.output_vrs.len()],
+            &mut bank.values[first..first + self.output_vrs.len()],
         )
     }
 }
@@ -252,6 +259,9 @@ struct Member {
     integer: Port<i32>,
     boolean: Port<bool>,
     string: Port<String>,
+    /// Whether it has inputs, or outputs, of a kind other than Real (most have none).
+    other_inputs: bool,
+    other_outputs: bool,
     inputs: crate::plan::PerKind<Vec<crate::plan::Input>>,
 }
 
@@ -284,6 +294,9 @@ impl Member {
     #[inline]
     fn set_inputs(&mut self, banks: &Banks) -> fmi_import::Result<()> {
         self.real.set_inputs(&mut self.instance, &banks.real)?;
+        if !self.other_inputs {
+            return Ok(());
+        }
         self.integer.set_inputs(&mut self.instance, &banks.integer)?;
         self.boolean.set_inputs(&mut self.instance, &banks.boolean)?;
         self.string.set_inputs(&mut self.instance, &banks.string)
@@ -293,6 +306,9 @@ impl Member {
     fn get_outputs(&mut self, banks: &mut Banks, current: bool) -> fmi_import::Result<()> {
         self.real
             .get_outputs(&mut self.instance, &mut banks.real, current)?;
+        if !self.other_outputs {
+            return Ok(());
+        }
         self.integer
             .get_outputs(&mut self.instance, &mut banks.integer, current)?;
         self.boolean
@@ -415,13 +431,22 @@ impl Master {
                 apply(&mut instance, setting)
                     .map_err(|e| Error::from(e).context(format!("parameter {}", setting.endpoint)))?;
             }
+            let integer = Port::new(component, Kind::Integer, stepping, slots.integer);
+            let boolean = Port::new(component, Kind::Boolean, stepping, slots.boolean);
+            let string = Port::new(component, Kind::String, stepping, slots.string);
             members.push(Member {
                 name: component.name.clone(),
                 instance,
                 real: Port::new(component, Kind::Real, stepping, slots.real),
-                integer: Port::new(component, Kind::Integer, stepping, slots.integer),
-                boolean: Port::new(component, Kind::Boolean, stepping, slots.boolean),
-                string: Port::new(component, Kind::String, stepping, slots.string),
+                other_inputs: !(integer.input_vrs.is_empty()
+                    && boolean.input_vrs.is_empty()
+                    && string.input_vrs.is_empty()),
+                other_outputs: !(integer.output_vrs.is_empty()
+                    && boolean.output_vrs.is_empty()
+                    && string.output_vrs.is_empty()),
+                integer,
+                boolean,
+                string,
                 inputs: component.inputs.clone(),
             });
         }

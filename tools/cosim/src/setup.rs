@@ -118,10 +118,10 @@ pub fn open_fmus(
     let open = |component: &&Component| -> Result<Arc<Fmu>> {
         let shown = system.entry(&component.shown);
         let context = || format!("component `{}`", cap(&component.name));
-        if !component.source.exists() {
+        if !system.has_fmu(component) {
             return Err(Error::Invalid(format!("{}: {shown}: no such file", context())));
         }
-        let mut fmu = Fmu::unpack_as(&component.source, &shown, import)
+        let mut fmu = Fmu::unpack_as(system.fmu_source(component), &shown, import)
             .map_err(|e| Error::from(e).context(context()))?;
         if loaded_here(&component.source) {
             fmu.load(import.python)

@@ -110,7 +110,16 @@ pub struct System {
     pub origin: String,
     archived: bool,
     _unpacked: Option<tempfile::TempDir>,
+    /// The `.fmu` entries of an `.ssp`, held in memory rather than written out (each is
+    /// unpacked in turn, so a file of it would only be read back), by their unpacked path.
+    embedded: HashMap<PathBuf, Vec<u8>>,
 }
+
+/// The `.fmu` entries an SSP's unpacking keeps in memory (larger ones are written out).
+const KEEP_FMUS: archive::Keep = archive::Keep {
+    suffix: ".fmu",
+    max_bytes: 256 << 20,
+};
 
 fn at(file: &str, line: usize, message: impl fmt::Display) -> String {
     format!("{file} line {line}: {message}")
@@ -334,6 +343,7 @@ impl System {
             root,
             archived: false,
             _unpacked: None,
+            embedded: HashMap::new(),
         }
     }
 
@@ -382,10 +392,24 @@ impl System {
         sets
     }
 
+    /// Where a component's FMU is: its `.fmu` entry held in memory, or its path.
+    pub fn fmu_source<'a>(&'a self, component: &'a Component) -> fmi_import::Source<'a> {
+        match self.embedded.get(&component.source) {
+            Some(bytes) => fmi_import::Source::Bytes(bytes),
+            None => fmi_import::Source::Path(&component.source),
+        }
+    }
+
+    /// Whether a component's FMU is there (in memory or on disk).
+    pub fn has_fmu(&self, component: &Component) -> bool {
+        self.embedded.contains_key(&component.source) || component.source.exists()
+    }
+
     /// Loads an `.ssp` archive (unpacked safely, once), an `.ssd` file, or a folder holding
     /// `SystemStructure.ssd`.
     pub fn load(path: &Path) -> Result<System, String> {
         let origin = fmi_import::text::path(path);
+        let mut kept = archive::Kept::new();
         let (ssd, unpacked) = if path.is_dir() {
             (path.join("SystemStructure.ssd"), None)
         } else if path.extension().is_some_and(|e| e == "ssd") {
@@ -393,7 +417,8 @@ impl System {
         } else {
             let dir = fmi_import::scratch::folder("ssp-")
                 .map_err(|e| format!("cannot create a folder to unpack into: {e}"))?;
-            archive::extract(path, dir.path(), Limits::default()).map_err(|e| e.to_string())?;
+            kept = archive::extract_keeping(path, dir.path(), Limits::default(), Some(KEEP_FMUS))
+                .map_err(|e| e.to_string())?;
             (dir.path().join("SystemStructure.ssd"), Some(dir))
         };
         let archived = unpacked.is_some();
@@ -420,6 +445,10 @@ impl System {
         system.root = root;
         system.origin = origin;
         system.archived = archived;
+        system.embedded = kept
+            .into_iter()
+            .map(|(relative, bytes)| (system.root.join(relative), bytes))
+            .collect();
         system._unpacked = unpacked;
         Ok(system)
     }
@@ -543,6 +572,7 @@ impl System {
             origin: String::new(),
             archived: false,
             _unpacked: None,
+            embedded: HashMap::new(),
         })
     }
 }

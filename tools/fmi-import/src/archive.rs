@@ -2,8 +2,9 @@
 //! neither a zip bomb nor a lying header can exhaust the disk.
 #![forbid(unsafe_code)]
 
+use std::collections::BTreeMap;
 use std::fs;
-use std::io::{self, Read};
+use std::io::{self, Cursor, Read, Seek};
 use std::path::{Component, Path, PathBuf};
 
 use crate::error::{Error, ErrorKind, Result};
@@ -32,11 +33,8 @@ impl Default for Limits {
     }
 }
 
-fn refuse(archive: &Path, message: String) -> Error {
-    Error::new(
-        ErrorKind::Archive,
-        format!("{}: {message}", crate::text::path(archive)),
-    )
+fn refuse(archive: &str, message: String) -> Error {
+    Error::new(ErrorKind::Archive, format!("{archive}: {message}"))
 }
 
 /// Reads a whole text file of at most `limit` bytes (a device or a huge file is refused, not read).
@@ -61,7 +59,7 @@ pub fn read_limited(path: &Path, limit: u64) -> io::Result<String> {
 }
 
 /// Refuses an archive whose entries declare more than the limits allow, before anything is written.
-fn check_declared(archive: &Path, zip: &mut zip::ZipArchive<fs::File>, limits: Limits) -> Result<()> {
+fn check_declared<R: Read + Seek>(archive: &str, zip: &mut zip::ZipArchive<R>, limits: Limits) -> Result<()> {
     let mut declared_total: u64 = 0;
     for index in 0..zip.len() {
         let entry = zip
@@ -116,8 +114,42 @@ fn safe_relative_path(name: &str) -> std::result::Result<PathBuf, &'static str> 
 /// Unpacks `archive` into `target` (which must exist), refusing absolute paths, `..`
 /// components, symbolic links and anything beyond `limits`; each refusal names the entry.
 pub fn extract(archive: &Path, target: &Path, limits: Limits) -> Result<()> {
-    let file = fs::File::open(archive).map_err(|e| refuse(archive, format!("cannot open: {e}")))?;
-    let mut zip = zip::ZipArchive::new(file).map_err(|e| {
+    extract_keeping(archive, target, limits, None).map(drop)
+}
+
+/// Which entries [`extract_keeping`] holds in memory instead of writing them.
+#[derive(Debug, Clone, Copy)]
+pub struct Keep {
+    /// Names ending so (`.fmu`: the FMUs inside an SSP, unpacked in turn, need no file).
+    pub suffix: &'static str,
+    /// At most this many bytes are held, all such entries together; the rest are written.
+    pub max_bytes: u64,
+}
+
+/// Unpacked entries held in memory, by their path inside the archive.
+pub type Kept = BTreeMap<PathBuf, Vec<u8>>;
+
+/// [`extract`], holding the entries that `keep` names in memory instead of writing them.
+pub fn extract_keeping(archive: &Path, target: &Path, limits: Limits, keep: Option<Keep>) -> Result<Kept> {
+    let shown = crate::text::path(archive);
+    let file = fs::File::open(archive).map_err(|e| refuse(&shown, format!("cannot open: {e}")))?;
+    unpack(file, &shown, target, limits, keep)
+}
+
+/// [`extract`] of an archive held in memory (an FMU kept from an SSP); `shown` names it.
+pub fn extract_bytes(bytes: &[u8], shown: &str, target: &Path, limits: Limits) -> Result<()> {
+    unpack(Cursor::new(bytes), shown, target, limits, None).map(drop)
+}
+
+fn unpack<R: Read + Seek>(
+    reader: R,
+    archive: &str,
+    target: &Path,
+    limits: Limits,
+    keep: Option<Keep>,
+) -> Result<Kept> {
+    let (mut kept, mut held) = (Kept::new(), 0);
+    let mut zip = zip::ZipArchive::new(reader).map_err(|e| {
         refuse(
             archive,
             format!("is not a readable zip archive ({e}); is it truncated?"),
@@ -170,16 +202,38 @@ pub fn extract(archive: &Path, target: &Path, limits: Limits) -> Result<()> {
                 ),
             ));
         }
-        if let Some(parent) = destination.parent() {
-            fs::create_dir_all(parent)
-                .map_err(|e| refuse(archive, format!("cannot create a folder for `{name}`: {e}")))?;
-        }
         let budget = (limits.max_total_bytes - total).min(packed.saturating_mul(limits.max_ratio));
-        let mut out = fs::File::create(&destination)
-            .map_err(|e| refuse(archive, format!("cannot write `{name}`: {e}")))?;
         // The header may lie: count the bytes actually inflated.
-        let written = io::copy(&mut (&mut entry).take(budget + 1), &mut out)
-            .map_err(|e| refuse(archive, format!("entry `{name}` is corrupt ({e})")))?;
+        let mut limited = (&mut entry).take(budget + 1);
+        let corrupt = |e: io::Error| refuse(archive, format!("entry `{name}` is corrupt ({e})"));
+        let written = match keep {
+            Some(keep) if raw.ends_with(keep.suffix) && declared <= keep.max_bytes - held => {
+                // What is held is bounded by the declared size: a lying header is an error.
+                let mut bytes = Vec::with_capacity(declared.min(budget) as usize);
+                limited
+                    .take(declared + 1)
+                    .read_to_end(&mut bytes)
+                    .map_err(corrupt)?;
+                if bytes.len() as u64 != declared {
+                    return Err(refuse(
+                        archive,
+                        format!("entry `{name}` unpacks to a size other than it declares; refused"),
+                    ));
+                }
+                held += declared;
+                kept.insert(relative, bytes);
+                declared
+            }
+            _ => {
+                if let Some(parent) = destination.parent() {
+                    fs::create_dir_all(parent)
+                        .map_err(|e| refuse(archive, format!("cannot create a folder for `{name}`: {e}")))?;
+                }
+                let mut out = fs::File::create(&destination)
+                    .map_err(|e| refuse(archive, format!("cannot write `{name}`: {e}")))?;
+                io::copy(&mut limited, &mut out).map_err(corrupt)?
+            }
+        };
         if written > budget {
             return Err(refuse(
                 archive,
@@ -191,7 +245,7 @@ pub fn extract(archive: &Path, target: &Path, limits: Limits) -> Result<()> {
         }
         total += written;
     }
-    Ok(())
+    Ok(kept)
 }
 
 #[cfg(test)]
@@ -209,5 +263,73 @@ mod tests {
             safe_relative_path("./binaries/linux64/a.so").unwrap(),
             PathBuf::from("binaries/linux64/a.so")
         );
+    }
+
+    /// A zip of `entries` (name, bytes), stored or deflated.
+    fn zip_of(entries: &[(&str, &[u8])], deflated: bool) -> Vec<u8> {
+        use std::io::Write;
+        let mut zip = zip::ZipWriter::new(Cursor::new(Vec::new()));
+        let method = if deflated {
+            zip::CompressionMethod::Deflated
+        } else {
+            zip::CompressionMethod::Stored
+        };
+        let options = zip::write::SimpleFileOptions::default().compression_method(method);
+        for (name, bytes) in entries {
+            zip.start_file(*name, options).unwrap();
+            zip.write_all(bytes).unwrap();
+        }
+        zip.finish().unwrap().into_inner()
+    }
+
+    #[test]
+    fn kept_entries_stay_in_memory_up_to_the_budget_and_the_rest_is_written() {
+        let folder = tempfile::tempdir().unwrap();
+        let archive = folder.path().join("s.ssp");
+        let (a, b) = (vec![1u8; 3000], vec![2u8; 3000]);
+        let entries: [(&str, &[u8]); 3] = [
+            ("resources/a.fmu", &a),
+            ("resources/b.fmu", &b),
+            ("x.ssd", b"<x/>"),
+        ];
+        fs::write(&archive, zip_of(&entries, true)).unwrap();
+        let target = folder.path().join("out");
+        fs::create_dir(&target).unwrap();
+        let keep = Keep {
+            suffix: ".fmu",
+            max_bytes: 4000,
+        };
+        let kept = extract_keeping(&archive, &target, Limits::default(), Some(keep)).unwrap();
+        // The first fits the budget and is held; the second would exceed it and is written.
+        assert_eq!(kept.keys().collect::<Vec<_>>(), [Path::new("resources/a.fmu")]);
+        assert_eq!(kept[Path::new("resources/a.fmu")], a);
+        assert!(!target.join("resources/a.fmu").exists());
+        assert_eq!(fs::read(target.join("resources/b.fmu")).unwrap(), b);
+        assert_eq!(fs::read(target.join("x.ssd")).unwrap(), b"<x/>");
+    }
+
+    #[test]
+    fn an_archive_in_memory_unpacks_as_from_a_file_and_is_named_in_refusals() {
+        let folder = tempfile::tempdir().unwrap();
+        let entries: [(&str, &[u8]); 1] = [("modelDescription.xml", b"<fmiModelDescription/>")];
+        extract_bytes(
+            &zip_of(&entries, false),
+            "a.ssp!/b.fmu",
+            folder.path(),
+            Limits::default(),
+        )
+        .unwrap();
+        assert!(folder.path().join("modelDescription.xml").is_file());
+        let hostile: [(&str, &[u8]); 1] = [("../escape", b"x")];
+        let error = extract_bytes(
+            &zip_of(&hostile, false),
+            "a.ssp!/b.fmu",
+            folder.path(),
+            Limits::default(),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(error.contains("a.ssp!/b.fmu") && error.contains(".."), "{error}");
+        assert!(!folder.path().join("../escape").exists());
     }
 }

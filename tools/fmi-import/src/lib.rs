@@ -85,19 +85,39 @@ struct Unpacked {
     model_identifier: String,
 }
 
+/// Where an FMU comes from: an archive or unpacked folder, or an archive held in memory.
+#[derive(Debug, Clone, Copy)]
+pub enum Source<'a> {
+    /// An `.fmu` file or an unpacked FMU folder.
+    Path(&'a Path),
+    /// An `.fmu` archive's bytes (kept in memory from an SSP).
+    Bytes(&'a [u8]),
+}
+
+/// A new private folder to unpack into.
+fn unpack_folder() -> Result<tempfile::TempDir> {
+    scratch::folder("fmu-").map_err(|e| {
+        Error::new(
+            ErrorKind::Archive,
+            format!("cannot create a folder to unpack into: {e}"),
+        )
+    })
+}
+
 /// Unpacks (or finds) an FMU and parses its description; loads nothing.
-fn unpack_and_describe(path: &Path, shown: &str, limits: Limits) -> Result<Unpacked> {
-    let (root, unpacked) = if path.is_dir() {
-        (path.to_path_buf(), None)
-    } else {
-        let dir = scratch::folder("fmu-").map_err(|e| {
-            Error::new(
-                ErrorKind::Archive,
-                format!("cannot create a folder to unpack into: {e}"),
-            )
-        })?;
-        archive::extract(path, dir.path(), limits)?;
-        (dir.path().to_path_buf(), Some(dir))
+fn unpack_and_describe(source: Source<'_>, shown: &str, limits: Limits) -> Result<Unpacked> {
+    let (root, unpacked) = match source {
+        Source::Path(path) if path.is_dir() => (path.to_path_buf(), None),
+        Source::Path(path) => {
+            let dir = unpack_folder()?;
+            archive::extract(path, dir.path(), limits)?;
+            (dir.path().to_path_buf(), Some(dir))
+        }
+        Source::Bytes(bytes) => {
+            let dir = unpack_folder()?;
+            archive::extract_bytes(bytes, shown, dir.path(), limits)?;
+            (dir.path().to_path_buf(), Some(dir))
+        }
     };
     let md_path = root.join("modelDescription.xml");
     let xml = archive::read_limited(&md_path, limits.max_text_bytes).map_err(|e| {
@@ -143,8 +163,8 @@ fn unpack_and_describe(path: &Path, shown: &str, limits: Limits) -> Result<Unpac
 
 /// Reads an FMU's `modelDescription.xml` (unpacking the archive safely) without loading its
 /// binary; `shown` names the FMU in messages.
-pub fn read_description(path: &Path, shown: &str, limits: Limits) -> Result<ModelDescription> {
-    unpack_and_describe(path, shown, limits).map(|u| u.description)
+pub fn read_description(source: Source<'_>, shown: &str, limits: Limits) -> Result<ModelDescription> {
+    unpack_and_describe(source, shown, limits).map(|u| u.description)
 }
 
 impl Fmu {
@@ -155,20 +175,20 @@ impl Fmu {
 
     /// [`Fmu::open`], naming the FMU `shown` in messages (an archive entry, say).
     pub fn open_as(path: &Path, shown: &str, options: &Options) -> Result<Fmu> {
-        let mut fmu = Fmu::unpack_as(path, shown, options)?;
+        let mut fmu = Fmu::unpack_as(Source::Path(path), shown, options)?;
         fmu.load(options.python)?;
         Ok(fmu)
     }
 
     /// Unpacks an FMU and checks that it has a Linux binary, without loading it (for an FMU
     /// that is to run in another process).
-    pub fn unpack_as(path: &Path, shown: &str, options: &Options) -> Result<Fmu> {
+    pub fn unpack_as(source: Source<'_>, shown: &str, options: &Options) -> Result<Fmu> {
         let Unpacked {
             root,
             folder,
             description,
             model_identifier,
-        } = unpack_and_describe(path, shown, options.limits)?;
+        } = unpack_and_describe(source, shown, options.limits)?;
         let fmu = Fmu {
             description,
             root,

@@ -418,7 +418,7 @@ fn describe<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyDict>>
     let components = PyList::empty(py);
     for component in &system.components {
         let description = fmi_import::read_description(
-            &component.source,
+            system.fmu_source(component),
             &system.entry(&component.shown),
             fmi_import::Limits::default(),
         )
