@@ -116,6 +116,15 @@ impl Values {
     /// The Reals of an array variable, `name[1..=N]`.
     #[inline]
     pub fn reals<const N: usize>(&self, vrs: [ValueReference; N]) -> [f64; N] {
+        // An array's elements are neighbours: one bounds check for all of them (the test
+        // folds away, the references being constants).
+        let first = vrs.first().map_or(0, |&vr| vr as usize);
+        let neighbours = vrs.iter().enumerate().all(|(i, &vr)| vr as usize == first + i);
+        if neighbours && let Some(run) = self.numbers.get(first..first + N) {
+            let mut values = [0.0; N];
+            values.copy_from_slice(run);
+            return values;
+        }
         vrs.map(|vr| self.real(vr))
     }
 

@@ -67,16 +67,16 @@ impl TransportDelay {
     /// `u(target)`: the start value before the first sample, exact at a sample instant,
     /// linear between two samples.
     fn look_up(&self, target: f64) -> [f64; CHANNELS] {
-        let Some(first) = self.samples.front() else {
+        let mut samples = self.samples.iter();
+        let Some(first) = samples.next() else {
             return [0.0; CHANNELS];
         };
         if target <= first.t || same_instant(target, first.t) {
             return first.u;
         }
         // After `forget_before`, the target is usually the second sample (one step later).
-        let (front, back) = self.samples.as_slices();
-        let (mut older, rest) = (first, front.get(1..).unwrap_or_default().iter().chain(back));
-        for newer in rest {
+        let mut older = first;
+        for newer in samples {
             if same_instant(target, newer.t) {
                 return newer.u;
             }
@@ -86,7 +86,7 @@ impl TransportDelay {
             }
             older = newer;
         }
-        self.samples.back().map_or(first.u, |s| s.u)
+        older.u
     }
 
     /// Drops the samples that no look-up at or after `target` can need.

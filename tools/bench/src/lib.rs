@@ -34,6 +34,30 @@ impl<M: Model> Unit<M> {
     }
 }
 
+/// One row: the time and the 50 Real outputs the master's bank holds besides the delays' ages.
+pub struct Row {
+    values: [f64; 51],
+    at: usize,
+}
+
+impl Default for Row {
+    fn default() -> Self {
+        Row {
+            values: [0.0; 51],
+            at: 0,
+        }
+    }
+}
+
+impl Row {
+    /// Appends `values` (a fixed-size buffer, like the master's bank: no growth checks).
+    #[inline(always)]
+    fn put(&mut self, values: &[f64]) {
+        self.values[self.at..self.at + values.len()].copy_from_slice(values);
+        self.at += values.len();
+    }
+}
+
 /// The seven units of Teleoperation.ssp with the paper's parameters.
 pub struct Floor {
     operator: Unit<OperatorForce>,
@@ -70,7 +94,7 @@ impl Default for Floor {
 
 impl Floor {
     /// One step from `t`, recording every output of every unit into `row` as the master does.
-    pub fn step(&mut self, t: f64, h: f64, row: &mut Vec<f64>) {
+    pub fn step(&mut self, t: f64, h: f64, row: &mut Row) {
         let force = self.operator.values.reals(hand::F);
         let (qm, qdm) = (
             self.master_arm.values.reals(arm::Q),
@@ -82,8 +106,8 @@ impl Floor {
         );
         let y_fwd = self.fwd_delay.values.reals(delay::Y);
         let y_bwd = self.bwd_delay.values.reals(delay::Y);
-        row.clear();
-        row.push(t);
+        row.at = 0;
+        row.put(&[t]);
 
         let mc = &mut self.master_ctrl.values;
         mc.set_reals(ctrl::Q, qm);
@@ -123,30 +147,30 @@ impl Floor {
         self.operator.step(t, h);
 
         // The master's bank: each unit's outputs copied to their slots.
-        row.extend_from_slice(&force);
+        row.put(&force);
         for values in [&self.master_arm.values, &self.slave_arm.values] {
             for vrs in [arm::Q, arm::QD, arm::X, arm::TAU_EXT] {
-                row.extend_from_slice(&values.reals(vrs));
+                row.put(&values.reals(vrs));
             }
         }
         for values in [&self.master_ctrl.values, &self.slave_ctrl.values] {
             for vrs in [ctrl::U, ctrl::E, ctrl::SIGMA, ctrl::S, ctrl::K_HAT] {
-                row.extend_from_slice(&values.reals(vrs));
+                row.put(&values.reals(vrs));
             }
         }
-        row.extend_from_slice(&self.fwd_delay.values.reals(delay::Y));
-        row.extend_from_slice(&self.bwd_delay.values.reals(delay::Y));
+        row.put(&self.fwd_delay.values.reals(delay::Y));
+        row.put(&self.bwd_delay.values.reals(delay::Y));
     }
 
     /// The whole run, every row gathered into one buffer as the master's bank does and handed
     /// to nobody (as the master's benchmark hands its rows to a sink that only counts them);
     /// returns the last row.
     pub fn run(mut self, steps: usize, h: f64) -> Vec<f64> {
-        let mut row = Vec::with_capacity(51);
+        let mut row = Row::default();
         for k in 0..steps {
             self.step(k as f64 * h, h, &mut row);
             std::hint::black_box(&row);
         }
-        row
+        row.values[..row.at].to_vec()
     }
 }
