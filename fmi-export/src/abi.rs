@@ -149,7 +149,8 @@ fn call<M: Model>(
             }
             status
         }
-        Ok(Err(Failure { status, message })) => {
+        Ok(Err(failure)) => {
+            let (status, message) = failure.into_parts();
             let category = if status == Status::Error {
                 Category::Error
             } else {

@@ -13,26 +13,25 @@ use std::path::{Path, PathBuf};
 use crate::model::{Model, ParameterError, Setup, Type, ValueReference, Values};
 use crate::snapshots::Snapshots;
 
-/// A refused or failed call: the status to return and what to log.
+/// A refused or failed call: the status to return and what to log. Boxed, so that a call's
+/// `Outcome` is returned in registers.
 #[derive(Debug)]
-pub(crate) struct Failure {
-    pub(crate) status: Status,
-    pub(crate) message: String,
-}
+pub(crate) struct Failure(Box<(Status, String)>);
 
 impl Failure {
+    #[cold]
     pub(crate) fn error(message: impl Into<String>) -> Self {
-        Failure {
-            status: Status::Error,
-            message: message.into(),
-        }
+        Failure(Box::new((Status::Error, message.into())))
     }
 
+    #[cold]
     pub(crate) fn discard(message: impl Into<String>) -> Self {
-        Failure {
-            status: Status::Discard,
-            message: message.into(),
-        }
+        Failure(Box::new((Status::Discard, message.into())))
+    }
+
+    /// The status and the message.
+    pub(crate) fn into_parts(self) -> (Status, String) {
+        *self.0
     }
 }
 

@@ -330,7 +330,7 @@ impl Member {
 
     /// Whether a Discard from `fmi2DoStep` is the FMU asking to end the simulation.
     fn requests_termination(&mut self, error: &fmi_import::Error) -> bool {
-        error.kind == ErrorKind::Call(Status::Discard)
+        error.kind() == ErrorKind::Call(Status::Discard)
             && self.instance.get_boolean_status(TERMINATED).unwrap_or(false)
     }
 }

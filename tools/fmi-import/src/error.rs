@@ -4,12 +4,15 @@
 use std::fmt;
 
 /// An import or call failure, with a message naming the file, entry, variable or function.
+/// Boxed: a `Result<(), Error>` is one pointer, returned in a register by every call on the
+/// stepping path.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Error {
-    /// What kind of failure it is.
-    pub kind: ErrorKind,
-    /// The whole message.
-    pub message: String,
+pub struct Error(Box<Failure>);
+
+#[derive(Debug, Clone, PartialEq)]
+struct Failure {
+    kind: ErrorKind,
+    message: String,
 }
 
 /// The kinds of failure a caller may want to tell apart.
@@ -29,17 +32,28 @@ pub enum ErrorKind {
 
 impl Error {
     /// An error of `kind` saying `message`.
+    #[cold]
     pub fn new(kind: ErrorKind, message: impl Into<String>) -> Self {
-        Error {
+        Error(Box::new(Failure {
             kind,
             message: message.into(),
-        }
+        }))
+    }
+
+    /// What kind of failure it is.
+    pub fn kind(&self) -> ErrorKind {
+        self.0.kind
+    }
+
+    /// The whole message.
+    pub fn message(&self) -> &str {
+        &self.0.message
     }
 }
 
 impl fmt::Display for Error {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(&self.message)
+        f.write_str(&self.0.message)
     }
 }
 

@@ -74,9 +74,9 @@ fn errors_carry_the_status_and_the_fmus_reason() {
     let fmu = Fmu::open(&arm, &options).unwrap();
     let mut arm = fmu.instantiate("arm", false).unwrap();
     let err = arm.do_step(0.0, 1e-3, false).unwrap_err();
-    assert_eq!(err.kind, ErrorKind::Call(Status::Error));
-    assert!(err.message.contains("arm: fmi2DoStep returned Error"), "{err}");
-    assert!(matches!(arm.get_status(0), Err(e) if e.kind == ErrorKind::Call(Status::Error)));
+    assert_eq!(err.kind(), ErrorKind::Call(Status::Error));
+    assert!(err.message().contains("arm: fmi2DoStep returned Error"), "{err}");
+    assert!(matches!(arm.get_status(0), Err(e) if e.kind() == ErrorKind::Call(Status::Error)));
     let logs = logs.lock().unwrap();
     assert!(
         logs.iter()
@@ -91,7 +91,7 @@ fn a_wrong_guid_gives_an_error_and_the_logged_reason() {
     let Some(arm) = arm_fmu() else { return };
     let fmu = Fmu::open(&arm, &options).unwrap();
     let err = fmu.instantiate_with_guid("arm", "{nope}").err().unwrap();
-    assert!(err.message.contains("fmi2Instantiate returned NULL"), "{err}");
+    assert!(err.message().contains("fmi2Instantiate returned NULL"), "{err}");
     assert!(
         logs.lock()
             .unwrap()

@@ -325,7 +325,7 @@ fn record_single(
         // FMPy steps by the difference of consecutive grid points, not by the step itself.
         let (t, next) = (grid.time(k), grid.time(k + 1));
         if let Err(e) = instance.do_step(t, next - t, false) {
-            let terminated = e.kind == fmi_import::ErrorKind::Call(fmi_import::Status::Discard)
+            let terminated = e.kind() == fmi_import::ErrorKind::Call(fmi_import::Status::Discard)
                 && instance.get_boolean_status(TERMINATED).unwrap_or(false);
             if terminated {
                 break;

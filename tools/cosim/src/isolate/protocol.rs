@@ -111,7 +111,7 @@ const STATUSES: [Status; 6] = [
 
 impl From<&fmi_import::Error> for WireError {
     fn from(e: &fmi_import::Error) -> Self {
-        let (kind, status) = match e.kind {
+        let (kind, status) = match e.kind() {
             ErrorKind::Archive => (0, 0),
             ErrorKind::Description => (1, 0),
             ErrorKind::Library => (2, 0),
@@ -121,7 +121,7 @@ impl From<&fmi_import::Error> for WireError {
         WireError {
             kind,
             status,
-            message: e.message.clone(),
+            message: e.message().to_string(),
         }
     }
 }
