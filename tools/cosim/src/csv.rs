@@ -3,7 +3,7 @@
 //! as integers; Booleans as 1 and 0 (FMPy's `read_csv` reads all of these back exactly);
 //! Strings quoted per RFC 4180.
 //!
-//! Printing the numbers costs twice as much as stepping the paper's system, so it happens on
+//! Printing the numbers costs one and a half times the stepping of the paper's system, so it happens on
 //! threads of their own: the stepping thread copies each row's selected values into a batch and
 //! hands full batches over; `finish` hands over the rest and waits until everything is in the
 //! file, so an interrupted or failed run keeps every row it produced. (A crash of the whole
