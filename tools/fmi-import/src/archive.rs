@@ -37,6 +37,13 @@ fn refuse(archive: &str, message: String) -> Error {
     Error::new(ErrorKind::Archive, format!("{archive}: {message}"))
 }
 
+fn lying(archive: &str, name: &str) -> Error {
+    refuse(
+        archive,
+        format!("entry `{name}` unpacks to a size other than it declares; refused"),
+    )
+}
+
 /// Reads a whole text file of at most `limit` bytes (a device or a huge file is refused, not read).
 pub fn read_limited(path: &Path, limit: u64) -> io::Result<String> {
     let file = fs::File::open(path)?;
@@ -208,17 +215,17 @@ fn unpack<R: Read + Seek>(
         let corrupt = |e: io::Error| refuse(archive, format!("entry `{name}` is corrupt ({e})"));
         let written = match keep {
             Some(keep) if raw.ends_with(keep.suffix) && declared <= keep.max_bytes - held => {
-                // What is held is bounded by the declared size: a lying header is an error.
-                let mut bytes = Vec::with_capacity(declared.min(budget) as usize);
-                limited
-                    .take(declared + 1)
-                    .read_to_end(&mut bytes)
-                    .map_err(corrupt)?;
-                if bytes.len() as u64 != declared {
-                    return Err(refuse(
-                        archive,
-                        format!("entry `{name}` unpacks to a size other than it declares; refused"),
-                    ));
+                // What is held is the declared size: a lying header is an error. (Read in one
+                // go: `read_to_end` through `Take` zeroes the rest of its buffer at every read.)
+                let mut bytes = vec![0; declared as usize];
+                let read = limited
+                    .read_exact(&mut bytes)
+                    .and_then(|()| limited.read(&mut [0]));
+                match read {
+                    Ok(0) => {}
+                    Ok(_) => return Err(lying(archive, &name)),
+                    Err(e) if e.kind() == io::ErrorKind::UnexpectedEof => return Err(lying(archive, &name)),
+                    Err(e) => return Err(corrupt(e)),
                 }
                 held += declared;
                 kept.insert(relative, bytes);
