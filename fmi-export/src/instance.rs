@@ -417,22 +417,33 @@ impl<M: Model> Instance<M> {
 }
 
 /// A non-finite output is an error, never a silently wrong number.
+/// Inlined into its callers (a call a step per FMU is measurable); the refusal is not.
+#[inline(always)]
 fn check_outputs<M: Model>(values: &Values, time: f64, function: &str) -> Result<(), Failure> {
-    let description = M::DESCRIPTION;
     // Integer and Boolean outputs are stored exactly, so every output is checked as an f64.
     // One value at a time: the model has just written them one by one, and wider (vector)
     // loads of fresh scalar stores stall on store forwarding.
-    if description.outputs.iter().all(|&vr| values.real(vr).is_finite()) {
+    if M::DESCRIPTION
+        .outputs
+        .iter()
+        .all(|&vr| values.real(vr).is_finite())
+    {
         return Ok(());
     }
+    Err(non_finite_output::<M>(values, time, function))
+}
+
+#[cold]
+fn non_finite_output<M: Model>(values: &Values, time: f64, function: &str) -> Failure {
+    let description = M::DESCRIPTION;
     let vr = *description
         .outputs
         .iter()
         .find(|&&vr| !values.real(vr).is_finite())
         .unwrap_or(&0);
-    Err(Failure::error(format!(
+    Failure::error(format!(
         "{function}: {} became {} at t = {time}: the model left its valid range (check parameters and inputs)",
         description.name(vr),
         values.real(vr)
-    )))
+    ))
 }

@@ -52,6 +52,7 @@ fn sign(x: f64) -> f64 {
 
 impl AdaptiveSmc {
     /// Evaluates the law at the current states for the inputs in `values`.
+    #[inline(always)]
     fn law(&self, values: &Values) -> Law {
         let Gains { c1, c2, w, .. } = self.gains;
         let q = Vector2::from(values.reals(vr::Q));
@@ -74,6 +75,7 @@ impl AdaptiveSmc {
         Law { e, sigma, s, u }
     }
 
+    #[inline(always)]
     fn write(&self, law: &Law, values: &mut Values) {
         values.set_reals(vr::U, law.u.into());
         values.set_reals(vr::E, law.e.into());
@@ -121,6 +123,8 @@ impl Model for AdaptiveSmc {
         self.write(&law, values);
     }
 
+    // Inlined into fmi2DoStep: a call less per step.
+    #[inline(always)]
     fn step(&mut self, values: &mut Values, _t: f64, h: f64) -> Result<(), StepError> {
         // Sampled at t_k: u, e, sigma, s are held over the step and reported for t_k.
         let law = self.law(values);

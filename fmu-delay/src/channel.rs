@@ -175,6 +175,8 @@ impl Model for TransportDelay {
         values.set_real(vr::LOST, 0.0);
     }
 
+    // Inlined into fmi2DoStep: a call less per step.
+    #[inline(always)]
     fn step(&mut self, values: &mut Values, t: f64, h: f64) -> Result<(), StepError> {
         let u = values.reals(vr::U);
         if let Some(packets) = &mut self.packets {

@@ -110,6 +110,7 @@ impl TwoLinkArm {
         self.arm.jacobian(&self.pose).transpose() * Vector2::from(values.reals(vr::F))
     }
 
+    #[inline(always)]
     fn write_state_outputs(&self, values: &mut Values) {
         values.set_reals(vr::Q, (self.q + self.q_noise).into());
         values.set_reals(vr::QD, self.qd.into());
@@ -162,6 +163,8 @@ impl Model for TwoLinkArm {
         values.set_reals(vr::TAU_EXT, self.tau_ext(values).into());
     }
 
+    // Inlined into fmi2DoStep: a call less per step.
+    #[inline(always)]
     fn step(&mut self, values: &mut Values, _t: f64, h: f64) -> Result<(), StepError> {
         // tau_ext reports the torque at the start of the step, the one applied from t_k.
         let tau_ext = self.tau_ext(values);

@@ -102,6 +102,7 @@ impl<T: Value> Bank<T> {
     /// The row at the step's start: the previous step's end, but input-dependent outputs from
     /// this step (they are reported at the sample instant). It is laid out in the previous
     /// half, which nothing reads any more: the next step overwrites it before reading it.
+    #[inline(always)]
     fn row_at_start(&mut self) -> &[T] {
         let (low, high) = self.values.split_at_mut(self.slots);
         let (previous, current) = match self.current {
@@ -302,7 +303,7 @@ impl Member {
         self.string.set_inputs(&mut self.instance, &banks.string)
     }
 
-    #[inline]
+    #[inline(always)]
     fn get_outputs(&mut self, banks: &mut Banks, current: bool) -> fmi_import::Result<()> {
         self.real
             .get_outputs(&mut self.instance, &mut banks.real, current)?;
@@ -506,6 +507,7 @@ impl Master {
     }
 
     /// A non-finite Real output is an error naming the variable and the time.
+    #[inline(always)]
     fn check_finite(&self, after: Option<Label<'_>>) -> Result<()> {
         if self.allow_non_finite {
             return Ok(());
@@ -518,6 +520,11 @@ impl Master {
         if all_finite(values) {
             return Ok(());
         }
+        self.non_finite(values, after)
+    }
+
+    #[cold]
+    fn non_finite(&self, values: &[f64], after: Option<Label<'_>>) -> Result<()> {
         let slot = values.iter().position(|v| !v.is_finite()).unwrap_or(0);
         let when = match after {
             Some(t) => format!("after the step from t = {t}"),
@@ -548,6 +555,7 @@ impl Master {
         Ok(terminated)
     }
 
+    #[inline(always)]
     fn emit(
         &mut self,
         sink: &mut dyn Sink,
