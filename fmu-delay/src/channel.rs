@@ -66,6 +66,7 @@ fn same_instant(a: f64, b: f64) -> bool {
 impl TransportDelay {
     /// `u(target)`: the start value before the first sample, exact at a sample instant,
     /// linear between two samples.
+    #[inline(always)]
     fn look_up(&self, target: f64) -> [f64; CHANNELS] {
         let mut samples = self.samples.iter();
         let Some(first) = samples.next() else {

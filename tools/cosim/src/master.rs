@@ -70,6 +70,21 @@ impl Value for String {
     }
 }
 
+/// `slots`, sorted, as runs of neighbours (`[3, 4, 5, 9]` is `3..6, 9..10`).
+fn runs(slots: &[usize]) -> Vec<std::ops::Range<usize>> {
+    let mut sorted = slots.to_vec();
+    sorted.sort_unstable();
+    sorted.dedup();
+    let mut runs: Vec<std::ops::Range<usize>> = Vec::new();
+    for slot in sorted {
+        match runs.last_mut() {
+            Some(run) if run.end == slot => run.end += 1,
+            _ => runs.push(slot..slot + 1),
+        }
+    }
+    runs
+}
+
 /// The values of one kind: two halves of `slots` values and a default, `[A | B | default]`.
 /// One half holds this step's values, the other the previous step's end; they swap roles at
 /// each step instead of being copied, and a row is one of them, not a copy.
@@ -78,7 +93,8 @@ struct Bank<T> {
     slots: usize,
     /// The half holding this step's values (0 or 1).
     current: usize,
-    dependent: Vec<usize>,
+    /// The input-dependent outputs' slots, as runs of neighbours.
+    dependent: Vec<std::ops::Range<usize>>,
 }
 
 impl<T: Value> Bank<T> {
@@ -87,7 +103,7 @@ impl<T: Value> Bank<T> {
             values: vec![T::default(); 2 * slots + 1],
             slots,
             current: 0,
-            dependent: dependent.to_vec(),
+            dependent: runs(dependent),
         }
     }
 
@@ -109,8 +125,8 @@ impl<T: Value> Bank<T> {
             0 => (&mut high[..self.slots], &*low),
             _ => (low, &high[..self.slots]),
         };
-        for &slot in &self.dependent {
-            previous[slot] = current[slot].clone();
+        for run in &self.dependent {
+            previous[run.clone()].clone_from_slice(&current[run.clone()]);
         }
         previous
     }
@@ -731,5 +747,14 @@ impl Master {
         }
         (watch.progress)(k, total);
         End::Completed
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn slots_become_runs_of_neighbours_whatever_their_order() {
+        assert_eq!(super::runs(&[9, 3, 5, 4, 4]), [3..6, 9..10]);
+        assert!(super::runs(&[]).is_empty());
     }
 }
