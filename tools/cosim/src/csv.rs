@@ -85,7 +85,11 @@ impl Batch {
     fn push(&mut self, row: &Row<'_>, slots: &Slots) {
         row.label.write(&mut self.labels);
         self.label_ends.push(self.labels.len());
-        self.real.extend(slots.real.iter().map(|&slot| row.real[slot]));
+        if slots.every_real && row.real.len() == slots.real.len() {
+            self.real.extend_from_slice(row.real);
+        } else {
+            self.real.extend(slots.real.iter().map(|&slot| row.real[slot]));
+        }
         self.integer
             .extend(slots.integer.iter().map(|&slot| row.integer[slot]));
         self.boolean
@@ -128,6 +132,9 @@ impl Batch {
 #[derive(Default)]
 struct Slots {
     real: Vec<usize>,
+    /// Whether the Real slots are `0, 1, 2, ...` (every Real column, in order: a row's Reals
+    /// are then copied as they are).
+    every_real: bool,
     integer: Vec<usize>,
     boolean: Vec<usize>,
     string: Vec<usize>,
@@ -142,8 +149,10 @@ impl Slots {
                 .map(|c| c.slot)
                 .collect()
         };
+        let real: Vec<usize> = slots(Kind::Real);
         Slots {
-            real: slots(Kind::Real),
+            every_real: real.iter().enumerate().all(|(i, &slot)| slot == i),
+            real,
             integer: slots(Kind::Integer),
             boolean: slots(Kind::Boolean),
             string: slots(Kind::String),
@@ -337,7 +346,14 @@ impl CsvSink {
         // than writing it anew.
         let regular = std::fs::symlink_metadata(path).is_ok_and(|m| m.file_type().is_file());
         if regular {
+            // Freeing a large file's pages takes a while (about a millisecond for the paper's
+            // 18 MB): the name goes now, the pages when the last handle to it closes, on a
+            // thread of its own while the run starts.
+            let previous = File::open(path).ok();
             std::fs::remove_file(path).map_err(|e| Error::io("replace", path, e))?;
+            if let Some(previous) = previous {
+                std::thread::spawn(move || drop(previous));
+            }
         }
         let file = File::create(path).map_err(|e| Error::io("write", path, e))?;
         Ok(CsvSink {

@@ -110,9 +110,11 @@ pub struct System {
     pub origin: String,
     archived: bool,
     _unpacked: Option<tempfile::TempDir>,
-    /// The `.fmu` entries of an `.ssp`, held in memory rather than written out (each is
-    /// unpacked in turn, so a file of it would only be read back), by their unpacked path.
-    embedded: HashMap<PathBuf, Vec<u8>>,
+    /// The `.fmu` entries of an `.ssp`, held back rather than written out (each is unpacked
+    /// in turn, so a file of it would only be read back), by their unpacked path, and the
+    /// `.ssp` they lie in.
+    embedded: HashMap<PathBuf, archive::Held>,
+    archive: Option<std::fs::File>,
 }
 
 /// The `.fmu` entries an SSP's unpacking keeps in memory (larger ones are written out).
@@ -344,6 +346,7 @@ impl System {
             archived: false,
             _unpacked: None,
             embedded: HashMap::new(),
+            archive: None,
         }
     }
 
@@ -394,9 +397,12 @@ impl System {
 
     /// Where a component's FMU is: its `.fmu` entry held in memory, or its path.
     pub fn fmu_source<'a>(&'a self, component: &'a Component) -> fmi_import::Source<'a> {
-        match self.embedded.get(&component.source) {
-            Some(bytes) => fmi_import::Source::Bytes(bytes),
-            None => fmi_import::Source::Path(&component.source),
+        match (self.embedded.get(&component.source), &self.archive) {
+            (Some(archive::Held::Bytes(bytes)), _) => fmi_import::Source::Bytes(bytes),
+            (Some(&archive::Held::Stored { start, len }), Some(file)) => {
+                fmi_import::Source::Part { file, start, len }
+            }
+            _ => fmi_import::Source::Path(&component.source),
         }
     }
 
@@ -409,7 +415,7 @@ impl System {
     /// `SystemStructure.ssd`.
     pub fn load(path: &Path) -> Result<System, String> {
         let origin = fmi_import::text::path(path);
-        let mut kept = archive::Kept::new();
+        let mut kept = None;
         let (ssd, unpacked) = if path.is_dir() {
             (path.join("SystemStructure.ssd"), None)
         } else if path.extension().is_some_and(|e| e == "ssd") {
@@ -417,8 +423,10 @@ impl System {
         } else {
             let dir = fmi_import::scratch::folder("ssp-")
                 .map_err(|e| format!("cannot create a folder to unpack into: {e}"))?;
-            kept = archive::extract_keeping(path, dir.path(), Limits::default(), Some(KEEP_FMUS))
-                .map_err(|e| e.to_string())?;
+            kept = Some(
+                archive::extract_keeping(path, dir.path(), Limits::default(), Some(KEEP_FMUS))
+                    .map_err(|e| e.to_string())?,
+            );
             (dir.path().join("SystemStructure.ssd"), Some(dir))
         };
         let archived = unpacked.is_some();
@@ -445,10 +453,14 @@ impl System {
         system.root = root;
         system.origin = origin;
         system.archived = archived;
-        system.embedded = kept
-            .into_iter()
-            .map(|(relative, bytes)| (system.root.join(relative), bytes))
-            .collect();
+        if let Some(kept) = kept {
+            system.embedded = kept
+                .entries
+                .into_iter()
+                .map(|(relative, held)| (system.root.join(relative), held))
+                .collect();
+            system.archive = Some(kept.archive);
+        }
         system._unpacked = unpacked;
         Ok(system)
     }
@@ -573,6 +585,7 @@ impl System {
             archived: false,
             _unpacked: None,
             embedded: HashMap::new(),
+            archive: None,
         })
     }
 }

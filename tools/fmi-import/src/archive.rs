@@ -4,7 +4,7 @@
 
 use std::collections::BTreeMap;
 use std::fs;
-use std::io::{self, Cursor, Read, Seek};
+use std::io::{self, Cursor, Read, Seek, SeekFrom};
 use std::path::{Component, Path, PathBuf};
 
 use crate::error::{Error, ErrorKind, Result};
@@ -133,29 +133,115 @@ pub struct Keep {
     pub max_bytes: u64,
 }
 
-/// Unpacked entries held in memory, by their path inside the archive.
-pub type Kept = BTreeMap<PathBuf, Vec<u8>>;
+/// An entry [`extract_keeping`] held back instead of writing it.
+#[derive(Debug)]
+pub enum Held {
+    /// Its bytes (a deflated entry, inflated).
+    Bytes(Vec<u8>),
+    /// A stored entry: where its bytes lie in the archive (see [`Kept::archive`]).
+    Stored {
+        /// The offset of its first byte.
+        start: u64,
+        /// Its length.
+        len: u64,
+    },
+}
 
-/// [`extract`], holding the entries that `keep` names in memory instead of writing them.
+/// The entries [`extract_keeping`] held back, by their path inside the archive, and the
+/// archive, kept open for the stored ones.
+#[derive(Debug)]
+pub struct Kept {
+    /// The archive file.
+    pub archive: fs::File,
+    /// The entries held back.
+    pub entries: BTreeMap<PathBuf, Held>,
+}
+
+/// [`extract`], holding back the entries that `keep` names instead of writing them: a stored
+/// one stays where it is in the archive (nothing is copied), a deflated one is inflated into
+/// memory.
 pub fn extract_keeping(archive: &Path, target: &Path, limits: Limits, keep: Option<Keep>) -> Result<Kept> {
     let shown = crate::text::path(archive);
     let file = fs::File::open(archive).map_err(|e| refuse(&shown, format!("cannot open: {e}")))?;
-    unpack(file, &shown, target, limits, keep)
+    let entries = unpack(&file, &shown, target, limits, keep, true)?;
+    Ok(Kept {
+        archive: file,
+        entries,
+    })
 }
 
 /// [`extract`] of an archive held in memory (an FMU kept from an SSP); `shown` names it.
 pub fn extract_bytes(bytes: &[u8], shown: &str, target: &Path, limits: Limits) -> Result<()> {
-    unpack(Cursor::new(bytes), shown, target, limits, None).map(drop)
+    unpack(Cursor::new(bytes), shown, target, limits, None, false).map(drop)
 }
 
+/// [`extract`] of an archive stored as `len` bytes from `start` in `file` (an FMU stored in an
+/// SSP); `shown` names it.
+pub fn extract_part(
+    file: &fs::File,
+    start: u64,
+    len: u64,
+    shown: &str,
+    target: &Path,
+    limits: Limits,
+) -> Result<()> {
+    let window = Window {
+        file,
+        start,
+        len,
+        at: 0,
+    };
+    unpack(window, shown, target, limits, None, false).map(drop)
+}
+
+/// A stretch of a file read as a file of its own, by positioned reads: windows on one file
+/// (unpacked on several threads) share no position.
+struct Window<'a> {
+    file: &'a fs::File,
+    start: u64,
+    len: u64,
+    at: u64,
+}
+
+impl Read for Window<'_> {
+    fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+        let left = self.len.saturating_sub(self.at);
+        let n = (buf.len() as u64).min(left) as usize;
+        if n == 0 {
+            return Ok(0);
+        }
+        let offset = self
+            .start
+            .checked_add(self.at)
+            .ok_or_else(|| io::Error::other("offset beyond the file"))?;
+        let got = std::os::unix::fs::FileExt::read_at(self.file, &mut buf[..n], offset)?;
+        self.at += got as u64;
+        Ok(got)
+    }
+}
+
+impl Seek for Window<'_> {
+    fn seek(&mut self, to: SeekFrom) -> io::Result<u64> {
+        let at = match to {
+            SeekFrom::Start(at) => Some(at),
+            SeekFrom::End(by) => self.len.checked_add_signed(by),
+            SeekFrom::Current(by) => self.at.checked_add_signed(by),
+        };
+        self.at = at.ok_or_else(|| io::Error::new(io::ErrorKind::InvalidInput, "seek before the start"))?;
+        Ok(self.at)
+    }
+}
+
+/// `in_place`: the reader is the archive file itself, so a stored entry can stay where it is.
 fn unpack<R: Read + Seek>(
     reader: R,
     archive: &str,
     target: &Path,
     limits: Limits,
     keep: Option<Keep>,
-) -> Result<Kept> {
-    let (mut kept, mut held) = (Kept::new(), 0);
+    in_place: bool,
+) -> Result<BTreeMap<PathBuf, Held>> {
+    let (mut kept, mut held) = (BTreeMap::new(), 0);
     let mut zip = zip::ZipArchive::new(reader).map_err(|e| {
         refuse(
             archive,
@@ -210,10 +296,22 @@ fn unpack<R: Read + Seek>(
             ));
         }
         let budget = (limits.max_total_bytes - total).min(packed.saturating_mul(limits.max_ratio));
+        let stored = entry.compression() == zip::CompressionMethod::Stored;
+        let (data_start, compressed) = (entry.data_start(), entry.compressed_size());
         // The header may lie: count the bytes actually inflated.
         let mut limited = (&mut entry).take(budget + 1);
         let corrupt = |e: io::Error| refuse(archive, format!("entry `{name}` is corrupt ({e})"));
         let written = match keep {
+            Some(keep) if raw.ends_with(keep.suffix) && in_place && stored => {
+                // Its own entries' sizes and checksums are checked when it is unpacked in turn.
+                let start = data_start
+                    .ok_or_else(|| refuse(archive, format!("entry `{name}` has no data offset")))?;
+                if declared != compressed {
+                    return Err(lying(archive, &name));
+                }
+                kept.insert(relative, Held::Stored { start, len: declared });
+                declared
+            }
             Some(keep) if raw.ends_with(keep.suffix) && declared <= keep.max_bytes - held => {
                 // What is held is the declared size: a lying header is an error. (Read in one
                 // go: `read_to_end` through `Take` zeroes the rest of its buffer at every read.)
@@ -228,7 +326,7 @@ fn unpack<R: Read + Seek>(
                     Err(e) => return Err(corrupt(e)),
                 }
                 held += declared;
-                kept.insert(relative, bytes);
+                kept.insert(relative, Held::Bytes(bytes));
                 declared
             }
             _ => {
@@ -308,8 +406,11 @@ mod tests {
         };
         let kept = extract_keeping(&archive, &target, Limits::default(), Some(keep)).unwrap();
         // The first fits the budget and is held; the second would exceed it and is written.
-        assert_eq!(kept.keys().collect::<Vec<_>>(), [Path::new("resources/a.fmu")]);
-        assert_eq!(kept[Path::new("resources/a.fmu")], a);
+        assert_eq!(
+            kept.entries.keys().collect::<Vec<_>>(),
+            [Path::new("resources/a.fmu")]
+        );
+        assert!(matches!(&kept.entries[Path::new("resources/a.fmu")], Held::Bytes(bytes) if *bytes == a));
         assert!(!target.join("resources/a.fmu").exists());
         assert_eq!(fs::read(target.join("resources/b.fmu")).unwrap(), b);
         assert_eq!(fs::read(target.join("x.ssd")).unwrap(), b"<x/>");
@@ -338,5 +439,56 @@ mod tests {
         .to_string();
         assert!(error.contains("a.ssp!/b.fmu") && error.contains(".."), "{error}");
         assert!(!folder.path().join("../escape").exists());
+    }
+
+    #[test]
+    fn a_stored_archive_inside_an_archive_is_unpacked_where_it_lies() {
+        let folder = tempfile::tempdir().unwrap();
+        let inner: [(&str, &[u8]); 2] = [
+            ("modelDescription.xml", b"<m/>"),
+            ("binaries/linux64/x.so", &[7u8; 5000]),
+        ];
+        let fmu = zip_of(&inner, false);
+        let outer: [(&str, &[u8]); 2] = [("SystemStructure.ssd", b"<s/>"), ("resources/x.fmu", &fmu)];
+        let archive = folder.path().join("s.ssp");
+        fs::write(&archive, zip_of(&outer, false)).unwrap();
+        let (target, unpacked) = (folder.path().join("ssp"), folder.path().join("fmu"));
+        fs::create_dir(&target).unwrap();
+        fs::create_dir(&unpacked).unwrap();
+        let keep = Keep {
+            suffix: ".fmu",
+            max_bytes: 0,
+        };
+        let kept = extract_keeping(&archive, &target, Limits::default(), Some(keep)).unwrap();
+        assert!(!target.join("resources/x.fmu").exists());
+        let Held::Stored { start, len } = kept.entries[Path::new("resources/x.fmu")] else {
+            panic!("a stored entry is held where it lies");
+        };
+        assert_eq!(len, fmu.len() as u64);
+        extract_part(
+            &kept.archive,
+            start,
+            len,
+            "s.ssp!/x.fmu",
+            &unpacked,
+            Limits::default(),
+        )
+        .unwrap();
+        assert_eq!(
+            fs::read(unpacked.join("binaries/linux64/x.so")).unwrap(),
+            [7u8; 5000]
+        );
+        // A window that is not an archive is refused in words, naming it.
+        let error = extract_part(
+            &kept.archive,
+            start + 1,
+            len - 1,
+            "s.ssp!/x.fmu",
+            &unpacked,
+            Limits::default(),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(error.contains("s.ssp!/x.fmu"), "{error}");
     }
 }

@@ -92,6 +92,15 @@ pub enum Source<'a> {
     Path(&'a Path),
     /// An `.fmu` archive's bytes (kept in memory from an SSP).
     Bytes(&'a [u8]),
+    /// An `.fmu` archive stored as `len` bytes from `start` in an open file (an SSP).
+    Part {
+        /// The file holding it.
+        file: &'a std::fs::File,
+        /// The offset of its first byte.
+        start: u64,
+        /// Its length.
+        len: u64,
+    },
 }
 
 /// A new private folder to unpack into.
@@ -116,6 +125,11 @@ fn unpack_and_describe(source: Source<'_>, shown: &str, limits: Limits) -> Resul
         Source::Bytes(bytes) => {
             let dir = unpack_folder()?;
             archive::extract_bytes(bytes, shown, dir.path(), limits)?;
+            (dir.path().to_path_buf(), Some(dir))
+        }
+        Source::Part { file, start, len } => {
+            let dir = unpack_folder()?;
+            archive::extract_part(file, start, len, shown, dir.path(), limits)?;
             (dir.path().to_path_buf(), Some(dir))
         }
     };
