@@ -130,45 +130,59 @@ fn call<M: Model>(
     };
     let state = instance.sim.state;
     if !function.allowed_in(state) {
-        instance.log.log(
-            Status::Error,
-            Category::Error,
-            &format!(
-                "{name} is not allowed in state {} (FMI 2.0 section 4.2.4)",
-                state.name()
-            ),
-        );
-        return Status::Error;
+        return refuse_call(&instance.log, name, state);
     }
+    // The outcomes other than a plain success are out of line, which keeps this path short.
     match catch_unwind(AssertUnwindSafe(|| body(instance))) {
-        Ok(Ok(status)) => {
-            if instance.log.enabled(Category::Calls) {
-                instance
-                    .log
-                    .log(status, Category::Calls, &format!("{name}: {status:?}"));
-            }
-            status
-        }
-        Ok(Err(failure)) => {
-            let (status, message) = failure.into_parts();
-            let category = if status == Status::Error {
-                Category::Error
-            } else {
-                Category::Warning
-            };
-            instance.log.log(status, category, &message);
-            status
-        }
+        Ok(Ok(status)) if !instance.log.enabled(Category::Calls) => status,
+        Ok(Ok(status)) => log_call(&instance.log, name, status),
+        Ok(Err(failure)) => log_failure(&instance.log, failure),
         Err(panic) => {
             instance.sim.state = State::Error;
-            let message = format!(
-                "{name}: internal error ({}); the instance is now in the error state, call fmi2Reset or fmi2SetFMUstate",
-                panic_text(panic.as_ref())
-            );
-            instance.log.log(Status::Error, Category::Error, &message);
-            Status::Error
+            log_panic(&instance.log, name, panic)
         }
     }
+}
+
+#[cold]
+fn refuse_call(log: &Logger, name: &str, state: State) -> Status {
+    log.log(
+        Status::Error,
+        Category::Error,
+        &format!(
+            "{name} is not allowed in state {} (FMI 2.0 section 4.2.4)",
+            state.name()
+        ),
+    );
+    Status::Error
+}
+
+#[cold]
+fn log_call(log: &Logger, name: &str, status: Status) -> Status {
+    log.log(status, Category::Calls, &format!("{name}: {status:?}"));
+    status
+}
+
+#[cold]
+fn log_failure(log: &Logger, failure: Failure) -> Status {
+    let (status, message) = failure.into_parts();
+    let category = if status == Status::Error {
+        Category::Error
+    } else {
+        Category::Warning
+    };
+    log.log(status, category, &message);
+    status
+}
+
+#[cold]
+fn log_panic(log: &Logger, name: &str, panic: Box<dyn std::any::Any + Send>) -> Status {
+    let message = format!(
+        "{name}: internal error ({}); the instance is now in the error state, call fmi2Reset or fmi2SetFMUstate",
+        panic_text(panic.as_ref())
+    );
+    log.log(Status::Error, Category::Error, &message);
+    Status::Error
 }
 
 /// `fmi2GetTypesPlatform`.
