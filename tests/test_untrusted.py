@@ -119,3 +119,26 @@ def test_no_call_reaches_an_fmu_after_it_returned_fatal(tmp_path):
     done = cosim("run", fmu, "--step", "0.01", "--param", "failing.status=4", "--out", tmp_path, check=False)
     assert "failing: fmi2DoStep returned Fatal" in one_error(done)
     assert "called after fmi2Fatal" not in done.stderr
+
+
+def test_fmus_stored_or_deflated_in_an_ssp_give_the_same_run_and_a_truncated_one_is_refused(tmp_path):
+    """The FMUs of an SSP are unpacked where they lie (stored) or from memory (deflated),
+    never from a file written for them: both give the same bytes, and a truncated FMU inside
+    an SSP is refused naming it."""
+    deflated = tmp_path / "deflated.ssp"
+    with zipfile.ZipFile(SSP) as src, zipfile.ZipFile(deflated, "w", zipfile.ZIP_DEFLATED) as out:
+        for info in src.infolist():
+            out.writestr(info.filename, src.read(info.filename))
+    for ssp, out in ((SSP, tmp_path / "stored"), (deflated, tmp_path / "deflated")):
+        cosim("run", ssp, "--stop", "0.5", "--out", out)
+    assert (tmp_path / "stored" / "Teleoperation.csv").read_bytes() == (
+        tmp_path / "deflated" / "Teleoperation.csv").read_bytes()
+    # A stored FMU one byte short: what lies in the SSP is not a readable archive.
+    lying = tmp_path / "lying.ssp"
+    with zipfile.ZipFile(SSP) as src, zipfile.ZipFile(lying, "w", zipfile.ZIP_STORED) as out:
+        for info in src.infolist():
+            data = src.read(info.filename)
+            out.writestr(info.filename, data[:-1] if info.filename.endswith("TwoLinkArm.fmu") else data)
+    done = cosim("run", lying, "--stop", "0.5", "--out", tmp_path / "lying", check=False)
+    assert done.returncode != 0
+    assert "TwoLinkArm.fmu" in one_error(done), done.stderr

@@ -117,7 +117,8 @@ pub struct System {
     archive: Option<std::fs::File>,
 }
 
-/// The `.fmu` entries an SSP's unpacking keeps in memory (larger ones are written out).
+/// The `.fmu` entries an SSP's unpacking holds back: stored ones where they lie, deflated ones
+/// in memory up to 256 MiB together (the rest are written out).
 const KEEP_FMUS: archive::Keep = archive::Keep {
     suffix: ".fmu",
     max_bytes: 256 << 20,

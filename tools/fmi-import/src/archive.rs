@@ -124,12 +124,13 @@ pub fn extract(archive: &Path, target: &Path, limits: Limits) -> Result<()> {
     extract_keeping(archive, target, limits, None).map(drop)
 }
 
-/// Which entries [`extract_keeping`] holds in memory instead of writing them.
+/// Which entries [`extract_keeping`] holds back instead of writing them.
 #[derive(Debug, Clone, Copy)]
 pub struct Keep {
     /// Names ending so (`.fmu`: the FMUs inside an SSP, unpacked in turn, need no file).
     pub suffix: &'static str,
-    /// At most this many bytes are held, all such entries together; the rest are written.
+    /// At most this many bytes of deflated entries are held in memory, all together; the
+    /// rest are written (stored entries stay in the archive, whatever their size).
     pub max_bytes: u64,
 }
 
