@@ -40,25 +40,41 @@ impl Access {
         )
     }
 
-    /// Whether `vr` exists and is of `kind`.
+    /// The bits of every variable, by value reference (test them with [`Access::type_mask`]
+    /// and [`Access::set_mask`]).
     #[inline]
-    pub(crate) fn is(&self, vr: ValueReference, kind: Type) -> bool {
-        self.0
-            .get(vr as usize)
-            .is_some_and(|bits| bits & type_bit(kind) != 0)
+    pub(crate) fn bits(&self) -> &[u8] {
+        &self.0
     }
 
-    /// Whether `vr` exists, is of `kind` and may be set now (`stepping`: in Step Mode).
+    /// The bits a variable of `kind` has.
     #[inline]
-    pub(crate) fn settable(&self, vr: ValueReference, kind: Type, stepping: bool) -> bool {
+    pub(crate) fn type_mask(kind: Type) -> u8 {
+        type_bit(kind)
+    }
+
+    /// The bits a variable of `kind` that may be set now has (`stepping`: in Step Mode).
+    #[inline]
+    pub(crate) fn set_mask(kind: Type, stepping: bool) -> u8 {
         let when = if stepping {
             SET_WHILE_STEPPING
         } else {
             SET_BEFORE_START
         };
-        let needed = type_bit(kind) | when;
-        self.0
-            .get(vr as usize)
-            .is_some_and(|bits| bits & needed == needed)
+        type_bit(kind) | when
+    }
+
+    /// Whether `vr` exists and is of `kind`.
+    #[inline]
+    pub(crate) fn is(&self, vr: ValueReference, kind: Type) -> bool {
+        let mask = Access::type_mask(kind);
+        self.0.get(vr as usize).is_some_and(|bits| bits & mask == mask)
+    }
+
+    /// Whether `vr` exists, is of `kind` and may be set now (`stepping`: in Step Mode).
+    #[inline]
+    pub(crate) fn settable(&self, vr: ValueReference, kind: Type, stepping: bool) -> bool {
+        let mask = Access::set_mask(kind, stepping);
+        self.0.get(vr as usize).is_some_and(|bits| bits & mask == mask)
     }
 }

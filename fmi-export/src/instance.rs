@@ -262,13 +262,15 @@ impl<M: Model> Instance<M> {
         convert: impl Fn(f64) -> T,
     ) -> Outcome {
         self.refresh_initial_outputs()?;
-        let values = self.sim.values.as_slice();
+        // Both tables cut to one length: one comparison bounds a value reference in both.
+        let (values, bits) = same_length(self.sim.values.as_slice(), self.access.bits());
+        let mask = Access::type_mask(kind);
         for (slot, &vr) in out.iter_mut().zip(vrs) {
-            match values.get(vr as usize) {
-                Some(&value) if self.access.is(vr, kind) => *slot = convert(value),
-                _ => {
-                    self.check_reference(vr, kind, function)?;
-                }
+            let at = vr as usize;
+            if at < bits.len() && bits[at] & mask == mask {
+                *slot = convert(values[at]);
+            } else {
+                self.check_reference(vr, kind, function)?;
             }
         }
         Ok(Status::Ok)
@@ -414,6 +416,14 @@ impl<M: Model> Instance<M> {
         self.sim.time = t + h;
         Ok(Status::Ok)
     }
+}
+
+/// `values` and `bits` cut to the shorter one's length (they are one per variable, so equally
+/// long): an index below it is then in bounds in both, checked once.
+#[inline(always)]
+fn same_length<'a>(values: &'a [f64], bits: &'a [u8]) -> (&'a [f64], &'a [u8]) {
+    let n = values.len().min(bits.len());
+    (&values[..n], &bits[..n])
 }
 
 /// A non-finite output is an error, never a silently wrong number.
