@@ -76,6 +76,15 @@ pub struct Values {
     texts: Vec<String>,
 }
 
+/// The range an array's value references cover when they are neighbours in order, as an
+/// array's elements are (the test folds away: the references are constants).
+#[inline(always)]
+fn neighbours(vrs: &[ValueReference]) -> Option<std::ops::Range<usize>> {
+    let first = *vrs.first()? as usize;
+    let in_order = vrs.iter().enumerate().all(|(i, &vr)| vr as usize == first + i);
+    in_order.then_some(first..first + vrs.len())
+}
+
 impl Values {
     /// The start values of `description` (0 or "" where there is none).
     pub fn start(description: &Description) -> Self {
@@ -116,11 +125,8 @@ impl Values {
     /// The Reals of an array variable, `name[1..=N]`.
     #[inline]
     pub fn reals<const N: usize>(&self, vrs: [ValueReference; N]) -> [f64; N] {
-        // An array's elements are neighbours: one bounds check for all of them (the test
-        // folds away, the references being constants).
-        let first = vrs.first().map_or(0, |&vr| vr as usize);
-        let neighbours = vrs.iter().enumerate().all(|(i, &vr)| vr as usize == first + i);
-        if neighbours && let Some(run) = self.numbers.get(first..first + N) {
+        // One bounds check for all of them.
+        if let Some(run) = neighbours(&vrs).and_then(|run| self.numbers.get(run)) {
             let mut values = [0.0; N];
             values.copy_from_slice(run);
             return values;
@@ -131,11 +137,9 @@ impl Values {
     /// Sets the Reals of an array variable.
     #[inline]
     pub fn set_reals<const N: usize>(&mut self, vrs: [ValueReference; N], values: [f64; N]) {
-        // An array's elements are neighbours: one wide store, which the wide load that reads
-        // them back can forward from (two narrow stores cannot be).
-        let first = vrs.first().map_or(0, |&vr| vr as usize);
-        let neighbours = vrs.iter().enumerate().all(|(i, &vr)| vr as usize == first + i);
-        if neighbours && let Some(run) = self.numbers.get_mut(first..first + N) {
+        // One wide store, which the wide load that reads them back can forward from (two
+        // narrow stores cannot be).
+        if let Some(run) = neighbours(&vrs).and_then(|run| self.numbers.get_mut(run)) {
             return run.copy_from_slice(&values);
         }
         for (vr, value) in vrs.into_iter().zip(values) {

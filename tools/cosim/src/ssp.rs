@@ -111,10 +111,8 @@ pub struct System {
     archived: bool,
     _unpacked: Option<tempfile::TempDir>,
     /// The `.fmu` entries of an `.ssp`, held back rather than written out (each is unpacked
-    /// in turn, so a file of it would only be read back), by their unpacked path, and the
-    /// `.ssp` they lie in.
-    embedded: HashMap<PathBuf, archive::Held>,
-    archive: Option<std::fs::File>,
+    /// in turn, so a file of it would only be read back), and the open `.ssp` they lie in.
+    kept: Option<archive::Kept>,
 }
 
 /// The `.fmu` entries an SSP's unpacking holds back: stored ones where they lie, deflated ones
@@ -346,8 +344,7 @@ impl System {
             root,
             archived: false,
             _unpacked: None,
-            embedded: HashMap::new(),
-            archive: None,
+            kept: None,
         }
     }
 
@@ -396,20 +393,29 @@ impl System {
         sets
     }
 
-    /// Where a component's FMU is: its `.fmu` entry held in memory, or its path.
+    /// A component's FMU as the `.ssp` holds it back, if it does, and the open `.ssp`.
+    fn held(&self, component: &Component) -> Option<(&archive::Held, &std::fs::File)> {
+        let kept = self.kept.as_ref()?;
+        let held = kept
+            .entries
+            .get(component.source.strip_prefix(&self.root).ok()?)?;
+        Some((held, &kept.archive))
+    }
+
+    /// Where a component's FMU is: where it lies in the `.ssp`, in memory, or at its path.
     pub fn fmu_source<'a>(&'a self, component: &'a Component) -> fmi_import::Source<'a> {
-        match (self.embedded.get(&component.source), &self.archive) {
-            (Some(archive::Held::Bytes(bytes)), _) => fmi_import::Source::Bytes(bytes),
-            (Some(&archive::Held::Stored { start, len }), Some(file)) => {
+        match self.held(component) {
+            Some((archive::Held::Bytes(bytes), _)) => fmi_import::Source::Bytes(bytes),
+            Some((&archive::Held::Stored { start, len }, file)) => {
                 fmi_import::Source::Part { file, start, len }
             }
-            _ => fmi_import::Source::Path(&component.source),
+            None => fmi_import::Source::Path(&component.source),
         }
     }
 
-    /// Whether a component's FMU is there (in memory or on disk).
+    /// Whether a component's FMU is there (held back from the `.ssp` or on disk).
     pub fn has_fmu(&self, component: &Component) -> bool {
-        self.embedded.contains_key(&component.source) || component.source.exists()
+        self.held(component).is_some() || component.source.exists()
     }
 
     /// Loads an `.ssp` archive (unpacked safely, once), an `.ssd` file, or a folder holding
@@ -454,14 +460,7 @@ impl System {
         system.root = root;
         system.origin = origin;
         system.archived = archived;
-        if let Some(kept) = kept {
-            system.embedded = kept
-                .entries
-                .into_iter()
-                .map(|(relative, held)| (system.root.join(relative), held))
-                .collect();
-            system.archive = Some(kept.archive);
-        }
+        system.kept = kept;
         system._unpacked = unpacked;
         Ok(system)
     }
@@ -585,8 +584,7 @@ impl System {
             origin: String::new(),
             archived: false,
             _unpacked: None,
-            embedded: HashMap::new(),
-            archive: None,
+            kept: None,
         })
     }
 }
