@@ -374,30 +374,18 @@ impl<M: Model> Instance<M> {
     }
 
     pub(crate) fn do_step(&mut self, t: f64, h: f64) -> Outcome {
+        // One test of all the conditions (a NaN or infinite `t` is never within the tolerance);
+        // which one failed is worked out only for a refusal.
         let time = self.sim.time;
-        if !(t.is_finite() && (t - time).abs() <= time_tolerance(time)) {
-            return Err(Failure::error(format!(
-                "fmi2DoStep: currentCommunicationPoint = {t} but this FMU is at t = {time}; steps must follow each other"
-            )));
-        }
-        if !(h.is_finite() && h > 0.0) {
-            return Err(Failure::error(format!(
-                "fmi2DoStep: communicationStepSize = {h} must be > 0"
-            )));
-        }
-        if h > M::MAX_STEP {
-            return Err(Failure::error(format!(
-                "fmi2DoStep: communicationStepSize = {h} is longer than the {} s one call of {} may take (it bounds the work of a step); nothing was done, split the step",
-                M::MAX_STEP,
-                M::DESCRIPTION.model_identifier
-            )));
-        }
-        if let Some(stop) = self.sim.stop_time
-            && t + h > stop + time_tolerance(stop)
-        {
-            return Err(Failure::error(format!(
-                "fmi2DoStep: a step from {t} by {h} passes the stop time {stop} given to fmi2SetupExperiment"
-            )));
+        let in_order = (t - time).abs() <= time_tolerance(time)
+            && positive_finite(h)
+            && h <= M::MAX_STEP
+            && self
+                .sim
+                .stop_time
+                .is_none_or(|stop| t + h <= stop + time_tolerance(stop));
+        if !in_order {
+            return Err(self.refuse_step(t, h));
         }
         let Simulation {
             model, values, state, ..
@@ -416,6 +404,38 @@ impl<M: Model> Instance<M> {
         self.sim.time = t + h;
         Ok(Status::Ok)
     }
+
+    /// Why `fmi2DoStep(t, h)` cannot be done.
+    #[cold]
+    fn refuse_step(&self, t: f64, h: f64) -> Failure {
+        let time = self.sim.time;
+        if !(t.is_finite() && (t - time).abs() <= time_tolerance(time)) {
+            return Failure::error(format!(
+                "fmi2DoStep: currentCommunicationPoint = {t} but this FMU is at t = {time}; steps must follow each other"
+            ));
+        }
+        if !(h.is_finite() && h > 0.0) {
+            return Failure::error(format!("fmi2DoStep: communicationStepSize = {h} must be > 0"));
+        }
+        if h > M::MAX_STEP {
+            return Failure::error(format!(
+                "fmi2DoStep: communicationStepSize = {h} is longer than the {} s one call of {} may take (it bounds the work of a step); nothing was done, split the step",
+                M::MAX_STEP,
+                M::DESCRIPTION.model_identifier
+            ));
+        }
+        let stop = self.sim.stop_time.unwrap_or(f64::INFINITY);
+        Failure::error(format!(
+            "fmi2DoStep: a step from {t} by {h} passes the stop time {stop} given to fmi2SetupExperiment"
+        ))
+    }
+}
+
+/// `0 < x < infinity` in one comparison: the positive finite doubles are the bit patterns
+/// from 1 to `f64::MAX`'s (zero, negatives, infinity and NaN all fall outside).
+#[inline(always)]
+fn positive_finite(x: f64) -> bool {
+    x.to_bits().wrapping_sub(1) < f64::MAX.to_bits()
 }
 
 /// `values` and `bits` cut to the shorter one's length (they are one per variable, so equally
@@ -431,13 +451,13 @@ fn same_length<'a>(values: &'a [f64], bits: &'a [u8]) -> (&'a [f64], &'a [u8]) {
 #[inline(always)]
 fn check_outputs<M: Model>(values: &Values, time: f64, function: &str) -> Result<(), Failure> {
     // Integer and Boolean outputs are stored exactly, so every output is checked as an f64.
-    // One value at a time: the model has just written them one by one, and wider (vector)
-    // loads of fresh scalar stores stall on store forwarding.
-    if M::DESCRIPTION
-        .outputs
-        .iter()
-        .all(|&vr| values.real(vr).is_finite())
-    {
+    // `x * 0.0` is NaN exactly when `x` is not finite, so a sum over four lanes (the model's
+    // values are still in registers) replaces a compare and a branch per output.
+    let mut lanes = [0.0; 4];
+    for (i, &vr) in M::DESCRIPTION.outputs.iter().enumerate() {
+        lanes[i % 4] += values.real(vr) * 0.0;
+    }
+    if lanes.iter().sum::<f64>() == 0.0 {
         return Ok(());
     }
     Err(non_finite_output::<M>(values, time, function))

@@ -255,6 +255,34 @@ fn non_finite_values_and_huge_steps_change_nothing() {
 }
 
 #[test]
+fn every_impossible_step_is_refused_with_its_reason_and_changes_nothing() {
+    let c = started();
+    let subnormal = f64::from_bits(1);
+    let refused: [(f64, f64, &str); 9] = [
+        (0.0, 0.0, "must be > 0"),
+        (0.0, -0.0, "must be > 0"),
+        (0.0, -1e-3, "must be > 0"),
+        (0.0, f64::NAN, "must be > 0"),
+        (0.0, f64::INFINITY, "must be > 0"),
+        (0.0, f64::MAX, "longer than the 10 s"),
+        (f64::NAN, 1e-3, "currentCommunicationPoint = NaN"),
+        (f64::NEG_INFINITY, 1e-3, "currentCommunicationPoint = -inf"),
+        (1e-3, 1e-3, "this FMU is at t = 0"),
+    ];
+    for (t, h, reason) in refused {
+        assert_eq!(step(c, t, h), Status::Error, "t = {t}, h = {h}");
+        assert!(logged().contains(reason), "t = {t}, h = {h}: {}", logged());
+    }
+    assert_eq!(
+        step(c, 0.0, subnormal),
+        Status::Ok,
+        "the shortest positive step is a step"
+    );
+    assert_eq!(step(c, subnormal, 10.0), Status::Ok, "the longest allowed step");
+    free(c);
+}
+
+#[test]
 fn a_discard_is_logged_with_logging_off() {
     let c = started();
     let mut value = 0.0;
