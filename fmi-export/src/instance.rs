@@ -10,7 +10,7 @@ use crate::machine::State;
 use std::ffi::CString;
 use std::path::{Path, PathBuf};
 
-use crate::model::{Model, ParameterError, Setup, Type, ValueReference, Values};
+use crate::model::{Model, ParameterError, Setup, Type, ValueReference, Values, all_finite};
 use crate::snapshots::Snapshots;
 
 /// A refused or failed call: the status to return and what to log. Boxed, so that a call's
@@ -161,6 +161,15 @@ impl<M: Model> Instance<M> {
         format!("`{}` (value reference {vr})", M::DESCRIPTION.name(vr))
     }
 
+    /// Why `vr` cannot be read as a `kind`.
+    #[cold]
+    fn refuse_get(&self, vr: ValueReference, kind: Type, function: &str) -> Failure {
+        match self.check_reference(vr, kind, function) {
+            Err(failure) => failure,
+            Ok(()) => Failure::error(format!("{function}: {} cannot be read", self.identify(vr))),
+        }
+    }
+
     #[cold]
     fn check_reference(&self, vr: ValueReference, kind: Type, function: &str) -> Result<(), Failure> {
         let Some(variable) = M::DESCRIPTION.variable(vr) else {
@@ -270,7 +279,7 @@ impl<M: Model> Instance<M> {
             if at < bits.len() && bits[at] & mask == mask {
                 *slot = convert(values[at]);
             } else {
-                self.check_reference(vr, kind, function)?;
+                return Err(self.refuse_get(vr, kind, function));
             }
         }
         Ok(Status::Ok)
@@ -450,14 +459,9 @@ fn same_length<'a>(values: &'a [f64], bits: &'a [u8]) -> (&'a [f64], &'a [u8]) {
 /// Inlined into its callers (a call a step per FMU is measurable); the refusal is not.
 #[inline(always)]
 fn check_outputs<M: Model>(values: &Values, time: f64, function: &str) -> Result<(), Failure> {
-    // Integer and Boolean outputs are stored exactly, so every output is checked as an f64.
-    // `x * 0.0` is NaN exactly when `x` is not finite, so a sum over four lanes (the model's
-    // values are still in registers) replaces a compare and a branch per output.
-    let mut lanes = [0.0; 4];
-    for (i, &vr) in M::DESCRIPTION.outputs.iter().enumerate() {
-        lanes[i % 4] += values.real(vr) * 0.0;
-    }
-    if lanes.iter().sum::<f64>() == 0.0 {
+    // Integer and Boolean outputs are stored exactly, so every output is checked as an f64
+    // (the model's values are still in registers: the sum reads none back).
+    if all_finite(M::DESCRIPTION.outputs, |vr| values.real(vr)) {
         return Ok(());
     }
     Err(non_finite_output::<M>(values, time, function))

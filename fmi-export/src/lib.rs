@@ -21,5 +21,5 @@ pub use logger::CATEGORIES as LOG_CATEGORIES;
 pub use machine::{Function, State};
 pub use model::{
     Causality, Check, Description, Model, ParameterError, Setup, StepError, Type, ValueReference, Values,
-    Variability, Variable,
+    Variability, Variable, all_finite,
 };

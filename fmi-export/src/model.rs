@@ -85,6 +85,26 @@ fn neighbours(vrs: &[ValueReference]) -> Option<std::ops::Range<usize>> {
     in_order.then_some(first..first + vrs.len())
 }
 
+/// Whether `value` of every item is finite: `x * 0.0` is NaN exactly when `x` is not, so a sum
+/// over four lanes (which vectorizes) replaces a compare and a branch per value. For values a
+/// model has just computed (still in registers); a few values read from memory are checked
+/// faster one by one.
+#[inline(always)]
+pub fn all_finite<T: Copy>(items: &[T], value: impl Fn(T) -> f64) -> bool {
+    let mut lanes = [0.0; 4];
+    let chunks = items.chunks_exact(4);
+    let rest = chunks.remainder();
+    for chunk in chunks {
+        for (lane, &item) in lanes.iter_mut().zip(chunk) {
+            *lane += value(item) * 0.0;
+        }
+    }
+    for (lane, &item) in lanes.iter_mut().zip(rest) {
+        *lane += value(item) * 0.0;
+    }
+    lanes.iter().sum::<f64>() == 0.0
+}
+
 impl Values {
     /// The start values of `description` (0 or "" where there is none).
     pub fn start(description: &Description) -> Self {

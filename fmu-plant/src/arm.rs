@@ -2,7 +2,7 @@
 #![forbid(unsafe_code)]
 
 use arm_dynamics::{Arm, Pose};
-use fmi_export::{Check, Description, Model, ParameterError, Setup, StepError, Values};
+use fmi_export::{Check, Description, Model, ParameterError, Setup, StepError, Values, all_finite};
 use nalgebra::Vector2;
 use rand_core::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -169,7 +169,7 @@ impl Model for TwoLinkArm {
         // tau_ext reports the torque at the start of the step, the one applied from t_k.
         let tau_ext = self.tau_ext(values);
         self.integrate(h, values);
-        if !(self.q.iter().chain(self.qd.iter()).all(|x| x.is_finite())) {
+        if !all_finite(&[self.q[0], self.q[1], self.qd[0], self.qd[1]], |x| x) {
             return Err(StepError(format!(
                 "the arm's state diverged (q = {:?}, qd = {:?}); are the torques finite and sensible?",
                 self.q, self.qd
