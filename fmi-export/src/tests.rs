@@ -283,6 +283,35 @@ fn every_impossible_step_is_refused_with_its_reason_and_changes_nothing() {
 }
 
 #[test]
+fn reading_a_missing_or_mistyped_reference_is_refused_naming_it() {
+    let c = started();
+    let read = |vrs: &[u32]| {
+        let mut values = vec![f64::NAN; vrs.len()];
+        // SAFETY: `vrs.len()` value references and as many writable values.
+        let status = unsafe {
+            abi::get::<Toy, f64>(
+                c,
+                "fmi2GetReal",
+                Type::Real,
+                vrs.as_ptr(),
+                vrs.len(),
+                values.as_mut_ptr(),
+                |x| x,
+            )
+        };
+        (status, logged())
+    };
+    let (status, reason) = read(&[Y, 99]);
+    assert_eq!(status, Status::Error);
+    assert!(reason.contains("value reference 99 does not exist"), "{reason}");
+    let (status, reason) = read(&[LABEL, Y]);
+    assert_eq!(status, Status::Error);
+    assert!(reason.contains("is String, not Real"), "{reason}");
+    assert_eq!(read(&[GAIN, Y]).0, Status::Ok);
+    free(c);
+}
+
+#[test]
 fn a_discard_is_logged_with_logging_off() {
     let c = started();
     let mut value = 0.0;
