@@ -4,6 +4,7 @@ memory, interrupts and leftovers, sweeps that fail loudly, and refusals in words
 
 import csv
 import os
+import pathlib
 import signal
 import subprocess
 import time
@@ -232,6 +233,28 @@ def test_an_interrupt_keeps_the_rows_and_leaves_nothing_behind(tmp_path, sig, co
     rows = read_csv(tmp_path / "out" / "Teleoperation.csv")
     assert len(rows) > 10 and np.all(np.diff(rows["time"]) > 0)
     assert list(tmp.iterdir()) == []
+
+
+def test_without_tmpdir_archives_are_unpacked_in_memory_when_dev_shm_allows_and_removed(tmp_path):
+    shm = os.statvfs("/dev/shm") if os.path.isdir("/dev/shm") else None
+    in_memory = (shm is not None and not shm.f_flag & (os.ST_NOEXEC | os.ST_RDONLY)
+                 and shm.f_bavail * shm.f_frsize >= 1 << 30)
+    base = "/dev/shm" if in_memory else "/tmp"
+    env = {k: v for k, v in os.environ.items() if k != "TMPDIR"}
+    process = subprocess.Popen([COSIM, "run", SSP, "--stop", "100000", "--output-interval", "1",
+                                "--quiet", "--out", tmp_path / "out"], env=env,
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    user = f"{base}/teleop-fmi-{os.getuid()}"
+    pattern = f"run-{process.pid}-*"
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline and not list(pathlib.Path(user).glob(f"{pattern}/fmu-*")):
+        time.sleep(0.05)
+    unpacked = list(pathlib.Path(user).glob(f"{pattern}/fmu-*/binaries/linux64/*.so"))
+    process.send_signal(signal.SIGINT)
+    _, stderr = process.communicate(timeout=60)
+    assert process.returncode == 130, stderr
+    assert len(unpacked) == 4, f"no FMU binaries unpacked under {user}"
+    assert not list(pathlib.Path(user).glob(pattern)), "the run's folder is still there"
 
 
 def test_killed_runs_leave_nothing_after_the_next_run(fixtures, tmp_path):

@@ -171,6 +171,7 @@ def test_ctrl_c_raises_keyboard_interrupt_promptly_and_leaves_no_folders():
     with pytest.raises(KeyboardInterrupt):
         teleop_fmi.simulate_ssp(SSP, stop_time=100_000.0, outputs=["slave_arm.q[1]"], output_interval=1.0)
     assert time.monotonic() - started < 10
-    base = pathlib.Path(os.environ.get("TMPDIR", "/tmp")) / f"teleop-fmi-{os.getuid()}"
-    mine = list(base.glob(f"run-{os.getpid()}-*"))
+    # The unpacking folders are under $TMPDIR, or /dev/shm when TMPDIR is not set and it has room.
+    bases = [pathlib.Path(os.environ.get("TMPDIR", "/tmp")), pathlib.Path("/dev/shm")]
+    mine = [f for base in bases for f in (base / f"teleop-fmi-{os.getuid()}").glob(f"run-{os.getpid()}-*")]
     assert all(list(folder.iterdir()) == [] for folder in mine), [list(f.iterdir()) for f in mine]

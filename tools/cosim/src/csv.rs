@@ -5,18 +5,19 @@
 //!
 //! Printing the numbers costs one and a half times the stepping of the paper's system, so it happens on
 //! threads of their own: the stepping thread copies each row's selected values into a batch and
-//! hands full batches over; `finish` hands over the rest and waits until everything is in the
-//! file, so an interrupted or failed run keeps every row it produced. (A crash of the whole
-//! process, which `--isolate` prevents, loses the rows still in flight: at most
-//! `BATCH_ROWS * (threads * BATCHES_PER_LANE + 1)`.)
+//! hands full batches over (printing one itself when no empty batch is left); `finish` hands
+//! over the rest and waits until everything is in the file, so an interrupted or failed run
+//! keeps every row it produced. (A crash of the whole process, which `--isolate` prevents,
+//! loses the rows still in flight: at most `BATCH_ROWS * ((threads + 1) * BATCHES_PER_LANE + 1)`.)
 
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
+
+use crossbeam_channel::{Receiver, Sender, bounded};
 
 use crate::error::{Error, Result};
 use crate::plan::{Column, Kind};
@@ -179,19 +180,78 @@ fn push_i32(out: &mut Vec<u8>, value: i32) {
     out.extend_from_slice(&digits[start..]);
 }
 
-/// The printing threads, one per core (up to [`MAX_LANES`]): each takes the next batch
+/// The printing lanes: one thread per core but one (up to [`MAX_LANES`]), and the stepping
+/// thread itself whenever it would otherwise wait for an empty batch (so that the cores stay
+/// busy without more threads than cores: on a two-core machine, a third thread woken up often
+/// waits milliseconds for a core while the other sits idle). Each lane takes the next batch
 /// waiting, prints it, and files the text in order; whoever holds the next text in line writes
-/// it (and any that follow), so no thread idles waiting for another's turn. Printed batches come
-/// back for reuse. The first write error stops every thread, and `finish` reports it.
+/// it (and any that follow), so no lane idles waiting for another's turn. Printed batches come
+/// back for reuse. The first write error stops every lane, and `finish` reports it.
 struct Printer {
-    batches: SyncSender<(u64, Batch)>,
+    batches: Sender<(u64, Batch)>,
     handed: u64,
     empty: Receiver<Batch>,
+    /// Told by a printing thread that stopped on a failed file.
+    stop: Receiver<()>,
+    lane: Lane,
     threads: Vec<JoinHandle<Result<()>>>,
+    /// The error of a batch the stepping thread printed.
+    failed: Option<Error>,
 }
 
 /// More printing threads than this gain nothing for one file.
 const MAX_LANES: usize = 4;
+
+/// What every printing lane shares.
+#[derive(Clone)]
+struct Lane {
+    queue: Receiver<(u64, Batch)>,
+    output: Arc<Mutex<Output>>,
+    columns: Arc<[Column]>,
+    path: Arc<Path>,
+    /// Bytes to reserve for a batch's text, so that it is not grown (and copied) as it fills.
+    room: usize,
+}
+
+impl Lane {
+    /// Prints batch `k`, files its text and gives the batch back emptied; `None` once the file
+    /// failed (the failing lane reports the error).
+    fn print(&self, k: u64, mut batch: Batch) -> Result<Option<Batch>> {
+        let spare = self.output().spare.pop();
+        let mut text = spare.unwrap_or_else(|| Vec::with_capacity(self.room));
+        batch.print(&self.columns, &mut text);
+        let filed = self.output().file(k, text);
+        if !filed.map_err(|e| Error::io("write", &self.path, e))? {
+            return Ok(None);
+        }
+        batch.clear();
+        Ok(Some(batch))
+    }
+
+    fn output(&self) -> std::sync::MutexGuard<'_, Output> {
+        // A lane that panicked holding the lock leaves the file as it was: the rest go on.
+        self.output
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner())
+    }
+
+    /// A printing thread: prints batches and sends them back to `recycle` until the queue
+    /// closes or the file failed (then it tells `stop`, so that nobody waits for a batch).
+    fn run(self, recycle: Sender<Batch>, stop: Sender<()>) -> Result<()> {
+        while let Ok((k, batch)) = self.queue.recv() {
+            match self.print(k, batch) {
+                Ok(Some(batch)) => {
+                    let _ = recycle.try_send(batch);
+                }
+                outcome => {
+                    let _ = stop.try_send(());
+                    return outcome.map(drop);
+                }
+            }
+        }
+        Ok(())
+    }
+}
 
 /// The file, the next batch it takes, and the texts printed ahead of it.
 struct Output {
@@ -204,7 +264,7 @@ struct Output {
 
 impl Output {
     /// Files batch `k`'s `text` and writes every text now in line; `false` once a write failed
-    /// (this one's or another thread's: only the failing thread reports the error).
+    /// (this one's or another lane's: only the failing lane reports the error).
     fn file(&mut self, k: u64, text: Vec<u8>) -> std::io::Result<bool> {
         if self.failed {
             return Ok(false);
@@ -226,50 +286,35 @@ impl Output {
 impl Printer {
     fn start(file: File, path: PathBuf, columns: Vec<Column>, slots: &Slots) -> Result<Printer> {
         let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-        let count = cores.clamp(1, MAX_LANES);
-        let pool = count * BATCHES_PER_LANE + 1;
-        let (batches, queue) = sync_channel::<(u64, Batch)>(pool);
-        let queue = Arc::new(Mutex::new(queue));
-        let output = Arc::new(Mutex::new(Output {
-            file,
-            next: 0,
-            ahead: BTreeMap::new(),
-            spare: Vec::new(),
-            failed: false,
-        }));
-        let (recycle, empty) = sync_channel::<Batch>(pool);
+        let count = (cores - 1).clamp(1, MAX_LANES);
+        let pool = (count + 1) * BATCHES_PER_LANE + 1;
+        let (batches, queue) = bounded::<(u64, Batch)>(pool);
+        let (recycle, empty) = bounded::<Batch>(pool);
+        let (stopped, stop) = bounded::<()>(MAX_LANES);
         // The first batch is the sink's own; the rest wait here.
         for _ in 1..pool {
             let _ = recycle.try_send(Batch::with_room(slots));
         }
+        let lane = Lane {
+            queue,
+            output: Arc::new(Mutex::new(Output {
+                file,
+                next: 0,
+                ahead: BTreeMap::new(),
+                spare: Vec::new(),
+                failed: false,
+            })),
+            // A Real takes at most 24 bytes and its comma; a time label about 16.
+            room: BATCH_ROWS * (16 + 25 * columns.len()),
+            columns: columns.into(),
+            path: path.clone().into(),
+        };
         let mut threads = Vec::new();
-        for lane in 0..count {
-            let (queue, output, recycle) = (queue.clone(), output.clone(), recycle.clone());
-            let (columns, shown) = (columns.clone(), path.clone());
-            let print = move || -> Result<()> {
-                loop {
-                    let next = queue.lock().map_err(|_| printer_failed())?.recv();
-                    let Ok((k, mut batch)) = next else {
-                        return Ok(());
-                    };
-                    let mut text = output
-                        .lock()
-                        .map_err(|_| printer_failed())?
-                        .spare
-                        .pop()
-                        .unwrap_or_default();
-                    batch.print(&columns, &mut text);
-                    let filed = output.lock().map_err(|_| printer_failed())?.file(k, text);
-                    if !filed.map_err(|e| Error::io("write", &shown, e))? {
-                        return Ok(());
-                    }
-                    batch.clear();
-                    let _ = recycle.try_send(batch);
-                }
-            };
+        for index in 0..count {
+            let (lane, recycle, stopped) = (lane.clone(), recycle.clone(), stopped.clone());
             let thread = std::thread::Builder::new()
-                .name(format!("csv printer {lane}"))
-                .spawn(print)
+                .name(format!("csv printer {index}"))
+                .spawn(move || lane.run(recycle, stopped))
                 .map_err(|e| Error::io("start a thread to write", &path, e))?;
             threads.push(thread);
         }
@@ -277,12 +322,15 @@ impl Printer {
             batches,
             handed: 0,
             empty,
+            stop,
+            lane,
             threads,
+            failed: None,
         })
     }
 
-    /// Hands `batch` over and takes an empty one (waiting for a printer to free one);
-    /// `false` if the printers have stopped (the error comes with `finish`).
+    /// Hands `batch` over and takes an empty one: a batch still waiting, printed here, when
+    /// none is free; `false` if printing has stopped (the error comes with `finish`).
     fn hand_over(&mut self, batch: &mut Batch) -> bool {
         let k = self.handed;
         self.handed += 1;
@@ -290,23 +338,49 @@ impl Printer {
         if self.batches.send((k, full)).is_err() {
             return false;
         }
-        // Every printer holds a sender: none left means every printer has stopped.
-        match self.empty.recv() {
-            Ok(next) => {
+        let next = match self.empty.try_recv() {
+            Ok(next) => Some(next),
+            Err(_) => match self.lane.queue.try_recv() {
+                Ok((k, waiting)) => match self.lane.print(k, waiting) {
+                    Ok(next) => next,
+                    Err(e) => {
+                        self.failed = Some(e);
+                        None
+                    }
+                },
+                // Every full batch is being printed: one comes back soon, unless the file failed.
+                Err(_) => crossbeam_channel::select! {
+                    recv(self.empty) -> next => next.ok(),
+                    recv(self.stop) -> _ => None,
+                },
+            },
+        };
+        match next {
+            Some(next) => {
                 *batch = next;
                 true
             }
-            Err(_) => false,
+            None => false,
         }
     }
 
-    /// Hands over the `last` rows and waits until every row is in the file.
+    /// Hands over the `last` rows, prints here what still waits, and waits until every row is
+    /// in the file.
     fn finish(self, last: Batch) -> Result<()> {
+        let mut outcome = self.failed.map_or(Ok(()), Err);
         if last.rows() > 0 {
             let _ = self.batches.send((self.handed, last));
         }
         drop(self.batches);
-        let mut outcome = Ok(());
+        while outcome.is_ok()
+            && let Ok((k, waiting)) = self.lane.queue.try_recv()
+        {
+            match self.lane.print(k, waiting) {
+                Ok(Some(_)) => {}
+                Ok(None) => break,
+                Err(e) => outcome = Err(e),
+            }
+        }
         for thread in self.threads {
             let result = thread.join().unwrap_or_else(|_| Err(printer_failed()));
             if outcome.is_ok() {

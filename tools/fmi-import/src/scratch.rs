@@ -1,6 +1,6 @@
-//! Where unpacked archives live: one folder per user under the temp folder, one subfolder per
-//! running process named after it (`run-<pid>-<start>`), so that the folders of a run that was
-//! killed or crashed are recognised and removed by the next run.
+//! Where unpacked archives live: one folder per user under [`base`] (`$TMPDIR`, or memory), one
+//! subfolder per running process named after it (`run-<pid>-<start>`), so that the folders of a
+//! run that was killed or crashed are recognised and removed by the next run.
 #![forbid(unsafe_code)]
 
 use std::fs;
@@ -17,10 +17,33 @@ fn start_ticks(pid: &str) -> Option<String> {
     rest.split_whitespace().nth(19).map(str::to_string)
 }
 
+/// The memory file system a machine usually has.
+const SHM: &str = "/dev/shm";
+
+/// The free space [`SHM`] needs to be used: unpacked FMUs are rarely larger than a few hundred
+/// megabytes, and a small one (Docker gives 64 MB) is better left alone.
+const SHM_MIN_FREE: u64 = 1 << 30;
+
+/// Where the per-user folder goes: `$TMPDIR` when it is set; otherwise [`SHM`] if it is
+/// writable, allows executables and has room ([`SHM_MIN_FREE`]), since writing the binaries
+/// there and removing them costs far less than on a disk (ext4 mounted with `discard` even
+/// waits for the device as the files are removed); otherwise the system's temp folder.
+pub fn base() -> PathBuf {
+    use rustix::fs::StatVfsMountFlags as Flags;
+    if std::env::var_os("TMPDIR").is_none()
+        && let Ok(shm) = rustix::fs::statvfs(SHM)
+        && !shm.f_flag.intersects(Flags::NOEXEC | Flags::RDONLY)
+        && shm.f_bavail.saturating_mul(shm.f_frsize) >= SHM_MIN_FREE
+    {
+        return PathBuf::from(SHM);
+    }
+    std::env::temp_dir()
+}
+
 /// The per-user parent folder: created private, refused if another user owns it.
 fn user_folder() -> std::io::Result<PathBuf> {
     let uid = fs::metadata("/proc/self")?.uid();
-    let folder = std::env::temp_dir().join(format!("teleop-fmi-{uid}"));
+    let folder = base().join(format!("teleop-fmi-{uid}"));
     match fs::DirBuilder::new().mode(0o700).create(&folder) {
         Ok(()) => {}
         Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {}
