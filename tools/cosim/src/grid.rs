@@ -51,6 +51,13 @@ impl Decimal {
         let mut digits = [b'0'; 40];
         let mut start = digits.len();
         let mut rest = self.mantissa.unsigned_abs();
+        // Dividing a u128 is a library call per digit; the digits of a time label fit a u64.
+        while rest > u128::from(u64::MAX) {
+            start -= 1;
+            digits[start] = b'0' + (rest % 10) as u8;
+            rest /= 10;
+        }
+        let mut rest = rest as u64;
         while rest > 0 {
             start -= 1;
             digits[start] = b'0' + (rest % 10) as u8;
@@ -88,7 +95,8 @@ pub struct Grid {
     full_steps: u64,
     /// Whether a shorter step from the last full one ends on `stop`.
     partial: bool,
-    decimals: Option<(Decimal, Decimal)>,
+    /// The start's and the step's digits at one scale (`start + k step` is then exact).
+    decimals: Option<(i128, i128, u32)>,
     stop_decimal: Option<Decimal>,
 }
 
@@ -138,7 +146,12 @@ impl Grid {
         } else {
             (ratio.floor() as u64, true)
         };
-        let decimals = Decimal::of(start).zip(Decimal::of(step));
+        let decimals = Decimal::of(start)
+            .zip(Decimal::of(step))
+            .and_then(|(start, step)| {
+                let scale = start.scale.max(step.scale);
+                Some((start.rescaled(scale)?, step.rescaled(scale)?, scale))
+            });
         Ok(Grid {
             start,
             step,
@@ -191,11 +204,8 @@ impl Grid {
         let exact = if last {
             self.stop_decimal
         } else {
-            self.decimals.and_then(|(start, step)| {
-                let scale = start.scale.max(step.scale);
-                let mantissa = start
-                    .rescaled(scale)?
-                    .checked_add(step.rescaled(scale)?.checked_mul(i128::from(k))?)?;
+            self.decimals.and_then(|(start, step, scale)| {
+                let mantissa = start.checked_add(step.checked_mul(i128::from(k))?)?;
                 Some(Decimal { mantissa, scale })
             })
         };
