@@ -99,34 +99,66 @@ impl Batch {
             .extend(slots.string.iter().map(|&slot| row.string[slot].clone()));
     }
 
-    /// Appends the batch's lines to `text`.
-    fn print(&self, columns: &[Column], text: &mut Vec<u8>) {
+    /// Appends the batch's lines to `text`, the columns laid out as `runs`.
+    fn print(&self, runs: &[Run], text: &mut Vec<u8>) {
         let (mut real, mut integer) = (self.real.iter(), self.integer.iter());
         let (mut boolean, mut string) = (self.boolean.iter(), self.string.iter());
         let mut label_start = 0;
         for &label_end in &self.label_ends {
             text.extend_from_slice(&self.labels.as_bytes()[label_start..label_end]);
             label_start = label_end;
-            for column in columns {
-                text.push(b',');
-                match column.kind {
+            for &Run { kind, columns } in runs {
+                match kind {
                     Kind::Real => {
-                        if let Some(&x) = real.next() {
+                        for &x in real.by_ref().take(columns) {
+                            text.push(b',');
                             crate::shortest::push_f64(text, x);
                         }
                     }
-                    Kind::Integer => push_i32(text, *integer.next().unwrap_or(&0)),
-                    Kind::Boolean => text.push(if *boolean.next().unwrap_or(&false) {
-                        b'1'
-                    } else {
-                        b'0'
-                    }),
-                    Kind::String => quoted(string.next().map_or("", String::as_str), text),
+                    Kind::Integer => {
+                        for &i in integer.by_ref().take(columns) {
+                            text.push(b',');
+                            push_i32(text, i);
+                        }
+                    }
+                    Kind::Boolean => {
+                        for &b in boolean.by_ref().take(columns) {
+                            text.extend_from_slice(if b { b",1" } else { b",0" });
+                        }
+                    }
+                    Kind::String => {
+                        for s in string.by_ref().take(columns) {
+                            text.push(b',');
+                            quoted(s, text);
+                        }
+                    }
                 }
             }
             text.push(b'\n');
         }
     }
+}
+
+/// Neighbouring columns of one kind: a row is printed run by run, not deciding column by column.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Run {
+    kind: Kind,
+    columns: usize,
+}
+
+/// `columns` as runs of one kind, in order.
+fn runs(columns: &[Column]) -> Vec<Run> {
+    let mut runs: Vec<Run> = Vec::new();
+    for column in columns {
+        match runs.last_mut() {
+            Some(run) if run.kind == column.kind => run.columns += 1,
+            _ => runs.push(Run {
+                kind: column.kind,
+                columns: 1,
+            }),
+        }
+    }
+    runs
 }
 
 /// The slots of the selected columns, kind by kind, in column order.
@@ -207,7 +239,7 @@ const MAX_LANES: usize = 4;
 struct Lane {
     queue: Receiver<(u64, Batch)>,
     output: Arc<Mutex<Output>>,
-    columns: Arc<[Column]>,
+    runs: Arc<[Run]>,
     path: Arc<Path>,
     /// Bytes to reserve for a batch's text, so that it is not grown (and copied) as it fills.
     room: usize,
@@ -219,7 +251,7 @@ impl Lane {
     fn print(&self, k: u64, mut batch: Batch) -> Result<Option<Batch>> {
         let spare = self.output().spare.pop();
         let mut text = spare.unwrap_or_else(|| Vec::with_capacity(self.room));
-        batch.print(&self.columns, &mut text);
+        batch.print(&self.runs, &mut text);
         let filed = self.output().file(k, text);
         if !filed.map_err(|e| Error::io("write", &self.path, e))? {
             return Ok(None);
@@ -306,7 +338,7 @@ impl Printer {
             })),
             // A Real takes at most 24 bytes and its comma; a time label about 16.
             room: BATCH_ROWS * (16 + 25 * columns.len()),
-            columns: columns.into(),
+            runs: runs(&columns).into(),
             path: path.clone().into(),
         };
         let mut threads = Vec::new();
@@ -562,6 +594,22 @@ mod tests {
             })?;
         }
         sink.finish()
+    }
+
+    #[test]
+    fn neighbouring_columns_of_one_kind_make_one_run() {
+        let columns = [
+            column("a.x", Kind::Real, 0),
+            column("a.y", Kind::Real, 1),
+            column("a.n", Kind::Integer, 0),
+            column("a.z", Kind::Real, 2),
+        ];
+        let run = |kind, columns| Run { kind, columns };
+        assert_eq!(
+            runs(&columns),
+            [run(Kind::Real, 2), run(Kind::Integer, 1), run(Kind::Real, 1)]
+        );
+        assert!(runs(&[]).is_empty());
     }
 
     #[test]
