@@ -295,13 +295,15 @@ impl<M: Model> Instance<M> {
         convert: impl Fn(T) -> f64,
     ) -> Outcome {
         let stepping = self.stepping();
-        // All or nothing: check every value first; the reasons are worked out only for a refusal.
-        let refused = vrs
-            .iter()
-            .zip(values)
-            .find(|&(&vr, &value)| !(convert(value).is_finite() && self.access.settable(vr, kind, stepping)));
-        if let Some((&vr, &value)) = refused {
-            return Err(self.refuse_set(function, kind, vr, convert(value)));
+        // All or nothing: check every value first (finite: `x * 0.0` sums to NaN if one is not);
+        // the reason is worked out only for a refusal.
+        let mut sum = 0.0;
+        let settable = vrs.iter().zip(values).all(|(&vr, &value)| {
+            sum += convert(value) * 0.0;
+            self.access.settable(vr, kind, stepping)
+        });
+        if !(settable && sum == 0.0) {
+            return Err(self.refused_set(function, kind, vrs, values, convert));
         }
         let slots = self.sim.values.as_mut_slice();
         for (&vr, &value) in vrs.iter().zip(values) {
@@ -359,6 +361,26 @@ impl<M: Model> Instance<M> {
         }
         self.sim.outputs_stale = true;
         Ok(Status::Ok)
+    }
+
+    /// Why setting `values` was refused: the first reference or value that cannot be set.
+    #[cold]
+    fn refused_set<T: Copy>(
+        &self,
+        function: &str,
+        kind: Type,
+        vrs: &[ValueReference],
+        values: &[T],
+        convert: impl Fn(T) -> f64,
+    ) -> Failure {
+        let stepping = self.stepping();
+        let (vr, value) = vrs
+            .iter()
+            .zip(values)
+            .map(|(&vr, &value)| (vr, convert(value)))
+            .find(|&(vr, value)| !(value.is_finite() && self.access.settable(vr, kind, stepping)))
+            .unwrap_or((0, 0.0));
+        self.refuse_set(function, kind, vr, value)
     }
 
     #[cold]

@@ -312,6 +312,41 @@ fn reading_a_missing_or_mistyped_reference_is_refused_naming_it() {
 }
 
 #[test]
+fn a_set_with_one_refused_value_sets_none_and_names_that_one() {
+    let c = started();
+    assert_eq!(set(c, U, 1.0), Status::Ok);
+    let set_all = |vrs: &[u32], values: &[f64]| {
+        // SAFETY: as many value references as values.
+        let status = unsafe {
+            abi::set::<Toy, f64>(
+                c,
+                "fmi2SetReal",
+                Type::Real,
+                vrs.as_ptr(),
+                vrs.len(),
+                values.as_ptr(),
+                |x| x,
+            )
+        };
+        (status, logged())
+    };
+    let (status, reason) = set_all(&[U, U, U], &[5.0, f64::INFINITY, 6.0]);
+    assert_eq!(status, Status::Error);
+    assert!(
+        reason.contains("= inf refused: values must be finite; nothing was set"),
+        "{reason}"
+    );
+    assert_eq!(get(c, U), 1.0);
+    let (status, reason) = set_all(&[U, GAIN], &[5.0, 2.0]);
+    assert_eq!(status, Status::Error);
+    assert!(reason.contains("cannot be set in state"), "{reason}");
+    assert_eq!(get(c, U), 1.0);
+    assert_eq!(set_all(&[U, U], &[5.0, 7.0]).0, Status::Ok);
+    assert_eq!(get(c, U), 7.0);
+    free(c);
+}
+
+#[test]
 fn a_discard_is_logged_with_logging_off() {
     let c = started();
     let mut value = 0.0;
