@@ -111,8 +111,11 @@ fn push_exponential(out: &mut Vec<u8>, text: &[u8]) {
         Some(rest) => (true, rest),
         None => (false, text),
     };
-    let leading = unsigned.iter().take_while(|&&c| c == b'0' || c == b'.').count();
-    let digits = &unsigned[leading..];
+    // zmij writes a number in [1e-5, 1e-4) as `0.0000` and its digits.
+    let digits = unsigned.strip_prefix(b"0.0000").unwrap_or_else(|| {
+        let leading = unsigned.iter().take_while(|&&c| c == b'0' || c == b'.').count();
+        &unsigned[leading..]
+    });
     if negative {
         out.push(b'-');
     }
