@@ -16,8 +16,13 @@ pub fn push_f64(out: &mut Vec<u8>, x: f64) {
         return out.extend_from_slice(non_finite(x).as_bytes());
     }
     if x == 0.0 {
-        // A fifth of a teleoperation result is zeros (forces and torques at rest).
-        return out.extend_from_slice(if x.is_sign_negative() { b"-0.0" } else { b"0.0" });
+        // A fifth of a teleoperation result is zeros (forces and torques at rest); each text
+        // is appended on its own, as a constant length copies without a call to memcpy.
+        return if x.is_sign_negative() {
+            out.extend_from_slice(b"-0.0")
+        } else {
+            out.extend_from_slice(b"0.0")
+        };
     }
     let mut buffer = zmij::Buffer::new();
     let text = buffer.format_finite(x);
