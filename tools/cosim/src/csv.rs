@@ -105,7 +105,7 @@ impl Batch {
         let (mut boolean, mut string) = (self.boolean.iter(), self.string.iter());
         let mut label_start = 0;
         for &label_end in &self.label_ends {
-            text.extend_from_slice(&self.labels.as_bytes()[label_start..label_end]);
+            crate::shortest::append_short(text, &self.labels.as_bytes()[label_start..label_end]);
             label_start = label_end;
             for &Run { kind, columns } in runs {
                 match kind {

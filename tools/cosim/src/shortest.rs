@@ -30,7 +30,7 @@ pub fn push_f64(out: &mut Vec<u8>, x: f64) {
     if may_tie(abs, text) {
         out.extend_from_slice(format!("{x:?}").as_bytes());
     } else if (1e-4..1e16).contains(&abs) {
-        out.extend_from_slice(text.as_bytes());
+        append_short(out, text.as_bytes());
     } else {
         push_exponential(out, text.as_bytes());
     }
@@ -41,6 +41,20 @@ pub fn push_f64_text(out: &mut String, x: f64) {
     let mut bytes = Vec::with_capacity(32);
     push_f64(&mut bytes, x);
     out.extend(bytes.iter().map(|&byte| char::from(byte)));
+}
+
+/// Appends a short text (a number's, a time label's) eight bytes at a time and then byte by
+/// byte: for the few bytes of a number that is cheaper than a call to memcpy, a million of which
+/// were a tenth of a whole run's time.
+#[inline(always)]
+pub fn append_short(out: &mut Vec<u8>, bytes: &[u8]) {
+    let (words, rest) = bytes.as_chunks::<8>();
+    for word in words {
+        out.extend_from_slice(word);
+    }
+    for &byte in rest {
+        out.push(byte);
+    }
 }
 
 #[cold]
@@ -102,7 +116,7 @@ fn push_exponential(out: &mut Vec<u8>, text: &[u8]) {
         .filter_map(|back| text.len().checked_sub(back))
         .find(|&i| text[i] == b'e');
     if let Some(e) = e {
-        out.extend_from_slice(&text[..=e]);
+        append_short(out, &text[..=e]);
         if text[e + 1] == b'-' {
             out.push(b'-');
         }
@@ -128,7 +142,7 @@ fn push_exponential(out: &mut Vec<u8>, text: &[u8]) {
         out.push(*first);
         if !rest.is_empty() {
             out.push(b'.');
-            out.extend_from_slice(rest);
+            append_short(out, rest);
         }
     }
     out.extend_from_slice(b"e-5");
