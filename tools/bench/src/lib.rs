@@ -3,6 +3,7 @@
 //! output gathered into a row each step as the master does.
 
 pub mod monolith;
+pub mod paper;
 
 use fmi_export::{Model, ValueReference, Values};
 use fmu_controller::{AdaptiveSmc, vr as ctrl};

@@ -1,17 +1,11 @@
 //! The monolithic loop is an honest limit: it ends where our master's ordered run of
 //! Teleoperation.ssp ends (20 s at 1 ms), to 1e-9 rad.
 
-use std::path::Path;
 use std::sync::atomic::AtomicUsize;
 
-use cosim::grid::Grid;
-use cosim::isolate::Isolation;
-use cosim::master::{End, Master, Watch};
-use cosim::plan::{Column, Plan};
-use cosim::setup::open_fmus;
+use cosim::master::{End, Watch};
+use cosim::plan::Column;
 use cosim::sink::{Row, Sink};
-use cosim::ssp::System;
-use cosim::stepping::Stepping;
 
 /// Keeps the last row's slave `q` and `qd`.
 #[derive(Default)]
@@ -47,7 +41,7 @@ impl Sink for Last {
 
 #[test]
 fn the_monolithic_loop_ends_where_the_master_ends() {
-    let ssp = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../target/fmu/Teleoperation.ssp");
+    let ssp = bench::paper::root().join("target/fmu/Teleoperation.ssp");
     if !ssp.exists() {
         assert!(
             std::env::var_os("CI").is_none(),
@@ -59,18 +53,7 @@ fn the_monolithic_loop_ends_where_the_master_ends() {
         );
         return;
     }
-    let system = System::load(&ssp).expect("the system loads");
-    let none = Isolation::default();
-    let fmus = open_fmus(&system, &fmi_import::Options::default(), &none).expect("the FMUs open");
-    let plan = Plan::new(&system, &fmus, &[], &[]).expect("a valid plan");
-    let mut master = Master::new(
-        &plan,
-        Grid::new(0.0, 1e-3, 20.0).unwrap(),
-        Stepping::Ordered,
-        false,
-        &none,
-    )
-    .expect("the system starts");
+    let mut master = bench::paper::Paper::open().master();
     let mut last = Last::default();
     let interrupt = AtomicUsize::new(0);
     let outcome = master.run(

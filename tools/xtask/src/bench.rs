@@ -1,5 +1,6 @@
 //! `cargo xtask bench`: the paper's case in our master (criterion), the floor, libcosim and
-//! FMPy, in one run on one machine, reported as ratios.
+//! FMPy, in one run on one machine, reported as ratios; the ratios the targets of issue 12 bound
+//! come from paired rounds (`tools/bench/benches/paired.rs`), robust to a shared machine's swings.
 
 use std::fs;
 use std::process::Command;
@@ -69,29 +70,87 @@ fn timed(command: &mut Command) -> Result<f64, String> {
     Ok(start.elapsed().as_secs_f64())
 }
 
-/// The best of three `cosim sweep`s of 100 delays (0 to 4.95 s, 20 s each) on `threads`
-/// threads (`None`: one per core), in seconds.
+/// One `cosim sweep` of 100 delays (0 to 4.95 s, 20 s each) on `threads` threads (`None`: one
+/// per core), in seconds.
 fn delay_sweep(threads: Option<usize>) -> Result<f64, String> {
-    let mut best = f64::INFINITY;
-    for _ in 0..3 {
-        let mut command = Command::new(root().join("target/release/cosim"));
-        command.args([
-            "sweep",
-            "target/fmu/Teleoperation.ssp",
-            "--stop",
-            "20",
-            "--vary",
-            "fwd_delay.delay,bwd_delay.delay=0:4.95:0.05",
-            "--quiet",
-            "--out",
-            "target/bench-build/sweep",
-        ]);
-        if let Some(n) = threads {
-            command.env("RAYON_NUM_THREADS", n.to_string());
-        }
-        best = best.min(timed(&mut command)?);
+    let mut command = Command::new(root().join("target/release/cosim"));
+    command.args([
+        "sweep",
+        "target/fmu/Teleoperation.ssp",
+        "--stop",
+        "20",
+        "--vary",
+        "fwd_delay.delay,bwd_delay.delay=0:4.95:0.05",
+        "--quiet",
+        "--out",
+        "target/bench-build/sweep",
+    ]);
+    if let Some(n) = threads {
+        command.env("RAYON_NUM_THREADS", n.to_string());
     }
-    Ok(best)
+    timed(&mut command)
+}
+
+/// Sweeps on one core and on all, in `rounds` pairs (which goes first alternating): the best
+/// time of each, and the median over the pairs of one core's time over all cores'.
+fn delay_sweeps(rounds: usize) -> Result<(f64, f64, f64), String> {
+    let (mut one, mut all, mut ratios) = (f64::INFINITY, f64::INFINITY, Vec::new());
+    for round in 0..rounds {
+        let (o, a) = if round % 2 == 0 {
+            let o = delay_sweep(Some(1))?;
+            (o, delay_sweep(None)?)
+        } else {
+            let a = delay_sweep(None)?;
+            (delay_sweep(Some(1))?, a)
+        };
+        (one, all) = (one.min(o), all.min(a));
+        ratios.push(o / a);
+    }
+    ratios.sort_by(f64::total_cmp);
+    Ok((one, all, ratios[ratios.len() / 2]))
+}
+
+/// The paired rounds of `tools/bench/benches/paired.rs`: each round runs the master, the
+/// monolithic loop and the floor (and, in rounds of its own, a whole `cosim run` and the
+/// master) one after the other, so that a ratio compares runs milliseconds apart.
+struct Paired {
+    rounds: f64,
+    master_over_monolith: f64,
+    floor_over_monolith: f64,
+    whole_rounds: f64,
+    whole: f64,
+    whole_over_stepping: f64,
+}
+
+fn paired() -> Result<Paired, String> {
+    let output = cargo()
+        .args([
+            "bench",
+            "--quiet",
+            "--manifest-path",
+            "tools/bench/Cargo.toml",
+            "--bench",
+            "paired",
+        ])
+        .env("CARGO_TARGET_DIR", root().join("target/bench-build"))
+        .current_dir(root())
+        .output()
+        .map_err(|e| format!("cannot run the paired rounds: {e}"))?;
+    if !output.status.success() {
+        return Err(format!(
+            "the paired rounds failed:\n{}",
+            String::from_utf8_lossy(&output.stderr)
+        ));
+    }
+    let json = String::from_utf8_lossy(&output.stdout).to_string();
+    Ok(Paired {
+        rounds: peer_seconds(&json, "rounds")?,
+        master_over_monolith: peer_seconds(&json, "master_over_monolith")?,
+        floor_over_monolith: peer_seconds(&json, "floor_over_monolith")?,
+        whole_rounds: peer_seconds(&json, "whole_rounds")?,
+        whole: peer_seconds(&json, "whole")?,
+        whole_over_stepping: peer_seconds(&json, "whole_over_stepping")?,
+    })
 }
 
 /// A target of issue 12 and whether this run meets it.
@@ -102,14 +161,22 @@ fn target(met: bool, what: &str) -> String {
 /// Runs everything and prints (and writes) the table.
 pub fn bench() -> Result<(), String> {
     package::package_all()?;
-    run(cargo()
-        .args(["bench", "--quiet", "--manifest-path", "tools/bench/Cargo.toml"])
-        .env("CARGO_TARGET_DIR", root().join("target/bench-build")))?;
     run(cargo().args(["build", "--release", "-p", "cosim"]))?;
+    run(cargo()
+        .args([
+            "bench",
+            "--quiet",
+            "--manifest-path",
+            "tools/bench/Cargo.toml",
+            "--bench",
+            "teleoperation",
+        ])
+        .env("CARGO_TARGET_DIR", root().join("target/bench-build")))?;
+    let pairs = paired()?;
     let whole = whole_process(5, &[])?;
     let one_isolated = whole_process(3, &["--isolate", "slave_arm"])?;
     let all_isolated = whole_process(1, &["--isolate", "all"])?;
-    let (sweep_one, sweep_all) = (delay_sweep(Some(1))?, delay_sweep(None)?);
+    let (sweep_one, sweep_all, sweep_ratio) = delay_sweeps(3)?;
     let python = python::venv()?;
     python::install_teleop_fmi(&python)?;
     let output = Command::new(python)
@@ -146,8 +213,12 @@ pub fn bench() -> Result<(), String> {
          | FMPy 0.3.32 simulate_ssp | {fmpy:.3} s | {:.1} us | {:.0} |\n\n\
          ours is {:.0}x faster than libcosim and {:.0}x faster than FMPy, {:.2}x the floor and \
          {:.2}x the monolithic loop (the model code alone is {:.2}x it).\n\n\
-         whole process, the paper case with its CSV written: `cosim run` {whole:.3} s \
-         ({:.1}x its stepping), FMPy simulate_ssp + write_csv {fmpy_csv:.2} s ({:.0}x ours).\n\n\
+         whole process, the paper case with its CSV written: `cosim run` {whole:.3} s (best of 5; \
+         {:.1}x criterion's stepping), FMPy simulate_ssp + write_csv {fmpy_csv:.2} s ({:.0}x ours).\n\n\
+         in paired rounds (each runs the runners one after the other, milliseconds apart; the median \
+         over the rounds of the ratio within each): our master {:.2}x the monolithic loop and the \
+         floor {:.2}x it ({:.0} rounds), a whole `cosim run` {:.3} s, {:.2}x the master's stepping \
+         ({:.0} rounds).\n\n\
          isolation mode (whole process): `--isolate slave_arm` {one_isolated:.2} s (+{:.0} us per step \
          for the one isolated FMU), `--isolate all` {all_isolated:.2} s (+{:.0} us per step, \
          {:.0} us per FMU-step).\n\n\
@@ -170,6 +241,12 @@ pub fn bench() -> Result<(), String> {
         floor / monolith,
         whole / ours,
         fmpy_csv / whole,
+        pairs.master_over_monolith,
+        pairs.floor_over_monolith,
+        pairs.rounds,
+        pairs.whole,
+        pairs.whole_over_stepping,
+        pairs.whole_rounds,
         per_step(one_isolated - whole),
         per_step(all_isolated - whole),
         per_step(all_isolated - whole) / 7.0,
@@ -180,17 +257,15 @@ pub fn bench() -> Result<(), String> {
         100.0 / sweep_dask
     );
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let (over_monolith, floor_over) = (pairs.master_over_monolith, pairs.floor_over_monolith);
     let targets = [
         target(
-            ours / monolith <= 2.0,
-            &format!(
-                "our master within 2.0x of the monolithic loop: {:.2}x",
-                ours / monolith
-            ),
+            over_monolith <= 2.0,
+            &format!("our master within 2.0x of the monolithic loop: {over_monolith:.2}x"),
         ),
         target(
-            floor / monolith <= 1.3,
-            &format!("the model code within 1.3x of it: {:.2}x", floor / monolith),
+            floor_over <= 1.3,
+            &format!("the model code within 1.3x of it: {floor_over:.2}x"),
         ),
         target(
             libcosim / ours >= 50.0,
@@ -201,25 +276,22 @@ pub fn bench() -> Result<(), String> {
             &format!("at least 150x FMPy: {:.0}x", fmpy / ours),
         ),
         target(
-            whole / ours <= 3.0,
+            pairs.whole_over_stepping <= 3.0,
             &format!(
                 "the whole `cosim run` with its CSV within 3x of its stepping: {:.2}x",
-                whole / ours
+                pairs.whole_over_stepping
             ),
         ),
         target(
-            sweep_one / sweep_all >= 1.8,
-            &format!(
-                "a 100-case delay sweep on {cores} cores at least 1.8x one core: {:.2}x",
-                sweep_one / sweep_all
-            ),
+            sweep_ratio >= 1.8,
+            &format!("a 100-case delay sweep on {cores} cores at least 1.8x one core: {sweep_ratio:.2}x"),
         ),
     ];
     let report = format!(
         "{report}\n`cosim sweep`, 100 delays of 20 s: {sweep_all:.2} s on {cores} cores ({:.0} cases/s), {sweep_one:.2} s \
-         on one ({:.2}x).\n\n| target (issue 12) | this run |\n|---|---|\n{}",
+         on one (best of 3 each; {sweep_ratio:.2}x, the median of the 3 pairs).\n\n\
+         | target (issue 12; the stepping and whole-process ratios from the paired rounds) | this run |\n|---|---|\n{}",
         100.0 / sweep_all,
-        sweep_one / sweep_all,
         targets.concat()
     );
     print!("{report}");
