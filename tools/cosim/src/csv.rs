@@ -21,6 +21,7 @@ use crossbeam_channel::{Receiver, Sender, bounded};
 
 use crate::error::{Error, Result};
 use crate::plan::{Column, Kind};
+use crate::shortest;
 use crate::sink::{Row, Sink, matches};
 
 /// Rows per batch handed to the printing threads: about 450 kB of text for the paper's system
@@ -105,14 +106,25 @@ impl Batch {
         let (mut boolean, mut string) = (self.boolean.iter(), self.string.iter());
         let mut label_start = 0;
         for &label_end in &self.label_ends {
-            crate::shortest::append_short(text, &self.labels.as_bytes()[label_start..label_end]);
+            shortest::append_short(text, &self.labels.as_bytes()[label_start..label_end]);
             label_start = label_end;
             for &Run { kind, columns } in runs {
                 match kind {
                     Kind::Real => {
-                        for &x in real.by_ref().take(columns) {
+                        // Two at a time: the second is formatted before the first is copied
+                        // (see `shortest::digits`; an array of more measured slower).
+                        let mut values = real.by_ref().take(columns).copied();
+                        while let Some(first) = values.next() {
+                            let (mut a, mut b) = (zmij::Buffer::new(), zmij::Buffer::new());
+                            let first_digits = shortest::digits(&mut a, first);
+                            let second = values.next();
+                            let second_digits = second.and_then(|x| shortest::digits(&mut b, x));
                             text.push(b',');
-                            crate::shortest::push_f64(text, x);
+                            shortest::push_digits(text, first, first_digits);
+                            if let Some(second) = second {
+                                text.push(b',');
+                                shortest::push_digits(text, second, second_digits);
+                            }
                         }
                     }
                     Kind::Integer => {

@@ -12,10 +12,26 @@
 /// Appends the shortest round-trip text of `x` to `out`, exactly as `format!("{x:?}")`.
 #[inline(always)]
 pub fn push_f64(out: &mut Vec<u8>, x: f64) {
-    if !x.is_finite() {
-        return out.extend_from_slice(non_finite(x).as_bytes());
-    }
-    if x == 0.0 {
+    let mut buffer = zmij::Buffer::new();
+    let digits = digits(&mut buffer, x);
+    push_digits(out, x, digits);
+}
+
+/// The first half of [`push_f64`]: zmij's text of `x` in `buffer`, or `None` for a zero or a
+/// non-finite `x` (printed without it). Formatting the next number between the halves lets the
+/// bytes zmij stored settle before they are read (read at once, they stall on store forwarding).
+#[inline(always)]
+pub fn digits(buffer: &mut zmij::Buffer, x: f64) -> Option<&str> {
+    (x.is_finite() && x != 0.0).then(|| buffer.format_finite(x))
+}
+
+/// The second half of [`push_f64`]: appends `x`, given what [`digits`] made of it.
+#[inline(always)]
+pub fn push_digits(out: &mut Vec<u8>, x: f64, digits: Option<&str>) {
+    let Some(text) = digits else {
+        if !x.is_finite() {
+            return out.extend_from_slice(non_finite(x).as_bytes());
+        }
         // A fifth of a teleoperation result is zeros (forces and torques at rest); each text
         // is appended on its own, as a constant length copies without a call to memcpy.
         return if x.is_sign_negative() {
@@ -23,9 +39,7 @@ pub fn push_f64(out: &mut Vec<u8>, x: f64) {
         } else {
             out.extend_from_slice(b"0.0")
         };
-    }
-    let mut buffer = zmij::Buffer::new();
-    let text = buffer.format_finite(x);
+    };
     let abs = x.abs();
     if may_tie(abs, text) {
         out.extend_from_slice(format!("{x:?}").as_bytes());
@@ -48,7 +62,11 @@ pub fn push_f64_text(out: &mut String, x: f64) {
 /// were a tenth of a whole run's time.
 #[inline(always)]
 pub fn append_short(out: &mut Vec<u8>, bytes: &[u8]) {
-    let (words, rest) = bytes.as_chunks::<8>();
+    let (wide, rest) = bytes.as_chunks::<16>();
+    for chunk in wide {
+        out.extend_from_slice(chunk);
+    }
+    let (words, rest) = rest.as_chunks::<8>();
     for word in words {
         out.extend_from_slice(word);
     }
