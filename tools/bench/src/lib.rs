@@ -50,12 +50,25 @@ impl Default for Row {
     }
 }
 
-impl Row {
-    /// Appends `values` (a fixed-size buffer, like the master's bank: no growth checks).
+/// Appends values to a row from a slot on: a local position, so that after inlining every
+/// slot is a constant (as the master's bank slots are fixed when it plans) and no bounds check
+/// is left at run time.
+struct Cursor<'a> {
+    row: &'a mut Row,
+    at: usize,
+}
+
+impl Cursor<'_> {
     #[inline(always)]
     fn put(&mut self, values: &[f64]) {
-        self.values[self.at..self.at + values.len()].copy_from_slice(values);
+        self.row.values[self.at..self.at + values.len()].copy_from_slice(values);
         self.at += values.len();
+    }
+
+    /// Leaves the row at the slot after the last value put.
+    #[inline(always)]
+    fn done(self) {
+        self.row.at = self.at;
     }
 }
 
@@ -79,16 +92,34 @@ fn plant(seed: f64) -> Unit<TwoLinkArm> {
     ])
 }
 
+/// A delay whose input starts at `arm`'s initial outputs (`q`, `qd`, and `tau_ext` if `sent_torque`),
+/// as the master's initialization passes them, so that its output starts at them too.
+fn channel(arm: &Unit<TwoLinkArm>, sent_torque: bool) -> Unit<TransportDelay> {
+    let mut channel = Unit::<TransportDelay>::new(&[(delay::DELAY, 2.5)]);
+    let (q, qd) = (arm.values.reals(arm::Q), arm.values.reals(arm::QD));
+    let tau = if sent_torque {
+        arm.values.reals(arm::TAU_EXT)
+    } else {
+        [0.0; 2]
+    };
+    channel
+        .values
+        .set_reals(delay::U, [q[0], q[1], qd[0], qd[1], tau[0], tau[1]]);
+    channel.model.outputs(&mut channel.values);
+    channel
+}
+
 impl Default for Floor {
     fn default() -> Self {
+        let (master_arm, slave_arm) = (plant(1.0), plant(2.0));
         Floor {
             operator: Unit::new(&[(hand::PROFILE, 1.0), (hand::AMPLITUDE, 5.0)]),
-            master_arm: plant(1.0),
             master_ctrl: Unit::new(&[(ctrl::C1, 2.0)]),
-            fwd_delay: Unit::new(&[(delay::DELAY, 2.5)]),
+            fwd_delay: channel(&master_arm, true),
             slave_ctrl: Unit::new(&[(ctrl::C1, 2.0)]),
-            slave_arm: plant(2.0),
-            bwd_delay: Unit::new(&[(delay::DELAY, 2.5)]),
+            bwd_delay: channel(&slave_arm, false),
+            master_arm,
+            slave_arm,
         }
     }
 }
@@ -107,8 +138,7 @@ impl Floor {
         );
         let y_fwd = self.fwd_delay.values.reals(delay::Y);
         let y_bwd = self.bwd_delay.values.reals(delay::Y);
-        row.at = 0;
-        row.put(&[t]);
+        row.values[0] = t;
 
         let mc = &mut self.master_ctrl.values;
         mc.set_reals(ctrl::Q, qm);
@@ -148,6 +178,7 @@ impl Floor {
         self.operator.step(t, h);
 
         // The master's bank: each unit's outputs copied to their slots.
+        let mut row = Cursor { row, at: 1 };
         row.put(&force);
         for values in [&self.master_arm.values, &self.slave_arm.values] {
             for vrs in [arm::Q, arm::QD, arm::X, arm::TAU_EXT] {
@@ -161,6 +192,7 @@ impl Floor {
         }
         row.put(&self.fwd_delay.values.reals(delay::Y));
         row.put(&self.bwd_delay.values.reals(delay::Y));
+        row.done();
     }
 
     /// The whole run, every row gathered into one buffer as the master's bank does and handed

@@ -71,3 +71,16 @@ fn the_monolithic_loop_ends_where_the_master_ends() {
     }
     assert!(q[0].abs() > 1e-3, "the slave moved");
 }
+
+#[test]
+fn the_floor_ends_where_the_monolithic_loop_ends() {
+    let row = bench::Floor::default().run(20_000, 1e-3);
+    // The row: time, the operator's force, then each arm's q, qd, x, tau_ext (master, slave).
+    let slave = 1 + 2 + 8;
+    let (q, qd) = bench::monolith::run(20_000, 1e-3);
+    let floor = &row[slave..slave + 4];
+    for (a, b) in [q[0], q[1], qd[0], qd[1]].iter().zip(floor) {
+        assert!((a - b).abs() < 1e-9, "monolith {q:?} {qd:?} floor {floor:?}");
+    }
+    assert_eq!(row.len(), 51, "every output of the row was gathered");
+}
