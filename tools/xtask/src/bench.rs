@@ -122,27 +122,35 @@ struct Paired {
     whole_over_stepping: f64,
 }
 
-fn paired() -> Result<Paired, String> {
-    let output = cargo()
-        .args([
-            "bench",
-            "--quiet",
-            "--manifest-path",
-            "tools/bench/Cargo.toml",
-            "--bench",
-            "paired",
-        ])
-        .env("CARGO_TARGET_DIR", root().join("target/bench-build"))
+/// What `command` (run in the workspace's root) prints, or its error output if it fails.
+fn stdout_of(command: &mut Command, what: &str) -> Result<String, String> {
+    let output = command
         .current_dir(root())
         .output()
-        .map_err(|e| format!("cannot run the paired rounds: {e}"))?;
+        .map_err(|e| format!("cannot run {what}: {e}"))?;
     if !output.status.success() {
         return Err(format!(
-            "the paired rounds failed:\n{}",
+            "{what} failed:\n{}",
             String::from_utf8_lossy(&output.stderr)
         ));
     }
-    let json = String::from_utf8_lossy(&output.stdout).to_string();
+    Ok(String::from_utf8_lossy(&output.stdout).to_string())
+}
+
+fn paired() -> Result<Paired, String> {
+    let json = stdout_of(
+        cargo()
+            .args([
+                "bench",
+                "--quiet",
+                "--manifest-path",
+                "tools/bench/Cargo.toml",
+                "--bench",
+                "paired",
+            ])
+            .env("CARGO_TARGET_DIR", root().join("target/bench-build")),
+        "the paired rounds",
+    )?;
     Ok(Paired {
         rounds: peer_seconds(&json, "rounds")?,
         master_over_monolith: peer_seconds(&json, "master_over_monolith")?,
@@ -179,18 +187,10 @@ pub fn bench() -> Result<(), String> {
     let (sweep_one, sweep_all, sweep_ratio) = delay_sweeps(3)?;
     let python = python::venv()?;
     python::install_teleop_fmi(&python)?;
-    let output = Command::new(python)
-        .args(["tools/scripts/peers_bench.py", "target/fmu/Teleoperation.ssp"])
-        .current_dir(root())
-        .output()
-        .map_err(|e| format!("cannot run the peers: {e}"))?;
-    if !output.status.success() {
-        return Err(format!(
-            "timing the peers failed:\n{}",
-            String::from_utf8_lossy(&output.stderr)
-        ));
-    }
-    let peers = String::from_utf8_lossy(&output.stdout).to_string();
+    let peers = stdout_of(
+        Command::new(python).args(["tools/scripts/peers_bench.py", "target/fmu/Teleoperation.ssp"]),
+        "timing the peers",
+    )?;
     let ours = criterion_mean("cosim master")?;
     let floor = criterion_mean("floor (model code, no FMI)")?;
     let monolith = criterion_mean("monolithic loop (the arithmetic alone)")?;
