@@ -137,20 +137,24 @@ fn stdout_of(command: &mut Command, what: &str) -> Result<String, String> {
     Ok(String::from_utf8_lossy(&output.stdout).to_string())
 }
 
+/// `cargo bench` of one of `tools/bench`'s benchmarks, built in `target/bench-build`.
+fn cargo_bench(name: &str) -> Command {
+    let mut command = cargo();
+    command
+        .args([
+            "bench",
+            "--quiet",
+            "--manifest-path",
+            "tools/bench/Cargo.toml",
+            "--bench",
+            name,
+        ])
+        .env("CARGO_TARGET_DIR", root().join("target/bench-build"));
+    command
+}
+
 fn paired() -> Result<Paired, String> {
-    let json = stdout_of(
-        cargo()
-            .args([
-                "bench",
-                "--quiet",
-                "--manifest-path",
-                "tools/bench/Cargo.toml",
-                "--bench",
-                "paired",
-            ])
-            .env("CARGO_TARGET_DIR", root().join("target/bench-build")),
-        "the paired rounds",
-    )?;
+    let json = stdout_of(&mut cargo_bench("paired"), "the paired rounds")?;
     Ok(Paired {
         rounds: peer_seconds(&json, "rounds")?,
         master_over_monolith: peer_seconds(&json, "master_over_monolith")?,
@@ -170,16 +174,7 @@ fn target(met: bool, what: &str) -> String {
 pub fn bench() -> Result<(), String> {
     package::package_all()?;
     run(cargo().args(["build", "--release", "-p", "cosim"]))?;
-    run(cargo()
-        .args([
-            "bench",
-            "--quiet",
-            "--manifest-path",
-            "tools/bench/Cargo.toml",
-            "--bench",
-            "teleoperation",
-        ])
-        .env("CARGO_TARGET_DIR", root().join("target/bench-build")))?;
+    run(&mut cargo_bench("teleoperation"))?;
     let pairs = paired()?;
     let whole = whole_process(5, &[])?;
     let one_isolated = whole_process(3, &["--isolate", "slave_arm"])?;
