@@ -1,4 +1,4 @@
-//! Where unpacked archives live: one folder per user under [`base`] (`$TMPDIR`, or memory), one
+//! Where unpacked archives live: one folder per user under `base()` (`$TMPDIR`, or memory), one
 //! subfolder per running process named after it (`run-<pid>-<start>`), so that the folders of a
 //! run that was killed or crashed are recognised and removed by the next run.
 #![forbid(unsafe_code)]
@@ -28,7 +28,7 @@ const SHM_MIN_FREE: u64 = 1 << 30;
 /// writable, allows executables and has room ([`SHM_MIN_FREE`]), since writing the binaries
 /// there and removing them costs far less than on a disk (ext4 mounted with `discard` even
 /// waits for the device as the files are removed); otherwise the system's temp folder.
-pub fn base() -> PathBuf {
+fn base() -> PathBuf {
     use rustix::fs::StatVfsMountFlags as Flags;
     if std::env::var_os("TMPDIR").is_none()
         && let Ok(shm) = rustix::fs::statvfs(SHM)
