@@ -2,7 +2,6 @@
 //! every row handed to a sink that only counts it, so that stepping is all that is timed.
 
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
 
 use cosim::grid::Grid;
 use cosim::isolate::Isolation;
@@ -42,12 +41,12 @@ impl Sink for Count {
     }
 }
 
-/// Teleoperation.ssp opened and planned, ready to instantiate as often as needed.
+/// Teleoperation.ssp opened and planned (the plan holds its FMUs), ready to instantiate as
+/// often as needed.
 pub struct Paper {
     plan: Plan,
     grid: Grid,
     in_process: Isolation,
-    _fmus: Vec<Arc<fmi_import::Fmu>>,
 }
 
 impl Paper {
@@ -63,7 +62,6 @@ impl Paper {
             plan,
             grid,
             in_process,
-            _fmus: fmus,
         }
     }
 

@@ -3,12 +3,13 @@
 //! as integers; Booleans as 1 and 0 (FMPy's `read_csv` reads all of these back exactly);
 //! Strings quoted per RFC 4180.
 //!
-//! Printing the numbers costs one and a half times the stepping of the paper's system, so it happens on
-//! threads of their own: the stepping thread copies each row's selected values into a batch and
-//! hands full batches over (printing one itself when no empty batch is left); `finish` hands
-//! over the rest and waits until everything is in the file, so an interrupted or failed run
-//! keeps every row it produced. (A crash of the whole process, which `--isolate` prevents,
-//! loses the rows still in flight: at most `BATCH_ROWS * ((threads + 1) * BATCHES_PER_LANE + 1)`.)
+//! Printing the numbers costs more than stepping the paper's system (1.7 times its
+//! instructions, `tools/scripts/profile.py`), so it happens on threads of their own: the
+//! stepping thread copies each row's selected values into a batch and hands full batches over
+//! (printing one itself when no empty batch is left); `finish` hands over the rest and waits
+//! until everything is in the file, so an interrupted or failed run keeps every row it
+//! produced. (A crash of the whole process, which `--isolate` prevents, loses the rows still in
+//! flight: at most `BATCH_ROWS * ((threads + 1) * BATCHES_PER_LANE + 1)`.)
 
 use std::collections::BTreeMap;
 use std::fs::File;

@@ -57,9 +57,9 @@ pub fn push_f64_text(out: &mut String, x: f64) {
     out.extend(bytes.iter().map(|&byte| char::from(byte)));
 }
 
-/// Appends a short text (a number's, a time label's) eight bytes at a time and then byte by
-/// byte: for the few bytes of a number that is cheaper than a call to memcpy, a million of which
-/// were a tenth of a whole run's time.
+/// Appends a short text (a number's, a time label's) sixteen, then eight bytes at a time, then
+/// byte by byte: for the few bytes of a number that is cheaper than a call to memcpy, a million
+/// of which were a tenth of a whole run's time.
 #[inline(always)]
 pub fn append_short(out: &mut Vec<u8>, bytes: &[u8]) {
     let (wide, rest) = bytes.as_chunks::<16>();

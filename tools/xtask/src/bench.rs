@@ -30,7 +30,8 @@ fn criterion_mean(id: &str) -> Result<f64, String> {
         .map_err(|e| format!("bad estimate in {}: {e}", path.display()))
 }
 
-fn peer_seconds(json: &str, key: &str) -> Result<f64, String> {
+/// The number after `"key":` in the flat JSON a benchmark script or bench prints.
+fn json_number(json: &str, key: &str) -> Result<f64, String> {
     let after = json
         .split(&format!("\"{key}\":"))
         .nth(1)
@@ -40,7 +41,7 @@ fn peer_seconds(json: &str, key: &str) -> Result<f64, String> {
         .chars()
         .take_while(|c| c.is_ascii_digit() || ".eE+-".contains(*c))
         .collect();
-    number.parse().map_err(|e| format!("bad {key} time: {e}"))
+    number.parse().map_err(|e| format!("bad {key}: {e}"))
 }
 
 /// The best of `runs` whole `cosim run`s of the paper case writing its CSV, with `extra`
@@ -156,12 +157,12 @@ fn cargo_bench(name: &str) -> Command {
 fn paired() -> Result<Paired, String> {
     let json = stdout_of(&mut cargo_bench("paired"), "the paired rounds")?;
     Ok(Paired {
-        rounds: peer_seconds(&json, "rounds")?,
-        master_over_monolith: peer_seconds(&json, "master_over_monolith")?,
-        floor_over_monolith: peer_seconds(&json, "floor_over_monolith")?,
-        whole_rounds: peer_seconds(&json, "whole_rounds")?,
-        whole: peer_seconds(&json, "whole")?,
-        whole_over_stepping: peer_seconds(&json, "whole_over_stepping")?,
+        rounds: json_number(&json, "rounds")?,
+        master_over_monolith: json_number(&json, "master_over_monolith")?,
+        floor_over_monolith: json_number(&json, "floor_over_monolith")?,
+        whole_rounds: json_number(&json, "whole_rounds")?,
+        whole: json_number(&json, "whole")?,
+        whole_over_stepping: json_number(&json, "whole_over_stepping")?,
     })
 }
 
@@ -189,13 +190,13 @@ pub fn bench() -> Result<(), String> {
     let ours = criterion_mean("cosim master")?;
     let floor = criterion_mean("floor (model code, no FMI)")?;
     let monolith = criterion_mean("monolithic loop (the arithmetic alone)")?;
-    let (libcosim, fmpy) = (peer_seconds(&peers, "libcosim")?, peer_seconds(&peers, "fmpy")?);
-    let fmpy_csv = peer_seconds(&peers, "fmpy_csv")?;
-    let from_python = peer_seconds(&peers, "python")?;
-    let sweep_one_core = peer_seconds(&peers, "sweep_one_core")?;
+    let (libcosim, fmpy) = (json_number(&peers, "libcosim")?, json_number(&peers, "fmpy")?);
+    let fmpy_csv = json_number(&peers, "fmpy_csv")?;
+    let from_python = json_number(&peers, "python")?;
+    let sweep_one_core = json_number(&peers, "sweep_one_core")?;
     let (sweep_local, sweep_dask) = (
-        peer_seconds(&peers, "sweep_local")?,
-        peer_seconds(&peers, "sweep_dask")?,
+        json_number(&peers, "sweep_local")?,
+        json_number(&peers, "sweep_dask")?,
     );
     let per_step = |s: f64| s / 20_000.0 * 1e6;
     let report = format!(
