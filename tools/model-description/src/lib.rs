@@ -4,6 +4,7 @@
 
 mod codegen;
 pub use fmi2_types::text;
+pub mod units;
 pub mod xml;
 
 use std::fmt;
@@ -65,6 +66,8 @@ pub struct ScalarVariable {
     pub start: Option<String>,
     /// The declared unit (Real only).
     pub unit: Option<String>,
+    /// The `declaredType`, if any (its unit is `unit` when the variable names none).
+    pub declared_type: Option<String>,
     /// The description attribute.
     pub description: Option<String>,
     /// Line of the `ScalarVariable` element.
@@ -162,6 +165,10 @@ pub struct ModelDescription {
     pub co_simulation: Option<CoSimulation>,
     /// The names of the `<UnitDefinitions>`.
     pub unit_names: Vec<String>,
+    /// The `<UnitDefinitions>`.
+    pub units: Vec<units::Unit>,
+    /// The enumeration types of `<TypeDefinitions>`: name and items (name, value).
+    pub enumerations: Vec<(String, Vec<(String, i32)>)>,
     /// The declared `<LogCategories>`.
     pub log_categories: Vec<String>,
     /// The `<DefaultExperiment>`, if any.
@@ -179,6 +186,20 @@ pub struct ModelDescription {
 }
 
 impl ModelDescription {
+    /// The unit called `name` in `<UnitDefinitions>`.
+    pub fn unit(&self, name: &str) -> Option<&units::Unit> {
+        self.units.iter().find(|u| u.name == name)
+    }
+
+    /// The items (name, value) of the enumeration type of variable `v`, if it names one.
+    pub fn items_of(&self, v: &ScalarVariable) -> Option<&[(String, i32)]> {
+        let t = v.declared_type.as_deref()?;
+        self.enumerations
+            .iter()
+            .find(|(name, _)| name == t)
+            .map(|(_, items)| items.as_slice())
+    }
+
     /// The variable called `name`.
     pub fn variable(&self, name: &str) -> Option<&ScalarVariable> {
         self.variables.iter().find(|v| v.name == name)
@@ -286,7 +307,7 @@ fn parse_bool(e: &Element, name: &str) -> Result<bool, Error> {
     }
 }
 
-fn parse_variable(e: &Element) -> Result<ScalarVariable, Error> {
+fn parse_variable(e: &Element, types: &TypeUnits) -> Result<ScalarVariable, Error> {
     let name = e.required("name")?.to_string();
     let value_reference = parse_attr::<u32>(e, "valueReference")?
         .ok_or_else(|| Error::at(e.line, format!("variable `{name}` lacks valueReference")))?;
@@ -318,6 +339,7 @@ fn parse_variable(e: &Element) -> Result<ScalarVariable, Error> {
         Variability::Discrete
     });
     let start = type_element.attr("start").map(str::to_string);
+    let declared_type = type_element.attr("declaredType");
     if let Some(text) = &start {
         let ok = match kind {
             Type::Real => text.trim().parse::<f64>().is_ok(),
@@ -344,7 +366,11 @@ fn parse_variable(e: &Element) -> Result<ScalarVariable, Error> {
         initial,
         kind,
         start,
-        unit: type_element.attr("unit").map(str::to_string),
+        unit: type_element
+            .attr("unit")
+            .map(str::to_string)
+            .or_else(|| declared_type.and_then(|t| types.get(t).cloned())),
+        declared_type: declared_type.map(str::to_string),
         description: e.attr("description").map(str::to_string),
         line: e.line,
     })
@@ -388,13 +414,16 @@ fn parse_unknowns(parent: Option<&Element>, count: usize) -> Result<Vec<Unknown>
         .collect()
 }
 
-/// The FMI 2.0 rules on each variable's attributes (section 2.2.7), and unique names.
-fn check_variables(variables: &[ScalarVariable]) -> Result<(), Error> {
+/// The FMI 2.0 rules on each variable's attributes (section 2.2.7), and unique names. Two slips
+/// that exporters make and that change nothing when ignored are warnings instead, and ignored:
+/// an `initial` on an input, and a start value on a calculated variable.
+fn check_variables(variables: &mut [ScalarVariable]) -> Result<Vec<String>, Error> {
     use Causality as C;
     use Variability as V;
     let mut seen = std::collections::HashMap::new();
-    for v in variables {
-        if let Some(first) = seen.insert(v.name.as_str(), v.line) {
+    let mut warnings = Vec::new();
+    for v in variables.iter_mut() {
+        if let Some(first) = seen.insert(v.name.clone(), v.line) {
             return Err(Error::at(
                 v.line,
                 format!("variable name `{}` is used twice (first on line {first})", v.name),
@@ -422,6 +451,15 @@ fn check_variables(variables: &[ScalarVariable]) -> Result<(), Error> {
                 v.line,
                 format!("variable `{}`: only Real variables can be continuous", v.name),
             ));
+        }
+        if matches!(v.causality, C::Input | C::Independent) && v.initial.is_some() {
+            warnings.push(format!(
+                "line {}: variable `{}` is {} with an initial attribute, which FMI 2.0 does not allow there; ignored",
+                v.line,
+                text::cap(&v.name),
+                v.causality.as_str()
+            ));
+            v.initial = None;
         }
         let initial_ok = match (v.causality, v.initial) {
             (_, None) => true,
@@ -454,16 +492,15 @@ fn check_variables(variables: &[ScalarVariable]) -> Result<(), Error> {
             ));
         }
         if forbids_start && v.start.is_some() {
-            return Err(Error::at(
+            warnings.push(format!(
+                "line {}: variable `{}` has a start value, which FMI 2.0 forbids for calculated variables and the independent one; ignored",
                 v.line,
-                format!(
-                    "variable `{}` must not have a start value (it is calculated)",
-                    v.name
-                ),
+                text::cap(&v.name)
             ));
+            v.start = None;
         }
     }
-    Ok(())
+    Ok(warnings)
 }
 
 /// The `<CoSimulation>` element's attributes.
@@ -488,6 +525,36 @@ fn default_experiment(d: &Element) -> Result<DefaultExperiment, Error> {
         tolerance: parse_attr(d, "tolerance")?,
         step_size: parse_attr(d, "stepSize")?,
     })
+}
+
+/// The units of the `SimpleType`s that give one, by type name.
+type TypeUnits = std::collections::HashMap<String, String>;
+
+/// An enumeration type: its name and items (name, value).
+type Enumeration = (String, Vec<(String, i32)>);
+
+/// The `<TypeDefinitions>`: the unit of each Real type, and the enumeration types.
+fn type_definitions(types: Option<&Element>) -> Result<(TypeUnits, Vec<Enumeration>), Error> {
+    let mut units = TypeUnits::new();
+    let mut enumerations = Vec::new();
+    for simple in types.iter().flat_map(|t| t.children_named("SimpleType")) {
+        let name = simple.required("name")?;
+        if let Some(unit) = simple.child("Real").and_then(|r| r.attr("unit")) {
+            units.insert(name.to_string(), unit.to_string());
+        }
+        if let Some(e) = simple.child("Enumeration") {
+            let items = e
+                .children_named("Item")
+                .map(|item| {
+                    let value = parse_attr::<i32>(item, "value")?
+                        .ok_or_else(|| Error::at(item.line, "<Item> lacks the required attribute `value`"))?;
+                    Ok((item.required("name")?.to_string(), value))
+                })
+                .collect::<Result<Vec<_>, Error>>()?;
+            enumerations.push((name.to_string(), items));
+        }
+    }
+    Ok((units, enumerations))
 }
 
 /// One `warning` per non-Real variable without `variability` (read as discrete).
@@ -531,15 +598,17 @@ pub fn parse(text: &str) -> Result<ModelDescription, Error> {
         .child("DefaultExperiment")
         .map(default_experiment)
         .transpose()?;
-    let unit_names = root
+    let units = root
         .child("UnitDefinitions")
         .map(|u| {
             u.children_named("Unit")
-                .map(|unit| unit.required("name").map(str::to_string))
+                .map(units::parse_unit)
                 .collect::<Result<Vec<_>, _>>()
         })
         .transpose()?
         .unwrap_or_default();
+    let unit_names = units.iter().map(|u| u.name.clone()).collect();
+    let (type_units, enumerations) = type_definitions(root.child("TypeDefinitions"))?;
     let log_categories = root
         .child("LogCategories")
         .map(|l| {
@@ -552,14 +621,14 @@ pub fn parse(text: &str) -> Result<ModelDescription, Error> {
     let model_variables = root
         .child("ModelVariables")
         .ok_or_else(|| Error::at(root.line, "<ModelVariables> is missing"))?;
-    let variables = model_variables
+    let mut variables = model_variables
         .children_named("ScalarVariable")
-        .map(parse_variable)
+        .map(|v| parse_variable(v, &type_units))
         .collect::<Result<Vec<_>, _>>()?;
     let structure = root
         .child("ModelStructure")
         .ok_or_else(|| Error::at(root.line, "<ModelStructure> is missing"))?;
-    check_variables(&variables)?;
+    let slips = check_variables(&mut variables)?;
     let outputs = parse_unknowns(structure.child("Outputs"), variables.len())?;
     if let Some(bad) = outputs
         .iter()
@@ -576,13 +645,16 @@ pub fn parse(text: &str) -> Result<ModelDescription, Error> {
     }
     let initial_unknowns = parse_unknowns(structure.child("InitialUnknowns"), variables.len())?;
     let output_timing = output_timing(&root)?;
-    let warnings = variability_warnings(model_variables, &variables);
+    let mut warnings = variability_warnings(model_variables, &variables);
+    warnings.extend(slips);
     Ok(ModelDescription {
         fmi_version,
         model_name: root.required("modelName")?.to_string(),
         guid: root.required("guid")?.to_string(),
         co_simulation,
         unit_names,
+        units,
+        enumerations,
         log_categories,
         default_experiment,
         variables,

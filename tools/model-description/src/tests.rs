@@ -128,3 +128,51 @@ fn the_output_timing_is_the_standards_unless_our_tool_declares_the_sampled_one()
         "{err}"
     );
 }
+
+#[test]
+fn exporters_slips_that_change_nothing_are_warnings_and_ignored() {
+    let md = parse(&MINIMAL.replace(
+        r#"name="y[2]" valueReference="2" causality="output"><Real/>"#,
+        r#"name="y[2]" valueReference="2" causality="output"><Real start="7"/>"#,
+    ))
+    .unwrap();
+    assert_eq!(md.variables[2].start, None);
+    assert!(
+        md.warnings.iter().any(|w| w.contains("`y[2]` has a start value")),
+        "{:?}",
+        md.warnings
+    );
+    let with_input = MINIMAL.replace(
+        "</ModelVariables>",
+        r#"<ScalarVariable name="u" valueReference="3" causality="input" initial="exact"><Real start="0"/></ScalarVariable></ModelVariables>"#,
+    );
+    let md = parse(&with_input).unwrap();
+    assert_eq!(md.variables[3].initial, None);
+    assert!(
+        md.warnings
+            .iter()
+            .any(|w| w.contains("`u` is input with an initial attribute"))
+    );
+}
+
+#[test]
+fn units_and_enumerations_come_from_the_definitions_and_declared_types() {
+    let md = parse(
+        &MINIMAL
+            .replace(
+                "<ModelVariables>",
+                r#"<UnitDefinitions><Unit name="mm"><BaseUnit m="1" factor="0.001"/></Unit></UnitDefinitions>
+                <TypeDefinitions><SimpleType name="Length"><Real unit="mm"/></SimpleType>
+                <SimpleType name="Mode"><Enumeration><Item name="a" value="1"/><Item name="b" value="5"/></Enumeration></SimpleType></TypeDefinitions>
+                <ModelVariables>"#,
+            )
+            .replace(r#"name="y[2]" valueReference="2" causality="output"><Real/>"#, r#"name="y[2]" valueReference="2" causality="output"><Real declaredType="Length"/>"#),
+    )
+    .unwrap();
+    assert_eq!(md.variables[2].unit.as_deref(), Some("mm"));
+    assert_eq!(md.unit("mm").and_then(|u| u.base).map(|b| b.factor), Some(0.001));
+    assert_eq!(
+        md.enumerations[0].1,
+        vec![("a".to_string(), 1), ("b".to_string(), 5)]
+    );
+}
