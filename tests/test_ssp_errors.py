@@ -45,7 +45,8 @@ def test_a_connection_from_an_input_is_a_causality_mismatch(tmp_path):
     ssp = variant(tmp_path, 'startElement="master_ctrl" startConnector="u[1]" endElement="master_arm" endConnector="tau[1]"',
                   'startElement="master_ctrl" startConnector="q[1]" endElement="master_arm" endConnector="tau[1]"')
     done = cosim("run", ssp, "--stop", "0.01", "--out", tmp_path, check=False)
-    assert done.returncode == 1 and "causality mismatch: master_ctrl.q[1] is input" in done.stderr
+    assert done.returncode == 1 and "one end must be an output" in done.stderr, done.stderr
+    assert "`master_ctrl.q[1]` (input) and `master_arm.tau[1]` (input)" in done.stderr
 
 
 def test_a_connector_the_fmu_lacks_is_an_unknown_variable(tmp_path):
@@ -87,19 +88,24 @@ Q1 = 'startElement="master_arm" startConnector="q[1]" endElement="master_ctrl" e
 
 @pytest.mark.parametrize("old,new,words", [
     (OPERATOR, OPERATOR.replace("x-fmu-sharedlibrary", "x-ssp-definition"),
-     "component `operator` is a nested system (type application/x-ssp-definition), which cosim does not run yet"),
+     "resources/OperatorForce.fmu"),
     (OPERATOR, OPERATOR.replace("application/x-fmu-sharedlibrary", "text/plain"),
-     "component `operator` has type `text/plain`; cosim runs components of type application/x-fmu-sharedlibrary"),
+     "component `operator` has type `text/plain`; cosim runs FMUs (application/x-fmu-sharedlibrary) and nested systems"),
     (Q1, Q1.replace("/>", '><ssc:BooleanMappingTransformation/></ssd:Connection>'),
-     "the connection has a BooleanMappingTransformation, which cosim does not apply yet"),
+     "BooleanMappingTransformation has no MapEntry"),
+    (Q1, Q1.replace("/>", '><ssc:BooleanMappingTransformation><ssc:MapEntry source="true" target="false"/>'
+                          '</ssc:BooleanMappingTransformation></ssd:Connection>'),
+     "a BooleanMappingTransformation on a Real value, which SSP defines only for Booleans"),
+    (Q1, Q1.replace("/>", '><ssc:SquareTransformation/></ssd:Connection>'),
+     "unknown transformation <SquareTransformation>"),
     ('<ssd:ParameterBinding source="resources/paper.ssv"/>',
      '<ssd:ParameterBinding source="resources/paper.ssv"><ssd:ParameterMapping source="resources/map.ssm"/>'
-     '</ssd:ParameterBinding>', "a parameter mapping (ssd:ParameterMapping), which cosim does not apply yet"),
+     '</ssd:ParameterBinding>', "parameter mapping resources/map.ssm: cannot read"),
     ("<ssd:Connections>", "<ssd:SignalDictionaries/><ssd:Connections>",
-     "signal dictionaries (ssd:SignalDictionaries), which cosim does not read yet"),
+     "signal dictionaries (ssd:SignalDictionaries), which cosim does not read"),
     (Q1, Q1.replace('startConnector="q[1]"', 'startConnector="qd[1]"'),
-     "the connection master_arm.qd[1] -> master_ctrl.q[1] joins master_arm.qd[1] in `rad/s` to master_ctrl.q[1] in "
-     "`rad`; cosim does not convert units yet"),
+     "the connection master_arm.qd[1] -> master_ctrl.q[1]: SystemStructure.ssd line 200: `rad/s` (s-1.rad) and "
+     "`rad` (rad) are units of different dimensions"),
 ])
 def test_what_would_change_a_number_and_is_not_implemented_is_refused(tmp_path, old, new, words):
     assert words in refusal(tmp_path, old, new)

@@ -603,6 +603,7 @@ mod tests {
             kind,
             slot,
             unit: None,
+            system_output: false,
         }
     }
 

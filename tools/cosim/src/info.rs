@@ -108,6 +108,9 @@ fn describe_system(system: &System, out: &mut String) {
         system.components.len(),
         system.connections.len()
     );
+    for w in &system.warnings {
+        let _ = writeln!(out, "warning: {w}");
+    }
     let mut timings = Vec::new();
     // Each FMU is unpacked once, however many components use it.
     let mut read: std::collections::HashMap<&Path, String> = Default::default();
@@ -147,14 +150,40 @@ fn describe_system(system: &System, out: &mut String) {
     }
     let _ = writeln!(out, "connections:");
     for c in &system.connections {
-        let _ = writeln!(out, "  {c}");
+        let through: Vec<String> = c
+            .hops
+            .iter()
+            .filter_map(|h| h.transformation.as_ref().map(|t| format!("{t} ({})", h.at)))
+            .collect();
+        if through.is_empty() {
+            let _ = writeln!(out, "  {c}");
+        } else {
+            let _ = writeln!(out, "  {c}  [{}]", through.join("; "));
+        }
+    }
+    if !system.boundaries.is_empty() {
+        let _ = writeln!(out, "system connectors that take a value (--param NAME=VALUE):");
+        for b in &system.boundaries {
+            let unit = b
+                .unit
+                .as_deref()
+                .map(|u| format!(" ({})", cap(u)))
+                .unwrap_or_default();
+            let _ = writeln!(out, "  {} {}{unit}", cap(&b.name), b.kind);
+        }
+    }
+    if !system.outputs.is_empty() {
+        let _ = writeln!(out, "system outputs (columns):");
+        for o in &system.outputs {
+            let _ = writeln!(out, "  {} <- {}", cap(&o.name), o.from);
+        }
     }
     // Each parameter once: the value that applies last, and every place that sets it.
     let mut names: Vec<String> = Vec::new();
     let mut seen: std::collections::HashMap<String, (String, Vec<String>)> = Default::default();
     for p in &system.parameters {
-        let name = p.endpoint().to_string();
-        let origin = p.origin.split(" line ").next().unwrap_or_default().to_string();
+        let name = cap(&p.name);
+        let origin = p.origin.clone();
         let entry = seen.entry(name.clone()).or_insert_with(|| {
             names.push(name);
             (String::new(), Vec::new())

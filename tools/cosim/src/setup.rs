@@ -23,12 +23,12 @@ pub fn parse_param(text: &str) -> Result<Parameter> {
     let (name, value) = text
         .split_once('=')
         .ok_or_else(|| Error::Invalid(format!("--param `{shown}`: expected component.variable=value")))?;
-    let (component, variable) = name.trim().split_once('.').ok_or_else(|| {
-        Error::Invalid(format!(
-            "--param `{shown}`: `{}` is not of the form component.variable",
-            cap(name)
-        ))
-    })?;
+    let name = name.trim();
+    if name.is_empty() {
+        return Err(Error::Invalid(format!(
+            "--param `{shown}`: no name before `=`; write component.variable=value"
+        )));
+    }
     // Numbers and Booleans may have spaces around them; other text is kept as written.
     let value = match value.trim() {
         "true" => Value::Boolean(true),
@@ -41,12 +41,7 @@ pub fn parse_param(text: &str) -> Result<Parameter> {
             Err(_) => Value::Text(value.to_string()),
         },
     };
-    Ok(Parameter {
-        component: component.to_string(),
-        variable: variable.to_string(),
-        value,
-        origin: "--param".into(),
-    })
+    Ok(Parameter::new(name, value, "--param"))
 }
 
 /// A single FMU as a system of one component named after the file, with no connections.
@@ -59,6 +54,7 @@ pub fn single_fmu(path: &Path) -> System {
         source: path.to_path_buf(),
         shown: fmi_import::text::path(path),
         connectors: Vec::new(),
+        connector_units: Vec::new(),
     })
 }
 
@@ -201,7 +197,7 @@ impl Prepared {
     /// read it), once per FMU, naming it.
     pub fn warnings(&self) -> Vec<String> {
         let mut seen = Vec::new();
-        let mut out = Vec::new();
+        let mut out = self.system.warnings.clone();
         for fmu in &self.fmus {
             if seen.contains(&fmu.shown()) {
                 continue;
@@ -337,7 +333,7 @@ fn isolation(args: &RunConfig, system: &System) -> Result<Isolation> {
 /// Resolves a run: loads the system, opens its FMUs, reads the parameter sets, builds the
 /// grid, and checks the plan once.
 pub fn prepare(args: &RunConfig) -> Result<Prepared> {
-    let system = load(&args.path)?;
+    let mut system = load(&args.path)?;
     let mut parameters = Vec::new();
     for set in &args.parameter_sets {
         let shown = fmi_import::text::path(set);
@@ -354,9 +350,12 @@ pub fn prepare(args: &RunConfig) -> Result<Prepared> {
                 system.origin
             )));
         }
-        parameters.extend(
-            ssp::read_ssv(&file, &shown).map_err(|e| Error::Invalid(format!("--parameter-set {e}")))?,
-        );
+        let (set, units) =
+            ssp::read_ssv(&file, &shown).map_err(|e| Error::Invalid(format!("--parameter-set {e}")))?;
+        parameters.extend(set);
+        system
+            .add_units(units, &shown)
+            .map_err(|e| Error::Invalid(format!("--parameter-set {e}")))?;
     }
     for p in &args.params {
         parameters.push(parse_param(p)?);
@@ -438,7 +437,7 @@ mod tests {
         assert_eq!(parse_param("a.b=-1").unwrap().value, Value::Text("-1".into()));
         assert_eq!(parse_param("a.b=false").unwrap().value, Value::Boolean(false));
         let message = |t: &str| parse_param(t).unwrap_err().to_string();
-        assert!(message("ab=1").contains("component.variable"));
+        assert!(message("=1").contains("component.variable"));
         assert!(message("a.b").contains("expected"));
         assert!(message("a.b=nan").contains("must be finite"));
         assert!(message("a.b=inf").contains("must be finite"));

@@ -384,7 +384,7 @@ fn describe<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyDict>>
         out.set_item("components", components)?;
         let connections = PyList::empty(py);
         for c in &system.connections {
-            connections.append((c.from.to_string(), c.to.to_string()))?;
+            connections.append((fmi_import::text::cap(&c.from_name), c.to.to_string()))?;
         }
         out.set_item("connections", connections)?;
         Ok(out)

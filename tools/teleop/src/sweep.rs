@@ -177,27 +177,16 @@ impl Vary {
     fn parameters(&self, value: f64) -> Vec<Parameter> {
         self.names
             .iter()
-            .map(|name| {
-                let (component, variable) = name.split_once('.').unwrap_or((name, ""));
-                Parameter {
-                    component: component.into(),
-                    variable: variable.into(),
-                    value: Value::Real(value),
-                    origin: "--vary".into(),
-                }
-            })
+            .map(|name| Parameter::new(name.clone(), Value::Real(value), "--vary"))
             .collect()
     }
 
     /// The axis label: the names, and the unit of the first.
     fn label(&self, prepared: &Prepared) -> String {
         let unit = self.names.first().and_then(|name| {
-            let (component, variable) = name.split_once('.')?;
-            let i = prepared
-                .system
-                .components
-                .iter()
-                .position(|c| c.name == component)?;
+            let cosim::ssp::Target::Variable(i, variable) = prepared.system.resolve(name)? else {
+                return None;
+            };
             prepared.fmus[i].description().variable(variable)?.unit.clone()
         });
         let names = self.names.join(" = ");
@@ -220,11 +209,12 @@ fn seed_parameters(prepared: &Prepared, seed: i32) -> Vec<Parameter> {
                 .variable("seed")
                 .is_some_and(|v| v.causality == model_description::Causality::Parameter)
         })
-        .map(|(component, _)| Parameter {
-            component: component.name.clone(),
-            variable: "seed".into(),
-            value: Value::Integer(seed),
-            origin: "--seeds".into(),
+        .map(|(component, _)| {
+            Parameter::new(
+                format!("{}.seed", component.name),
+                Value::Integer(seed),
+                "--seeds",
+            )
         })
         .collect()
 }

@@ -1,24 +1,24 @@
 //! The master's storage: per kind of value, a bank of two halves that swap roles each step,
 //! and per component the ports that read its inputs from a bank and write its outputs into one.
 
-use crate::plan::{ComponentPlan, Input, Kind};
+use crate::plan::{ComponentPlan, Input, Kind, Transform};
 use crate::slave::Slave;
 use crate::stepping::Stepping;
 
 /// A type of value the FMI calls move: its getter and setter on a slave.
 pub(super) trait FmiType: Clone + Default {
-    /// Applies the connections' linear transformations `(input, factor, offset)` to `values`
-    /// (only Reals have them).
-    fn transform(_values: &mut [Self], _linear: &[(usize, f64, f64)]) {}
+    /// Applies the connections' transforms `(input, transform)` to `values` (Strings have
+    /// none).
+    fn transform(_values: &mut [Self], _transforms: &[(usize, Transform)]) {}
     fn get(instance: &mut Slave, vrs: &[u32], out: &mut [Self]) -> fmi_import::Result<()>;
     fn set(instance: &mut Slave, vrs: &[u32], values: &[Self]) -> fmi_import::Result<()>;
 }
 
 impl FmiType for f64 {
-    fn transform(values: &mut [f64], linear: &[(usize, f64, f64)]) {
-        for &(i, factor, offset) in linear {
-            if let Some(value) = values.get_mut(i) {
-                *value = factor * *value + offset;
+    fn transform(values: &mut [f64], transforms: &[(usize, Transform)]) {
+        for (i, t) in transforms {
+            if let Some(value) = values.get_mut(*i) {
+                *value = t.real(*value);
             }
         }
     }
@@ -33,6 +33,13 @@ impl FmiType for f64 {
 }
 
 impl FmiType for i32 {
+    fn transform(values: &mut [i32], transforms: &[(usize, Transform)]) {
+        for (i, t) in transforms {
+            if let Some(value) = values.get_mut(*i) {
+                *value = t.integer(*value);
+            }
+        }
+    }
     fn get(instance: &mut Slave, vrs: &[u32], out: &mut [i32]) -> fmi_import::Result<()> {
         instance.get_integer(vrs, out).map(drop)
     }
@@ -42,6 +49,13 @@ impl FmiType for i32 {
 }
 
 impl FmiType for bool {
+    fn transform(values: &mut [bool], transforms: &[(usize, Transform)]) {
+        for (i, t) in transforms {
+            if let Some(value) = values.get_mut(*i) {
+                *value = t.boolean(*value);
+            }
+        }
+    }
     fn get(instance: &mut Slave, vrs: &[u32], out: &mut [bool]) -> fmi_import::Result<()> {
         instance.get_boolean(vrs, out).map(drop)
     }
@@ -162,8 +176,8 @@ pub(super) struct Port<T> {
     /// Where each input reads its value in the first step, when that is not from the initial
     /// outputs (the default slot: FMPy's connectors start at 0).
     pub(super) first_index: Option<Vec<usize>>,
-    /// The inputs whose connection transforms the value: (input, factor, offset).
-    pub(super) linear: Vec<(usize, f64, f64)>,
+    /// The inputs whose connection transforms the value: (input, transform).
+    pub(super) transforms: Vec<(usize, Transform)>,
     pub(super) inputs: Vec<T>,
 }
 
@@ -188,17 +202,17 @@ impl<T: FmiType> Port<T> {
                 input_index.iter_mut().for_each(|index| index.push(2 * slots));
             }
         }
-        let linear = plan
+        let transforms = plan
             .inputs
             .get(kind)
             .iter()
             .enumerate()
-            .filter_map(|(i, input)| input.linear.map(|l| (i, l.factor, l.offset)))
+            .filter_map(|(i, input)| Some((i, input.transform.clone()?)))
             .collect();
         Port {
             output_vrs: plan.outputs.get(kind).clone(),
             first_slot: *plan.first_slot.get(kind),
-            linear,
+            transforms,
             first_index: (!stepping.passes_initial_values()).then(|| vec![2 * slots; input_vrs.len()]),
             inputs: vec![T::default(); input_vrs.len()],
             input_vrs,
@@ -226,8 +240,8 @@ impl<T: FmiType> Port<T> {
         for (value, &index) in self.inputs.iter_mut().zip(indices) {
             *value = values[index].clone();
         }
-        if !self.linear.is_empty() {
-            T::transform(&mut self.inputs, &self.linear);
+        if !self.transforms.is_empty() {
+            T::transform(&mut self.inputs, &self.transforms);
         }
         T::set(instance, &self.input_vrs, &self.inputs)
     }
@@ -247,7 +261,7 @@ impl<T: FmiType> Port<T> {
             .iter()
             .map(|i| bank.values[current + i.slot].clone())
             .collect();
-        T::transform(&mut values, &self.linear);
+        T::transform(&mut values, &self.transforms);
         let vrs: Vec<u32> = inputs.iter().map(|i| i.vr).collect();
         T::set(instance, &vrs, &values)
     }

@@ -218,7 +218,11 @@ impl Master {
             });
         }
         let mut real_names = vec![String::new(); slots.real];
-        for column in plan.columns.iter().filter(|c| c.kind == Kind::Real) {
+        for column in plan
+            .columns
+            .iter()
+            .filter(|c| c.kind == Kind::Real && !c.system_output)
+        {
             real_names[column.slot] = column.name.clone();
         }
         let position: std::collections::HashMap<usize, usize> =

@@ -11,7 +11,11 @@ use fmi_import::text::cap;
 
 use crate::error::{Error, Result};
 use crate::slave::CustomFactory;
-use crate::ssp::{Connection, Endpoint, Parameter, System, Value};
+use crate::ssp::{Connection, Endpoint, Hop, Parameter, Source, System, Target, Value};
+
+mod chain;
+pub use chain::Transform;
+use chain::{End, Units};
 
 /// How the master stores a variable's values (Enumeration values are Integers in FMI 2.0).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -74,7 +78,7 @@ impl<T> PerKind<T> {
 }
 
 /// A connected input: its value reference and the output slot it reads.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Input {
     /// The input's value reference.
     pub vr: u32,
@@ -82,8 +86,8 @@ pub struct Input {
     pub slot: usize,
     /// Whether that output depends on its producer's inputs (read after the producer stepped).
     pub fresh: bool,
-    /// The connection's linear transformation of the value, if any (Real connections only).
-    pub linear: Option<crate::ssp::Linear>,
+    /// What the way from the output does to the value (unit conversions, transformations).
+    pub transform: Option<Transform>,
 }
 
 /// A value ready for its setter.
@@ -214,6 +218,8 @@ pub struct Column {
     pub slot: usize,
     /// Its declared unit, if any.
     pub unit: Option<String>,
+    /// Whether it is a system's output connector, showing a component output's slot again.
+    pub system_output: bool,
 }
 
 /// A system resolved against its FMUs: ready to instantiate and step.
@@ -289,7 +295,31 @@ fn a_type(t: Type) -> String {
 }
 
 /// `value` as the setter of variable `v` needs it, or why it does not fit.
-fn convert(value: &Value, v: &ScalarVariable) -> std::result::Result<Scalar, String> {
+fn convert(
+    value: &Value,
+    v: &ScalarVariable,
+    items: Option<&[(String, i32)]>,
+) -> std::result::Result<Scalar, String> {
+    let item = |name: &str| -> std::result::Result<i32, String> {
+        let items = items.ok_or_else(|| {
+            format!(
+                "`{}` is an item name, but the variable's enumeration type is unknown",
+                cap(name)
+            )
+        })?;
+        items
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, value)| *value)
+            .ok_or_else(|| {
+                let names: Vec<String> = items.iter().map(|(n, _)| cap(n)).collect();
+                format!(
+                    "`{}` is not an item of its enumeration ({})",
+                    cap(name),
+                    names.join(", ")
+                )
+            })
+    };
     let not = || format!("{value} is not {}", a_type(v.kind));
     let finite = |x: f64| {
         if x.is_finite() {
@@ -313,6 +343,10 @@ fn convert(value: &Value, v: &ScalarVariable) -> std::result::Result<Scalar, Str
         )?),
         (Type::Integer | Type::Enumeration, Value::Integer(i)) => Scalar::Integer(*i),
         (Type::Integer | Type::Enumeration, Value::Real(x)) => Scalar::Integer(integral(*x)?),
+        (Type::Enumeration, Value::Enumeration(name)) => Scalar::Integer(item(name)?),
+        (Type::Enumeration, Value::Text(t)) if t.trim().parse::<i32>().is_err() => {
+            Scalar::Integer(item(t.trim())?)
+        }
         (Type::Integer | Type::Enumeration, Value::Text(t)) => {
             Scalar::Integer(t.trim().parse::<i32>().map_err(|_| not())?)
         }
@@ -382,6 +416,7 @@ impl Plan {
     ) -> Result<Plan> {
         let mut plan = Resolving::new(system, fmus, overrides)?;
         plan.connect()?;
+        plan.system_outputs()?;
         plan.leave_open();
         for p in system.parameters.iter().chain(parameters) {
             plan.set(p)?;
@@ -419,7 +454,7 @@ impl Plan {
         {
             return Some(set.value.clone());
         }
-        convert(&Value::Text(v.start.clone()?), v).ok()
+        convert(&Value::Text(v.start.clone()?), v, None).ok()
     }
 
     /// Runs component `name` as the [`CustomSlave`](crate::slave::CustomSlave)s `make` makes
@@ -507,6 +542,11 @@ struct Resolving<'a> {
     slot_of: HashMap<(usize, &'a str), (Kind, usize, bool)>,
     /// The connection that drives each connected input.
     driven: HashMap<(usize, &'a str), &'a Connection>,
+    /// The variables a system connector reaches (set by that connector's parameters).
+    bound: std::collections::HashSet<(usize, &'a str)>,
+    /// For each system connector that takes a value from outside, the connections from it.
+    forwards: Vec<Vec<usize>>,
+    fmus: &'a [Arc<Fmu>],
     feedthrough: Vec<(usize, usize, String)>,
     initial_links: Vec<(usize, usize)>,
 }
@@ -531,6 +571,9 @@ impl<'a> Resolving<'a> {
             sampled: PerKind::default(),
             slot_of: HashMap::new(),
             driven: HashMap::new(),
+            bound: Default::default(),
+            forwards: vec![Vec::new(); system.boundaries.len()],
+            fmus,
             feedthrough: Vec::new(),
             initial_links: Vec::new(),
         };
@@ -557,7 +600,11 @@ impl<'a> Resolving<'a> {
                     name: format!("{}.{}", component.name, v.name),
                     kind,
                     slot,
-                    unit: v.unit.clone(),
+                    unit: component
+                        .connector_unit(&v.name)
+                        .map(str::to_string)
+                        .or_else(|| v.unit.clone()),
+                    system_output: false,
                 });
                 *plan.slots.get_mut(kind) += 1;
             }
@@ -596,16 +643,50 @@ impl<'a> Resolving<'a> {
         })
     }
 
+    /// The unit, type and items of variable `v` of component `i`, seen at its connector.
+    fn end_of(&self, i: usize, v: &'a ScalarVariable, declared: Option<&'a str>) -> End<'a> {
+        End {
+            unit: declared
+                .or(self.system.components[i].connector_unit(&v.name))
+                .or(v.unit.as_deref()),
+            kind: v.kind,
+            items: self.lookups[i].md.items_of(v),
+        }
+    }
+
+    fn units(&self) -> Units<'a> {
+        Units {
+            system: self.system,
+            fmus: self.fmus,
+        }
+    }
+
     /// Every connection: both ends exist with the right causality and the same type; each
-    /// input is driven once.
+    /// input is driven once; the way between them compiled into one transform.
     fn connect(&mut self) -> Result<()> {
-        for c in &self.system.connections {
-            let (from, to) = (self.component_of(&c.from)?, self.component_of(&c.to)?);
-            let (src, dst) = (self.end(from, &c.from, "from")?, self.end(to, &c.to, "to")?);
+        for (n, c) in self.system.connections.iter().enumerate() {
+            let to = self.component_of(&c.to)?;
+            let dst = self.end(to, &c.to, "to")?;
+            let from = match &c.from {
+                Source::Boundary(b) => {
+                    if !matches!(dst.causality, Causality::Input | Causality::Parameter) {
+                        return Err(Error::Invalid(format!(
+                            "causality mismatch: the connection {c} ends at {}, which is {}",
+                            c.to,
+                            causality_words(dst.causality)
+                        )));
+                    }
+                    self.forwards[*b].push(n);
+                    self.bound.insert((to, c.to.variable.as_str()));
+                    continue;
+                }
+                Source::Output(from) => from,
+            };
+            let source = self.component_of(from)?;
+            let src = self.end(source, from, "from")?;
             if src.causality != Causality::Output {
                 return Err(Error::Invalid(format!(
-                    "causality mismatch: {} is {}, a connection must start at an output",
-                    c.from,
+                    "causality mismatch: {from} is {}, a connection must start at an output",
                     src.causality.as_str()
                 )));
             }
@@ -616,56 +697,84 @@ impl<'a> Resolving<'a> {
                     dst.causality.as_str()
                 )));
             }
-            if src.kind != dst.kind {
+            if Kind::of(src.kind) != Kind::of(dst.kind) {
                 return Err(Error::Invalid(format!(
-                    "type mismatch in the connection {c}: {} is {} but {} is {}",
-                    c.from,
+                    "type mismatch in the connection {c}: {from} is {} but {} is {}",
                     a_type(src.kind),
                     c.to,
                     a_type(dst.kind)
                 )));
             }
-            if c.linear.is_some() && src.kind != Type::Real {
-                return Err(Error::Invalid(format!(
-                    "the connection {c} has a LinearTransformation, which SSP defines for Real connections only; {} is {}",
-                    c.from,
-                    a_type(src.kind)
-                )));
-            }
-            if let (Some(from_unit), Some(to_unit)) = (&src.unit, &dst.unit)
-                && from_unit != to_unit
-            {
-                return Err(Error::Invalid(format!(
-                    "the connection {c} joins {} in `{}` to {} in `{}`; cosim does not convert units yet: connect variables of one unit",
-                    c.from,
-                    cap(from_unit),
-                    c.to,
-                    cap(to_unit)
-                )));
-            }
+            let start = self.end_of(source, src, c.start_unit.as_deref());
+            let end = self.end_of(to, dst, None);
+            let transform = chain::compile(&self.units(), &start, &c.hops, &end)
+                .map_err(|e| Error::Invalid(format!("the connection {c}: {e}")))?;
             if let Some(first) = self.driven.insert((to, c.to.variable.as_str()), c) {
                 return Err(Error::Invalid(format!(
                     "input {} is driven twice: by {} and by {}",
-                    c.to, first.from, c.from
+                    c.to,
+                    cap(&first.from_name),
+                    cap(&c.from_name)
                 )));
             }
-            let (kind, slot, fresh) = self.slot_of[&(from, c.from.variable.as_str())];
+            let (kind, slot, fresh) = self.slot_of[&(source, from.variable.as_str())];
             if fresh {
-                self.feedthrough.push((from, to, c.to_string()));
+                self.feedthrough.push((source, to, c.to_string()));
             }
-            let lookup = &self.lookups[from];
+            let lookup = &self.lookups[source];
             if lookup
                 .by_name
-                .get(c.from.variable.as_str())
+                .get(from.variable.as_str())
                 .is_some_and(|&i| lookup.md.initially_depends_on_inputs(i))
             {
-                self.initial_links.push((from, to));
+                self.initial_links.push((source, to));
             }
             self.components[to].inputs.get_mut(kind).push(Input {
                 vr: dst.value_reference,
                 slot,
                 fresh,
-                linear: c.linear,
+                transform,
+            });
+        }
+        Ok(())
+    }
+
+    /// The system's output connectors as columns: each shows the slot of the output that
+    /// drives it (a conversion on the way out would need a slot of its own: refused).
+    fn system_outputs(&mut self) -> Result<()> {
+        for o in &self.system.outputs {
+            let i = self.component_of(&o.from)?;
+            let v = self.end(i, &o.from, "from")?;
+            let Some(&(kind, slot, _)) = self.slot_of.get(&(i, o.from.variable.as_str())) else {
+                return Err(Error::Invalid(format!(
+                    "system output `{}` is connected to {}, which is {}, not an output",
+                    cap(&o.name),
+                    o.from,
+                    causality_words(v.causality)
+                )));
+            };
+            let start = self.end_of(i, v, o.start_unit.as_deref());
+            let unit = o.hops.last().and_then(|h| h.unit.as_deref()).or(start.unit);
+            let end = End {
+                unit,
+                kind: v.kind,
+                items: start.items,
+            };
+            let transform = chain::compile(&self.units(), &start, &o.hops, &end)
+                .map_err(|e| Error::Invalid(format!("system output `{}`: {e}", cap(&o.name))))?;
+            if let Some(t) = transform {
+                return Err(Error::Invalid(format!(
+                    "system output `{}`: the way from {} changes the value ({t:?}); cosim writes a system output as the value of the output that drives it, so declare the same unit on both and transform inside an FMU",
+                    cap(&o.name),
+                    o.from
+                )));
+            }
+            self.columns.push(Column {
+                name: o.name.clone(),
+                kind,
+                slot,
+                unit: unit.map(str::to_string),
+                system_output: true,
             });
         }
         Ok(())
@@ -677,6 +786,7 @@ impl<'a> Resolving<'a> {
             for (name, kind) in &component.connectors {
                 if kind == "input"
                     && !self.driven.contains_key(&(i, name.as_str()))
+                    && !self.bound.contains(&(i, name.as_str()))
                     && let Some(v) = self.lookups[i].variable(name)
                     && v.causality == Causality::Input
                 {
@@ -689,24 +799,80 @@ impl<'a> Resolving<'a> {
         }
     }
 
-    /// One parameter (the system's bindings, then the caller's), checked against its variable.
+    /// One parameter (the system's bindings, then the caller's), checked against its variable:
+    /// on a system connector, it sets every variable the connector reaches.
     fn set(&mut self, p: &Parameter) -> Result<()> {
-        let endpoint = p.endpoint();
-        let Some(&i) = self.index.get(p.component.as_str()) else {
-            let names: Vec<String> = self.system.components.iter().map(|c| cap(&c.name)).collect();
-            return Err(Error::Invalid(format!(
-                "parameter {endpoint} ({}): there is no component `{}` (components: {})",
-                p.origin,
-                cap(&p.component),
-                names.join(", ")
-            )));
-        };
-        let v = self.lookups[i].variable(&p.variable).ok_or_else(|| {
+        let name = cap(&p.name);
+        match self.system.resolve(&p.name) {
+            Some(Target::Variable(i, variable)) => {
+                let endpoint = Endpoint::new(&self.system.components[i].name, variable);
+                let mapping = self.mapping_hop(p, None);
+                self.set_variable(p, &endpoint, i, std::slice::from_ref(&mapping))
+            }
+            Some(Target::Boundary(b)) => {
+                let boundary = &self.system.boundaries[b];
+                if self.forwards[b].is_empty() {
+                    return Err(Error::Invalid(format!(
+                        "parameter {name} ({}): system connector `{name}` is connected to no component",
+                        p.origin
+                    )));
+                }
+                let mapping = self.mapping_hop(p, boundary.unit.as_deref());
+                for &n in &self.forwards[b].clone() {
+                    let c = &self.system.connections[n];
+                    let i = self.component_of(&c.to)?;
+                    let mut hops = vec![mapping.clone()];
+                    hops.extend(c.hops.iter().cloned());
+                    self.set_variable(p, &c.to, i, &hops)?;
+                }
+                Ok(())
+            }
+            None => {
+                if let Some((head, _)) = p.name.rsplit_once('.') {
+                    let names: Vec<String> = self.system.components.iter().map(|c| cap(&c.name)).collect();
+                    return Err(Error::Invalid(format!(
+                        "parameter {name} ({}): there is no component `{}` (components: {})",
+                        p.origin,
+                        cap(head),
+                        names.join(", ")
+                    )));
+                }
+                let names: Vec<String> = self.system.components.iter().map(|c| cap(&c.name)).collect();
+                let connectors: Vec<String> = self.system.boundaries.iter().map(|b| cap(&b.name)).collect();
+                Err(Error::Invalid(format!(
+                    "parameter {name} ({}): no component or system connector has this name (components: {}{}); name a variable as component.variable",
+                    p.origin,
+                    names.join(", "),
+                    if connectors.is_empty() {
+                        String::new()
+                    } else {
+                        format!("; system connectors: {}", connectors.join(", "))
+                    }
+                )))
+            }
+        }
+    }
+
+    /// A parameter's own way: its mapping entry's transformation, and its value's unit, to
+    /// `unit` (the system connector's) or the variable's.
+    fn mapping_hop(&self, p: &Parameter, unit: Option<&str>) -> Hop {
+        Hop {
+            transformation: p.transformation.clone(),
+            suppress_unit_conversion: p.suppress_unit_conversion,
+            unit: unit.map(str::to_string),
+            at: p.origin.clone(),
+        }
+    }
+
+    /// Sets `endpoint` (a variable of component `i`) to `p`'s value, taken along `hops`.
+    fn set_variable(&mut self, p: &Parameter, endpoint: &Endpoint, i: usize, hops: &[Hop]) -> Result<()> {
+        let v = self.lookups[i].variable(&endpoint.variable).ok_or_else(|| {
             Error::Invalid(format!(
-                "parameter {endpoint} ({}): component `{}` has no variable `{}`",
+                "parameter {} ({}): component `{}` has no variable `{}`",
+                cap(&p.name),
                 p.origin,
-                cap(&p.component),
-                cap(&p.variable)
+                cap(&endpoint.component),
+                cap(&endpoint.variable)
             ))
         })?;
         let settable = match v.causality {
@@ -723,21 +889,37 @@ impl<'a> Resolving<'a> {
             return Err(Error::Invalid(format!(
                 "{endpoint} ({}): `{}` is {what} of `{}`; only parameters and unconnected inputs can be set",
                 p.origin,
-                cap(&p.variable),
-                cap(&p.component)
+                cap(&endpoint.variable),
+                cap(&endpoint.component)
             )));
         }
-        if let Some(connection) = self.driven.get(&(i, p.variable.as_str())) {
+        if let Some(connection) = self.driven.get(&(i, endpoint.variable.as_str())) {
             return Err(Error::Invalid(format!(
                 "{endpoint} ({}): this input is driven by the connection {connection}, so a value set here would be overwritten at once; set a parameter of `{}` instead, or remove the connection",
                 p.origin,
-                cap(&connection.from.component)
+                cap(&connection.from_name)
             )));
         }
-        let value = convert(&p.value, v)
-            .map_err(|why| Error::Invalid(format!("parameter {endpoint} ({}): {why}", p.origin)))?;
+        let items = self.lookups[i].md.items_of(v);
+        let fail = |why: String| Error::Invalid(format!("parameter {endpoint} ({}): {why}", p.origin));
+        let value = convert(&p.value, v, items).map_err(fail)?;
+        let from = End {
+            unit: p.unit.as_deref(),
+            kind: v.kind,
+            items,
+        };
+        let to = self.end_of(i, v, None);
+        let value = match chain::compile(&self.units(), &from, hops, &to).map_err(fail)? {
+            Some(t) => t.scalar(value),
+            None => value,
+        };
+        if let Scalar::Real(x) = value
+            && !x.is_finite()
+        {
+            return Err(fail(format!("{x}: must be finite (after its transformation)")));
+        }
         self.components[i].settings.push(Setting {
-            endpoint,
+            endpoint: endpoint.clone(),
             vr: v.value_reference,
             value,
         });
@@ -783,6 +965,7 @@ mod tests {
             kind,
             start: None,
             unit: None,
+            declared_type: None,
             description: None,
             line: 1,
         }
@@ -791,33 +974,36 @@ mod tests {
     #[test]
     fn values_are_typed_by_their_variable_and_refused_in_fmi_words() {
         let text = |t: &str| Value::Text(t.into());
-        assert_eq!(convert(&text("2"), &variable(Type::Real)), Ok(Scalar::Real(2.0)));
         assert_eq!(
-            convert(&text("3"), &variable(Type::Enumeration)),
+            convert(&text("2"), &variable(Type::Real), None),
+            Ok(Scalar::Real(2.0))
+        );
+        assert_eq!(
+            convert(&text("3"), &variable(Type::Enumeration), None),
             Ok(Scalar::Integer(3))
         );
         assert_eq!(
-            convert(&text("true"), &variable(Type::Boolean)),
+            convert(&text("true"), &variable(Type::Boolean), None),
             Ok(Scalar::Boolean(true))
         );
         assert_eq!(
-            convert(&text("hi"), &variable(Type::String)),
+            convert(&text("hi"), &variable(Type::String), None),
             Ok(Scalar::String("hi".into()))
         );
         assert_eq!(
-            convert(&Value::Real(1.5), &variable(Type::Integer)).unwrap_err(),
+            convert(&Value::Real(1.5), &variable(Type::Integer), None).unwrap_err(),
             "1.5 is not an Integer"
         );
         assert_eq!(
-            convert(&text("fast"), &variable(Type::Real)).unwrap_err(),
+            convert(&text("fast"), &variable(Type::Real), None).unwrap_err(),
             "`fast` is not a number (a Real)"
         );
         assert_eq!(
-            convert(&text("inf"), &variable(Type::Real)).unwrap_err(),
+            convert(&text("inf"), &variable(Type::Real), None).unwrap_err(),
             "inf: must be finite"
         );
         assert_eq!(
-            convert(&Value::Boolean(true), &variable(Type::Real)).unwrap_err(),
+            convert(&Value::Boolean(true), &variable(Type::Real), None).unwrap_err(),
             "true is not a Real"
         );
     }

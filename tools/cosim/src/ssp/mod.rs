@@ -3,13 +3,21 @@
 //! and is untrusted: references stay inside the archive (or the SSD's folder), every file read
 //! is bounded, and every error names the entry and line, never a temporary path.
 
-use std::collections::{HashMap, HashSet};
+mod bindings;
+mod hierarchy;
+mod schema;
+pub mod transform;
+
 use std::fmt;
 use std::path::{Component as PathPart, Path, PathBuf};
 
 use fmi_import::archive::{self, Limits};
 use fmi_import::text::cap;
-use model_description::xml::{self, Element};
+use model_description::units::Unit;
+use model_description::xml;
+
+pub use bindings::read_ssv;
+pub use transform::Transformation;
 
 /// `component.variable`: one variable of one component, printed the way users write it.
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
@@ -41,12 +49,14 @@ impl fmt::Display for Endpoint {
 pub enum Value {
     /// `<ssv:Real>`.
     Real(f64),
-    /// `<ssv:Integer>` or `<ssv:Enumeration>`.
+    /// `<ssv:Integer>`.
     Integer(i32),
     /// `<ssv:Boolean>`.
     Boolean(bool),
     /// `<ssv:String>`.
     String(String),
+    /// `<ssv:Enumeration>`: an item name, valued by the enumeration type of its variable.
+    Enumeration(String),
     /// Text from the command line, read as the variable's type when it is applied.
     Text(String),
 }
@@ -58,36 +68,48 @@ impl fmt::Display for Value {
             Value::Integer(i) => write!(f, "{i}"),
             Value::Boolean(b) => write!(f, "{b}"),
             Value::String(s) => write!(f, "\"{}\"", cap(s)),
-            Value::Text(s) => write!(f, "{}", cap(s)),
+            Value::Enumeration(s) | Value::Text(s) => write!(f, "{}", cap(s)),
         }
     }
 }
 
-/// `component.variable = value`, and where it was set.
+/// `name = value`, and where it was set. The name is hierarchical, as SSP forms it:
+/// `component.variable`, `subsystem.component.variable`, or a system connector's path.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Parameter {
-    /// The component's name.
-    pub component: String,
-    /// The variable's name in that component.
-    pub variable: String,
+    /// What it sets, by hierarchical name.
+    pub name: String,
     /// The value.
     pub value: Value,
+    /// The unit the value is given in (`<ssv:Real unit>`), if any.
+    pub unit: Option<String>,
+    /// The transformation of the parameter mapping it came through, if any.
+    pub transformation: Option<Transformation>,
+    /// Whether that mapping entry suppresses unit conversion.
+    pub suppress_unit_conversion: bool,
     /// Where it comes from: `inline in SystemStructure.ssd line 12`, `resources/paper.ssv`,
-    /// `--param`.
+    /// `--param`, with the mapping it came through.
     pub origin: String,
 }
 
 impl Parameter {
-    /// The variable it sets.
-    pub fn endpoint(&self) -> Endpoint {
-        Endpoint::new(&self.component, &self.variable)
+    /// `name = value` from `origin`, untransformed.
+    pub fn new(name: impl Into<String>, value: Value, origin: impl Into<String>) -> Parameter {
+        Parameter {
+            name: name.into(),
+            value,
+            unit: None,
+            transformation: None,
+            suppress_unit_conversion: false,
+            origin: origin.into(),
+        }
     }
 }
 
-/// A component of the system.
+/// A component of the system: an FMU.
 #[derive(Debug, Clone)]
 pub struct Component {
-    /// Its name in the system.
+    /// Its hierarchical name in the system (`Vehicle.Motor`).
     pub name: String,
     /// The FMU, resolved inside the system's folder.
     pub source: PathBuf,
@@ -95,45 +117,110 @@ pub struct Component {
     pub shown: String,
     /// Declared connectors: (name, kind).
     pub connectors: Vec<(String, String)>,
+    /// The declared unit of each connector that gives one: (name, unit).
+    pub connector_units: Vec<(String, String)>,
 }
 
-/// A connection from an output connector to an input connector.
+impl Component {
+    /// The unit connector `name` declares, if it does.
+    pub fn connector_unit(&self, name: &str) -> Option<&str> {
+        self.connector_units
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, u)| u.as_str())
+    }
+}
+
+/// One SSD connection on the way from a source to a destination.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Hop {
+    /// Its transformation, if it has one.
+    pub transformation: Option<Transformation>,
+    /// `suppressUnitConversion`.
+    pub suppress_unit_conversion: bool,
+    /// The unit the connector it arrives at declares, if it does.
+    pub unit: Option<String>,
+    /// Where it is written (`SystemStructure.ssd line 40`).
+    pub at: String,
+}
+
+/// Where a connection's values come from.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Source {
+    /// A component's output.
+    Output(Endpoint),
+    /// A system connector (input or parameter) that nothing inside the system drives, by its
+    /// index in [`System::boundaries`]: its value is a parameter's, if one sets it.
+    Boundary(usize),
+}
+
+/// A connection from a component's output (or an undriven system connector) to a component's
+/// input or parameter, through any system connectors between them.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Connection {
-    /// The output it starts at.
-    pub from: Endpoint,
-    /// The input it drives.
+    /// Where it starts.
+    pub from: Source,
+    /// The input (or parameter) it drives.
     pub to: Endpoint,
-    /// Its `ssc:LinearTransformation`, if it has one.
-    pub linear: Option<Linear>,
-}
-
-/// `ssc:LinearTransformation`: the input receives `factor * output + offset`.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Linear {
-    /// `factor` (default 1).
-    pub factor: f64,
-    /// `offset` (default 0).
-    pub offset: f64,
+    /// The unit declared where it starts, if any.
+    pub start_unit: Option<String>,
+    /// The SSD connections it is made of, in the direction of flow.
+    pub hops: Vec<Hop>,
+    /// How the start is shown in messages.
+    pub from_name: String,
 }
 
 impl fmt::Display for Connection {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{} -> {}", self.from, self.to)
+        write!(f, "{} -> {}", cap(&self.from_name), self.to)
     }
 }
 
-/// A loaded SSP system.
+/// A system connector that takes its value from outside: an input or parameter of a system
+/// that no connection drives.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Boundary {
+    /// Its hierarchical name (`Vehicle.throttle`; a connector of the top system by its name).
+    pub name: String,
+    /// `input` or `parameter`.
+    pub kind: String,
+    /// Its declared unit, if any.
+    pub unit: Option<String>,
+}
+
+/// A system's output connector, written as a column: the output that drives it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SystemOutput {
+    /// Its hierarchical name.
+    pub name: String,
+    /// The component output it carries.
+    pub from: Endpoint,
+    /// The unit declared where it starts, if any.
+    pub start_unit: Option<String>,
+    /// The SSD connections on the way.
+    pub hops: Vec<Hop>,
+}
+
+/// A loaded SSP system, its hierarchy flattened: components named by their path, connections
+/// from output to input through every system connector between them.
 #[derive(Debug)]
 pub struct System {
     /// `<ssd:System name>`, as written (see [`System::file_stem`] for file names).
     pub name: String,
-    /// The components, in SSD order.
+    /// The components, in SSD order (depth first).
     pub components: Vec<Component>,
     /// The connections, in SSD order.
     pub connections: Vec<Connection>,
+    /// The system connectors that take a value from outside.
+    pub boundaries: Vec<Boundary>,
+    /// The system connectors written as columns.
+    pub outputs: Vec<SystemOutput>,
     /// The bound parameters, in the order they apply (later ones win).
     pub parameters: Vec<Parameter>,
+    /// The units the SSDs (and `.ssv` files) define.
+    pub units: Vec<Unit>,
+    /// What the files get wrong that does not change a result: one line each.
+    pub warnings: Vec<String>,
     /// The DefaultExperiment's start time.
     pub start_time: Option<f64>,
     /// The DefaultExperiment's stop time.
@@ -144,9 +231,20 @@ pub struct System {
     pub origin: String,
     archived: bool,
     _unpacked: Option<tempfile::TempDir>,
+    /// Nested `.ssp` components, unpacked.
+    _nested: Vec<tempfile::TempDir>,
     /// The `.fmu` entries of an `.ssp`, held back rather than written out (each is unpacked
     /// in turn, so a file of it would only be read back), and the open `.ssp` they lie in.
     kept: Option<archive::Kept>,
+}
+
+/// What a hierarchical name names.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Target<'a> {
+    /// Variable `.1` of component `.0` (by index).
+    Variable(usize, &'a str),
+    /// A system connector, by its index in [`System::boundaries`].
+    Boundary(usize),
 }
 
 /// The `.fmu` entries an SSP's unpacking holds back: stored ones where they lie, deflated ones
@@ -189,209 +287,9 @@ pub fn inside(root: &Path, reference: &str) -> Result<PathBuf, String> {
     Ok(path)
 }
 
-fn parse_value(element: &Element, file: &str) -> Result<Value, String> {
-    let raw = element
-        .required("value")
-        .map_err(|e| at(file, element.line, e.message))?;
-    let bad = |what: &str| at(file, element.line, format!("`{}` is not {what}", cap(raw)));
-    Ok(match element.name.as_str() {
-        "Real" => Value::Real(
-            raw.trim()
-                .parse()
-                .ok()
-                .filter(|x: &f64| x.is_finite())
-                .ok_or_else(|| bad("a finite Real"))?,
-        ),
-        "Integer" | "Enumeration" => Value::Integer(raw.trim().parse().map_err(|_| bad("an Integer"))?),
-        "Boolean" => Value::Boolean(match raw.trim() {
-            "true" | "1" => true,
-            "false" | "0" => false,
-            _ => return Err(bad("a Boolean")),
-        }),
-        "String" => Value::String(raw.to_string()),
-        other => {
-            return Err(at(
-                file,
-                element.line,
-                format!("unsupported parameter type <{}>", cap(other)),
-            ));
-        }
-    })
-}
-
-/// The parameters of an `<ssv:ParameterSet>`; names split at the first `.` unless `component`
-/// is given (a binding on a component names its variables directly).
-fn parameter_set(
-    set: &Element,
-    file: &str,
-    component: Option<&str>,
-    prefix: &str,
-) -> Result<Vec<Parameter>, String> {
-    let mut out = Vec::new();
-    for parameters in set.children_named("Parameters") {
-        for p in parameters.children_named("Parameter") {
-            let full = p.required("name").map_err(|e| at(file, p.line, e.message))?;
-            let name = full.strip_prefix(prefix).unwrap_or(full);
-            let typed = p
-                .children
-                .iter()
-                .find(|c| {
-                    matches!(
-                        c.name.as_str(),
-                        "Real" | "Integer" | "Boolean" | "String" | "Enumeration"
-                    )
-                })
-                .ok_or_else(|| {
-                    at(
-                        file,
-                        p.line,
-                        format!("parameter `{}` has no value element", cap(full)),
-                    )
-                })?;
-            let value = parse_value(typed, file)?;
-            let (component, variable) = match component {
-                Some(c) => (c.to_string(), name.to_string()),
-                None => {
-                    let (c, v) = name.split_once('.').ok_or_else(|| {
-                        at(
-                            file,
-                            p.line,
-                            format!("parameter `{}` is not of the form component.variable", cap(full)),
-                        )
-                    })?;
-                    (c.to_string(), v.to_string())
-                }
-            };
-            out.push(Parameter {
-                component,
-                variable,
-                value,
-                origin: file.to_string(),
-            });
-        }
-    }
-    Ok(out)
-}
-
 fn read_text(path: &Path, shown: &str) -> Result<String, String> {
     archive::read_limited(path, Limits::default().max_text_bytes)
         .map_err(|e| format!("{shown}: cannot read ({e})"))
-}
-
-/// Reads a stand-alone `.ssv` file whose names are `component.variable`; `shown` names it.
-pub fn read_ssv(path: &Path, shown: &str) -> Result<Vec<Parameter>, String> {
-    let text = read_text(path, shown)?;
-    let root = xml::parse(&text).map_err(|e| format!("{shown} {e}"))?;
-    if root.name != "ParameterSet" {
-        return Err(at(
-            shown,
-            root.line,
-            format!("the root is <{}>, expected <ssv:ParameterSet>", cap(&root.name)),
-        ));
-    }
-    parameter_set(&root, shown, None, "")
-}
-
-/// Where the SSD's parts are read from, and how they are named in messages.
-struct Source<'a> {
-    root: &'a Path,
-    ssd: &'a str,
-}
-
-impl Source<'_> {
-    fn bindings(&self, element: &Element, component: Option<&str>) -> Result<Vec<Parameter>, String> {
-        let mut out = Vec::new();
-        for list in element.children_named("ParameterBindings") {
-            for binding in list.children_named("ParameterBinding") {
-                if let Some(mapping) = binding.child("ParameterMapping") {
-                    return Err(at(
-                        self.ssd,
-                        mapping.line,
-                        "a parameter mapping (ssd:ParameterMapping), which cosim does not apply yet; map the names in the .ssv instead",
-                    ));
-                }
-                let prefix = binding.attr("prefix").unwrap_or("");
-                if let Some(source) = binding.attr("source") {
-                    let path = inside(self.root, source)
-                        .map_err(|e| at(self.ssd, binding.line, format!("parameter binding {e}")))?;
-                    let shown = cap(source);
-                    let text = read_text(&path, &shown)
-                        .map_err(|e| at(self.ssd, binding.line, format!("parameter binding {e}")))?;
-                    let set = xml::parse(&text).map_err(|e| format!("{shown} {e}"))?;
-                    out.extend(parameter_set(&set, &shown, component, prefix)?);
-                }
-                for values in binding.children_named("ParameterValues") {
-                    for set in values.children_named("ParameterSet") {
-                        let origin = format!("inline in {} line {}", self.ssd, set.line);
-                        let mut inline = parameter_set(set, self.ssd, component, prefix)?;
-                        for p in &mut inline {
-                            p.origin = origin.clone();
-                        }
-                        out.extend(inline);
-                    }
-                }
-            }
-        }
-        Ok(out)
-    }
-
-    fn component(&self, element: &Element) -> Result<(Component, Vec<Parameter>), String> {
-        let ssd = self.ssd;
-        let name = element
-            .required("name")
-            .map_err(|e| at(ssd, element.line, e.message))?
-            .to_string();
-        let source = element
-            .required("source")
-            .map_err(|e| at(ssd, element.line, e.message))?;
-        match element.attr("type").unwrap_or(FMU_TYPE) {
-            FMU_TYPE => {}
-            nested @ ("application/x-ssp-definition" | "application/x-ssp-package") => {
-                return Err(at(
-                    ssd,
-                    element.line,
-                    format!(
-                        "component `{}` is a nested system (type {nested}), which cosim does not run yet; flatten the system",
-                        cap(&name)
-                    ),
-                ));
-            }
-            other => {
-                return Err(at(
-                    ssd,
-                    element.line,
-                    format!(
-                        "component `{}` has type `{}`; cosim runs components of type {FMU_TYPE}",
-                        cap(&name),
-                        cap(other)
-                    ),
-                ));
-            }
-        }
-        let path = inside(self.root, source).map_err(|e| {
-            at(
-                ssd,
-                element.line,
-                format!("component `{}`: source {e}", cap(&name)),
-            )
-        })?;
-        let mut connectors = Vec::new();
-        for list in element.children_named("Connectors") {
-            for c in list.children_named("Connector") {
-                let cname = c.required("name").map_err(|e| at(ssd, c.line, e.message))?;
-                let kind = c.required("kind").map_err(|e| at(ssd, c.line, e.message))?;
-                connectors.push((cname.to_string(), kind.to_string()));
-            }
-        }
-        let parameters = self.bindings(element, Some(&name))?;
-        let component = Component {
-            name,
-            source: path,
-            shown: source.to_string(),
-            connectors,
-        };
-        Ok((component, parameters))
-    }
 }
 
 impl System {
@@ -403,14 +301,37 @@ impl System {
             origin: component.shown.clone(),
             components: vec![component],
             connections: Vec::new(),
+            boundaries: Vec::new(),
+            outputs: Vec::new(),
             parameters: Vec::new(),
+            units: Vec::new(),
+            warnings: Vec::new(),
             start_time: None,
             stop_time: None,
             root,
             archived: false,
             _unpacked: None,
+            _nested: Vec::new(),
             kept: None,
         }
+    }
+
+    /// What the hierarchical `name` names: a system connector that takes a value from outside,
+    /// or a variable of the component whose path is the longest that `name` starts with.
+    pub fn resolve<'a>(&self, name: &'a str) -> Option<Target<'a>> {
+        if let Some(i) = self.boundaries.iter().position(|b| b.name == name) {
+            return Some(Target::Boundary(i));
+        }
+        self.components
+            .iter()
+            .enumerate()
+            .filter(|(_, c)| {
+                name.len() > c.name.len() + 1
+                    && name.starts_with(c.name.as_str())
+                    && name.as_bytes()[c.name.len()] == b'.'
+            })
+            .max_by_key(|(_, c)| c.name.len())
+            .map(|(i, c)| Target::Variable(i, &name[c.name.len() + 1..]))
     }
 
     /// How an entry of the system is named in messages (`resources/X.fmu inside Y.ssp`).
@@ -517,99 +438,72 @@ impl System {
         let root = ssd.parent().unwrap_or(Path::new(".")).to_path_buf();
         let text = read_text(&ssd, &ssd_name).map_err(within)?;
         let doc = xml::parse(&text).map_err(|e| within(format!("{ssd_name} {e}")))?;
-        let source = Source {
-            root: &root,
-            ssd: &ssd_name,
+        let file = hierarchy::File {
+            folder: &root,
+            shown: &ssd_name,
         };
-        let mut system = Self::parse(&doc, &source).map_err(within)?;
-        system.root = root;
-        system.origin = origin;
-        system.archived = archived;
-        system.kept = kept;
-        system._unpacked = unpacked;
-        Ok(system)
+        let mut flat = hierarchy::Flat::default();
+        flat.document(&doc, &file, "", 0).map_err(within)?;
+        let traced = flat.trace().map_err(within)?;
+        let experiment = doc.child("DefaultExperiment");
+        let time = |name| experiment_time(experiment, &ssd_name, name).map_err(within);
+        Ok(System {
+            name: doc
+                .child("System")
+                .and_then(|s| s.attr("name"))
+                .unwrap_or("system")
+                .to_string(),
+            components: flat.components,
+            connections: traced.connections,
+            boundaries: traced.boundaries,
+            outputs: traced.outputs,
+            parameters: flat.parameters,
+            units: flat.units,
+            warnings: flat.warnings,
+            start_time: time("startTime")?,
+            stop_time: time("stopTime")?,
+            root,
+            origin,
+            archived,
+            _unpacked: unpacked,
+            _nested: flat.nested,
+            kept,
+        })
     }
 
-    /// The system described by `doc`; the caller fills in where it lives.
-    fn parse(doc: &Element, source: &Source<'_>) -> Result<System, String> {
-        let ssd = source.ssd;
-        if doc.name != "SystemStructureDescription" {
-            return Err(at(
-                ssd,
-                doc.line,
-                format!(
-                    "the root is <{}>, expected <ssd:SystemStructureDescription>",
-                    cap(&doc.name)
-                ),
-            ));
-        }
-        let system = doc
-            .child("System")
-            .ok_or_else(|| at(ssd, doc.line, "no <ssd:System>"))?;
-        if let Some(d) = system
-            .child("SignalDictionaries")
-            .or(doc.child("SignalDictionaries"))
-        {
-            return Err(at(
-                ssd,
-                d.line,
-                "signal dictionaries (ssd:SignalDictionaries), which cosim does not read yet",
-            ));
-        }
-        let (components, mut parameters) = source.elements(system)?;
-        // Bindings on the system come after the components': the enclosing level overrides.
-        parameters.extend(source.bindings(system, None)?);
-        let connections = source.connections(system, &components)?;
-        let experiment = doc.child("DefaultExperiment");
-        Ok(System {
-            name: system.attr("name").unwrap_or("system").to_string(),
-            components,
-            connections,
-            parameters,
-            start_time: experiment_time(experiment, ssd, "startTime")?,
-            stop_time: experiment_time(experiment, ssd, "stopTime")?,
-            root: PathBuf::new(),
-            origin: String::new(),
-            archived: false,
-            _unpacked: None,
-            kept: None,
-        })
+    /// Adds the units a parameter set defines (a name defined twice must mean one unit).
+    pub fn add_units(&mut self, units: Vec<Unit>, file: &str) -> Result<(), String> {
+        merge_units(&mut self.units, units, file)
+    }
+
+    /// The unit called `name` that the SSD (or an `.ssv`) defines.
+    pub fn unit(&self, name: &str) -> Option<&Unit> {
+        self.units.iter().find(|u| u.name == name)
     }
 }
 
-/// An `ssc:LinearTransformation`'s `factor` and `offset`, each a finite number.
-fn linear(t: &Element, ssd: &str) -> Result<Linear, String> {
-    let number = |name: &str, default: f64| -> Result<f64, String> {
-        match t.attr(name) {
-            None => Ok(default),
-            Some(text) => text
-                .trim()
-                .parse::<f64>()
-                .ok()
-                .filter(|x| x.is_finite())
-                .ok_or_else(|| {
-                    at(
-                        ssd,
-                        t.line,
-                        format!(
-                            "LinearTransformation {name} `{}` is not a finite number",
-                            cap(text)
-                        ),
-                    )
-                }),
+/// Adds `units` (from `file`) to `known`, once each: one name must mean one unit.
+fn merge_units(known: &mut Vec<Unit>, units: Vec<Unit>, file: &str) -> Result<(), String> {
+    for unit in units {
+        match known.iter().find(|u| u.name == unit.name) {
+            Some(first) if first.base != unit.base => {
+                return Err(format!(
+                    "{file}: unit `{}` is defined twice, differently; give the second another name",
+                    cap(&unit.name)
+                ));
+            }
+            Some(_) => {}
+            None => known.push(unit),
         }
-    };
-    Ok(Linear {
-        factor: number("factor", 1.0)?,
-        offset: number("offset", 0.0)?,
-    })
+    }
+    Ok(())
 }
 
 /// The `type` of a component that is an FMU (the default).
 const FMU_TYPE: &str = "application/x-fmu-sharedlibrary";
 
 /// The `DefaultExperiment`'s `name` attribute (`startTime`, `stopTime`), if given.
-fn experiment_time(experiment: Option<&Element>, ssd: &str, name: &str) -> Result<Option<f64>, String> {
+fn experiment_time(experiment: Option<&xml::Element>, ssd: &str, name: &str) -> Result<Option<f64>, String> {
     let Some((e, t)) = experiment.and_then(|e| Some((e, e.attr(name)?))) else {
         return Ok(None);
     };
@@ -619,115 +513,6 @@ fn experiment_time(experiment: Option<&Element>, ssd: &str, name: &str) -> Resul
         .filter(|x| x.is_finite())
         .map(Some)
         .ok_or_else(|| at(ssd, e.line, format!("{name} `{}` is not a finite number", cap(t))))
-}
-
-impl Source<'_> {
-    /// The components of `system`'s `<ssd:Elements>`, each named once, and their bindings.
-    fn elements(&self, system: &Element) -> Result<(Vec<Component>, Vec<Parameter>), String> {
-        let ssd = self.ssd;
-        let mut components: Vec<Component> = Vec::new();
-        let mut names: HashSet<String> = HashSet::new();
-        let mut parameters = Vec::new();
-        for element in system.child("Elements").iter().flat_map(|e| &e.children) {
-            if element.name == "System" {
-                return Err(at(
-                    ssd,
-                    element.line,
-                    "nested systems are not supported; flatten the system",
-                ));
-            }
-            if element.name != "Component" {
-                continue;
-            }
-            let (component, bound) = self.component(element)?;
-            if !names.insert(component.name.clone()) {
-                return Err(at(
-                    ssd,
-                    element.line,
-                    format!("component `{}` is declared twice", cap(&component.name)),
-                ));
-            }
-            parameters.extend(bound);
-            components.push(component);
-        }
-        Ok((components, parameters))
-    }
-
-    /// `system`'s connections, each end a connector its component declares.
-    fn connections(&self, system: &Element, components: &[Component]) -> Result<Vec<Connection>, String> {
-        let ssd = self.ssd;
-        let index: HashMap<&str, usize> = components
-            .iter()
-            .enumerate()
-            .map(|(i, c)| (c.name.as_str(), i))
-            .collect();
-        let connectors: Vec<HashSet<&str>> = components
-            .iter()
-            .map(|c| c.connectors.iter().map(|(n, _)| n.as_str()).collect())
-            .collect();
-        let mut connections = Vec::new();
-        for c in system
-            .child("Connections")
-            .iter()
-            .flat_map(|l| l.children_named("Connection"))
-        {
-            if let Some(t) = c
-                .children
-                .iter()
-                .find(|t| t.name.ends_with("Transformation") && t.name != "LinearTransformation")
-            {
-                return Err(at(
-                    ssd,
-                    t.line,
-                    format!(
-                        "the connection has a {}, which cosim does not apply yet (it would change the value); remove it or transform in an FMU",
-                        cap(&t.name)
-                    ),
-                ));
-            }
-            let end = |element: &str, connector: &str| -> Result<Endpoint, String> {
-                let e = c.attr(element).ok_or_else(|| {
-                    at(
-                        ssd,
-                        c.line,
-                        format!(
-                            "a connection without `{element}` (system-level connectors are not supported)"
-                        ),
-                    )
-                })?;
-                let k = c.required(connector).map_err(|e| at(ssd, c.line, e.message))?;
-                let Some(&i) = index.get(e) else {
-                    return Err(at(
-                        ssd,
-                        c.line,
-                        format!("dangling connection: there is no component `{}`", cap(e)),
-                    ));
-                };
-                if !connectors[i].contains(k) {
-                    return Err(at(
-                        ssd,
-                        c.line,
-                        format!(
-                            "dangling connection: component `{}` declares no connector `{}`",
-                            cap(e),
-                            cap(k)
-                        ),
-                    ));
-                }
-                Ok(Endpoint::new(e, k))
-            };
-            let linear = c
-                .child("LinearTransformation")
-                .map(|t| linear(t, ssd))
-                .transpose()?;
-            connections.push(Connection {
-                from: end("startElement", "startConnector")?,
-                to: end("endElement", "endConnector")?,
-                linear,
-            });
-        }
-        Ok(connections)
-    }
 }
 
 #[cfg(test)]
