@@ -102,6 +102,18 @@ fn connectors(element: &Element, file: &File<'_>) -> Result<Vec<(String, String,
     Ok(out)
 }
 
+/// Signal dictionaries carry values cosim would not route: refused where they are declared.
+fn refuse_dictionaries(element: &Element, file: &File<'_>) -> Result<(), String> {
+    match element.child("SignalDictionaries") {
+        Some(d) => Err(at(
+            file.shown,
+            d.line,
+            "signal dictionaries (ssd:SignalDictionaries), which cosim does not read",
+        )),
+        None => Ok(()),
+    }
+}
+
 /// Whether values leave a connector of this kind (outputs; `local` connects as an output).
 fn produces(kind: &str) -> bool {
     matches!(kind, "output" | "calculatedParameter" | "local")
@@ -149,13 +161,7 @@ impl Flat {
             ));
         }
         schema::check(doc, file.shown, schema::Format::Ssd, &mut self.warnings);
-        if let Some(d) = doc.child("SignalDictionaries") {
-            return Err(at(
-                file.shown,
-                d.line,
-                "signal dictionaries (ssd:SignalDictionaries), which cosim does not read",
-            ));
-        }
+        refuse_dictionaries(doc, file)?;
         let units = doc
             .child("Units")
             .iter()
@@ -183,13 +189,7 @@ impl Flat {
         } else {
             format!("{path}.")
         };
-        if let Some(d) = system.child("SignalDictionaries") {
-            return Err(at(
-                file.shown,
-                d.line,
-                "signal dictionaries (ssd:SignalDictionaries), which cosim does not read",
-            ));
-        }
+        refuse_dictionaries(system, file)?;
         for (name, kind, unit) in connectors(system, file)? {
             let node = Node {
                 kind,
