@@ -119,7 +119,7 @@ def test_a_two_axis_sweep_over_seeds_draws_heatmaps_and_marks_failed_cases(tmp_p
     assert "1 of 6 cases failed" not in done.stderr  # two points fail: m2 = -1 at both delays
     assert "2 of 6 cases failed" in one_error(done)
     header, rows = read_sweep(out / "sweep.csv")
-    assert header[:2] == ["fwd_delay.delay+bwd_delay.delay", "slave_arm.m2"] and header[-1] == "error"
+    assert header[:2] == ["fwd_delay.delay=bwd_delay.delay", "slave_arm.m2"] and header[-1] == "error"
     assert [(r[0], r[1]) for r in rows] == [("0.5", "1.0"), ("1.0", "1.0"), ("0.5", "-1.0"), ("1.0", "-1.0"),
                                             ("0.5", "2.0"), ("1.0", "2.0")]
     failed = [r for r in rows if r[1] == "-1.0"]

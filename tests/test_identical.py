@@ -30,4 +30,6 @@ def test_a_run_is_bit_identical_to_the_locked_one(case, tmp_path):
 def test_a_delay_sweep_is_bit_identical_to_the_locked_one(tmp_path):
     cosim("sweep", SSP, "--vary", "fwd_delay.delay,bwd_delay.delay=0:5:0.5", "--out", tmp_path)
     digest = hashlib.sha256((tmp_path / "sweep.csv").read_bytes()).hexdigest()
-    assert digest == "49ddc156db3c4faae113e939a90a8347bddbbfe727b3be80fae72ac8874141b1"
+    # Locked with its header naming the axis `fwd_delay.delay=bwd_delay.delay` (both set to each
+    # value); with the older `+` in the header the same bytes hashed to 49ddc156...
+    assert digest == "6953467c4ff58817172116edcd96a266c0e1c4ed779f46e86c94a67b7a3ec55f"

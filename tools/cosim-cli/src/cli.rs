@@ -46,6 +46,9 @@ impl From<Python> for PythonPreload {
     }
 }
 
+/// What `demo` and `sweep` run.
+const TELEOPERATION_PATH: &str = "The teleoperation system of docs/INTERFACE.md (its fwd_delay, arms and controllers): an .ssp, an .ssd or a folder holding SystemStructure.ssd";
+
 /// The subcommands.
 #[derive(Subcommand)]
 pub enum Command {
@@ -59,10 +62,12 @@ pub enum Command {
     Run(RunArgs),
     /// Run the teleoperation system of docs/INTERFACE.md and write its CSV, metrics.json and the
     /// paper's Fig. 2-8 as PNG files, with a summary on the terminal.
+    #[command(mut_arg("path", |a| a.help(TELEOPERATION_PATH)))]
     Demo(RunArgs),
     /// Run a teleoperation system many times in parallel, varying one or two parameters;
     /// writes one metrics row per case (sweep.csv) and the tracking error against the value
     /// (sweep.png), or a heatmap per metric over two axes.
+    #[command(mut_arg("path", |a| a.help(TELEOPERATION_PATH)))]
     Sweep {
         /// The run every case starts from.
         #[command(flatten)]
@@ -76,6 +81,18 @@ pub enum Command {
         /// the mean and the worst (largest) value of each metric.
         #[arg(long, value_name = "N")]
         seeds: Option<u32>,
+        /// Go on with an interrupted sweep of the same options in the same --out: run only the
+        /// cases its journal (OUT/sweep.journal) does not hold; the results equal an
+        /// uninterrupted sweep's.
+        #[arg(long)]
+        resume: bool,
+    },
+    /// Write report.html for a results folder of `demo` or `sweep` (they write it too): the
+    /// case, the metrics, every figure and an interactive plot of any CSV column, in one page
+    /// that needs no network.
+    Report {
+        /// The folder.
+        folder: PathBuf,
     },
     /// Draw columns of a results CSV (ours or FMPy's) against time as a PNG line chart.
     Plot {

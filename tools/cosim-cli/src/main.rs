@@ -32,7 +32,18 @@ fn dispatch(command: &Command) -> cosim::error::Result<Finish> {
         }
         Command::Run(args) => run::command(args),
         Command::Demo(args) => demo::command(args),
-        Command::Sweep { run, vary, seeds } => sweep::command(run, vary, *seeds),
+        Command::Sweep {
+            run,
+            vary,
+            seeds,
+            resume,
+        } => sweep::command(run, vary, *seeds, *resume),
+        Command::Report { folder } => {
+            let case = format!("results in {}", fmi_import::text::path(folder));
+            let path = teleop::report::write(folder, &case)?;
+            say(&format!("wrote {}", fmi_import::text::path(&path)));
+            Ok(Finish::Done)
+        }
         Command::Plot {
             csv,
             columns,

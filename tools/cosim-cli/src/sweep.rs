@@ -5,6 +5,7 @@ use std::sync::atomic::Ordering;
 
 use cosim::error::{Error, Result};
 use cosim::setup::prepare;
+use teleop::journal::Journal;
 use teleop::sweep::{Design, failures, parse_vary, sweep, table, write_outputs};
 
 use crate::cli::RunArgs;
@@ -29,15 +30,45 @@ fn design(vary: &[String], seeds: Option<u32>) -> Result<Design> {
 }
 
 /// `cosim sweep`.
-pub fn command(args: &RunArgs, vary: &[String], seeds: Option<u32>) -> Result<Finish> {
+pub fn command(args: &RunArgs, vary: &[String], seeds: Option<u32>, resume: bool) -> Result<Finish> {
+    if !args.outputs.is_empty() || args.output_interval.is_some() {
+        return Err(Error::Invalid(format!(
+            "{} does nothing in a sweep, which writes one metrics row per case and no time series; remove it (cosim run writes a case's time series)",
+            if args.outputs.is_empty() {
+                "--output-interval"
+            } else {
+                "--outputs"
+            }
+        )));
+    }
     let design = design(vary, seeds)?;
+    cosim::output::check_writable(&args.out)?;
     let prepared = prepare(&args.config())?;
+    teleop::forward_delay(&prepared.checked)
+        .map_err(|why| Error::Invalid(format!("cosim sweep computes the teleoperation metrics: {why}")))?;
     for warning in prepared.warnings() {
         eprintln!("warning: {warning}");
     }
+    // What makes the cases what they are: a journal of other cases is not resumed.
+    let fingerprint = format!(
+        "{} from {} to {} step {}, jacobi {}, --param {:?}, --parameter-set {:?}, {:?}",
+        fmi_import::text::path(&args.path),
+        prepared.grid.start,
+        prepared.grid.stop,
+        prepared.grid.step,
+        args.jacobi,
+        args.params,
+        args.parameter_sets,
+        design
+    );
+    let journal = if resume {
+        Journal::resume(&args.out, &fingerprint)?
+    } else {
+        Journal::start(&args.out, &fingerprint)?
+    };
     let total = design.cases();
     let progress = std::sync::Mutex::new((Progress::new(total, "cases", args.quiet), 0u64));
-    let points = sweep(&prepared, &design, interrupt::flag(), || {
+    let points = sweep(&prepared, &design, interrupt::flag(), Some(&journal), || {
         if let Ok(mut p) = progress.lock() {
             p.1 += 1;
             let done = p.1;
@@ -48,6 +79,17 @@ pub fn command(args: &RunArgs, vary: &[String], seeds: Option<u32>) -> Result<Fi
         p.0.finish();
     }
     let (csv, figures) = write_outputs(&args.out, &prepared, &design, &points)?;
+    let case = format!(
+        "{} sweep: {}",
+        prepared.system.name,
+        design
+            .axes
+            .iter()
+            .map(|a| format!("{} over {} values", a.names.join(" = "), a.values.len()))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    teleop::report::write(&args.out, &case)?;
     let shown: Vec<String> = std::iter::once(&csv)
         .chain(figures.iter().take(1))
         .map(|p| fmi_import::text::path(p))
@@ -62,13 +104,16 @@ pub fn command(args: &RunArgs, vary: &[String], seeds: Option<u32>) -> Result<Fi
         shown.join(" and ")
     ));
     let signal = interrupt::flag().load(Ordering::Relaxed);
+    let not_run = points.iter().filter(|p| p.not_run()).count();
     if signal != 0 {
         eprintln!(
-            "interrupted; the cases finished before are in {}",
-            fmi_import::text::path(&csv)
+            "interrupted; the cases finished before are in {} ({not_run} of {} points not run: `cosim sweep` with the same options and --resume runs them)",
+            fmi_import::text::path(&csv),
+            points.len()
         );
         return Ok(Finish::Interrupted(signal));
     }
+    journal.remove()?;
     let failed = failures(&design, &points);
     for (at, why) in &failed {
         eprintln!("case {at}: failed: {why}");

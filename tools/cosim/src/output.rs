@@ -10,6 +10,23 @@ use std::path::{Path, PathBuf};
 
 use crate::error::{Error, Result};
 
+/// Makes `folder` if missing and checks that a result can be written in it, before a run
+/// that would only find out at its end.
+pub fn check_writable(folder: &Path) -> Result<()> {
+    let fail = |e: std::io::Error| {
+        Error::Invalid(format!(
+            "cannot write results in {}: {e}; nothing was run (choose another --out)",
+            fmi_import::text::path(folder)
+        ))
+    };
+    std::fs::create_dir_all(folder).map_err(fail)?;
+    tempfile::Builder::new()
+        .prefix(".cosim-check.")
+        .tempfile_in(folder)
+        .map(drop)
+        .map_err(fail)
+}
+
 /// A result file being written; [`OutputFile::commit`] gives it its name.
 pub struct OutputFile {
     temp: tempfile::NamedTempFile,

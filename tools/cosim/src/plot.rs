@@ -15,6 +15,21 @@ pub struct Series {
     pub markers: bool,
 }
 
+/// A line chart: what it shows and how its axes are scaled.
+pub struct LineChart<'a> {
+    /// The title (it should state the case).
+    pub title: &'a str,
+    /// The x axis label, with its unit.
+    pub x_label: &'a str,
+    /// The y axis label, with its unit.
+    pub y_label: &'a str,
+    /// The curves.
+    pub series: &'a [Series],
+    /// Whether both axes are drawn at one scale (both are lengths: a path in a plane); the
+    /// start and end of each curve are then marked too.
+    pub equal_axes: bool,
+}
+
 const COLORS: [RGBColor; 4] = [
     RGBColor(31, 119, 180),
     RGBColor(214, 39, 40),
@@ -49,6 +64,16 @@ fn ensure_font() -> Result<(), String> {
     .clone()
 }
 
+/// The span of `(lo, hi)`, widened to a unit when empty or a single value.
+fn widen((lo, hi): (f64, f64)) -> (f64, f64) {
+    if lo.is_finite() && hi.is_finite() && lo < hi {
+        (lo, hi)
+    } else {
+        let c = if lo.is_finite() { lo } else { 0.0 };
+        (c - 1.0, c + 1.0)
+    }
+}
+
 fn bounds(series: &[Series]) -> ((f64, f64), (f64, f64)) {
     let mut x = (f64::INFINITY, f64::NEG_INFINITY);
     let mut y = (f64::INFINITY, f64::NEG_INFINITY);
@@ -56,65 +81,113 @@ fn bounds(series: &[Series]) -> ((f64, f64), (f64, f64)) {
         x = (x.0.min(*px), x.1.max(*px));
         y = (y.0.min(*py), y.1.max(*py));
     }
-    // No points, or all on one value: widen to a unit span so the axes still draw.
-    let widen = |(lo, hi): (f64, f64)| {
-        if lo.is_finite() && hi.is_finite() && lo < hi {
-            (lo, hi)
-        } else {
-            let c = if lo.is_finite() { lo } else { 0.0 };
-            (c - 1.0, c + 1.0)
-        }
-    };
     let (x, y) = (widen(x), widen(y));
     let pad = (y.1 - y.0) * 0.05;
     (x, (y.0 - pad, y.1 + pad))
 }
 
-/// A line chart with labelled axes and a legend, 1000x560 pixels.
-pub fn line_chart(
-    path: &Path,
-    title: &str,
-    x_label: &str,
-    y_label: &str,
-    series: &[Series],
-) -> Result<(), String> {
-    ensure_font()?;
-    let fail = |e: &dyn std::fmt::Display| format!("cannot draw {}: {e}", path.display());
-    let size = (1000, 560);
-    let mut pixels = canvas(size);
-    let root = BitMapBackend::with_buffer(&mut pixels, size).into_drawing_area();
+/// `(lo, hi)` grown about its middle to `span`.
+fn grown((lo, hi): (f64, f64), span: f64) -> (f64, f64) {
+    let middle = (lo + hi) / 2.0;
+    (middle - span / 2.0, middle + span / 2.0)
+}
+
+/// Ranges that give both axes one scale in a plotting area of `pixels`: the axis with less
+/// data per pixel is widened about its middle.
+fn equal_scale(x: (f64, f64), y: (f64, f64), pixels: (u32, u32)) -> ((f64, f64), (f64, f64)) {
+    let pad = |(lo, hi): (f64, f64)| (lo - (hi - lo) * 0.04, hi + (hi - lo) * 0.04);
+    let (x, y) = (pad(x), pad(y));
+    let per_pixel = ((x.1 - x.0) / f64::from(pixels.0)).max((y.1 - y.0) / f64::from(pixels.1));
+    (
+        grown(x, per_pixel * f64::from(pixels.0)),
+        grown(y, per_pixel * f64::from(pixels.1)),
+    )
+}
+
+/// Tick labels in one format for an axis spanning `span`: as many decimals as its ticks need,
+/// and no `-0`.
+pub fn tick_format(span: f64) -> impl Fn(&f64) -> String {
+    // Plotters labels an axis at a step of 1, 2 or 5 times a power of ten, with no more than
+    // about ten labels (up to twenty are allowed for here: a decimal too many, never too few).
+    let least = span.abs().max(1e-300) / 20.0;
+    let power = 10f64.powf(least.log10().floor());
+    let step = [1.0, 2.0, 5.0, 10.0]
+        .into_iter()
+        .map(|m| m * power)
+        .find(|s| *s >= least * (1.0 - 1e-9))
+        .unwrap_or(10.0 * power);
+    let decimals = (-step.log10()).ceil().clamp(0.0, 12.0) as usize;
+    move |v: &f64| {
+        let text = format!("{v:.decimals$}");
+        match text.strip_prefix('-') {
+            Some(rest) if rest.chars().all(|c| c == '0' || c == '.') => rest.to_string(),
+            _ => text,
+        }
+    }
+}
+
+const CHART_SIZE: (u32, u32) = (1000, 560);
+
+/// Draws `chart` on `root`; the ranges are `(x, y)`.
+fn draw_chart<DB: DrawingBackend>(
+    root: &DrawingArea<DB, plotters::coord::Shift>,
+    chart: &LineChart<'_>,
+    (x, y): ((f64, f64), (f64, f64)),
+) -> Result<(u32, u32), String>
+where
+    DB::ErrorType: 'static,
+{
+    let fail = |e: &dyn std::fmt::Display| e.to_string();
     root.fill(&WHITE).map_err(|e| fail(&e))?;
-    let ((x0, x1), (y0, y1)) = bounds(series);
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 26))
+    let mut context = ChartBuilder::on(root)
+        .caption(chart.title, ("sans-serif", 22))
         .margin(18)
         .x_label_area_size(52)
         .y_label_area_size(80)
-        .build_cartesian_2d(x0..x1, y0..y1)
+        .build_cartesian_2d(x.0..x.1, y.0..y.1)
         .map_err(|e| fail(&e))?;
-    chart
+    let pixels = context.plotting_area().dim_in_pixel();
+    let (x_ticks, y_ticks) = (tick_format(x.1 - x.0), tick_format(y.1 - y.0));
+    context
         .configure_mesh()
-        .x_desc(x_label)
-        .y_desc(y_label)
+        .x_desc(chart.x_label)
+        .y_desc(chart.y_label)
+        .x_label_formatter(&x_ticks)
+        .y_label_formatter(&y_ticks)
         .axis_desc_style(("sans-serif", 20))
         .label_style(("sans-serif", 16))
         .light_line_style(RGBColor(235, 235, 235))
         .draw()
         .map_err(|e| fail(&e))?;
-    for (i, s) in series.iter().enumerate() {
+    for (i, s) in chart.series.iter().enumerate() {
         let color = COLORS[i % COLORS.len()];
-        chart
+        context
             .draw_series(LineSeries::new(s.points.iter().copied(), color.stroke_width(2)))
             .map_err(|e| fail(&e))?
             .label(s.name.clone())
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(3)));
         if s.markers {
-            chart
+            context
                 .draw_series(s.points.iter().map(|&p| Circle::new(p, 4, color.filled())))
                 .map_err(|e| fail(&e))?;
         }
+        if chart.equal_axes
+            && let (Some(&first), Some(&last)) = (s.points.first(), s.points.last())
+        {
+            let style = ("sans-serif", 15).into_font().color(&color);
+            context
+                .draw_series([EmptyElement::at(first)
+                    + Circle::new((0, 0), 6, color.filled())
+                    + Text::new("start", (8, -18), style.clone())])
+                .map_err(|e| fail(&e))?;
+            context
+                .draw_series([EmptyElement::at(last)
+                    + Rectangle::new([(-6, -6), (6, 6)], color.filled())
+                    + Text::new("end", (8, 4), style)])
+                .map_err(|e| fail(&e))?;
+        }
     }
-    chart
+    context
         .configure_series_labels()
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK)
@@ -123,8 +196,43 @@ pub fn line_chart(
         .draw()
         .map_err(|e| fail(&e))?;
     root.present().map_err(|e| fail(&e))?;
-    drop((chart, root));
-    crate::output::write_png(path, size, &pixels).map_err(|e| e.to_string())
+    Ok(pixels)
+}
+
+/// Writes `chart` as `path` (PNG, 1000x560 pixels) and beside it as SVG (`path` with the
+/// extension `svg`).
+pub fn line_chart(path: &Path, chart: &LineChart<'_>) -> Result<(), String> {
+    ensure_font()?;
+    let fail = |e: String| format!("cannot draw {}: {e}", path.display());
+    let (mut x, mut y) = bounds(chart.series);
+    if chart.equal_axes {
+        // The plotting area's size is known once a chart is laid out: measure it first.
+        let mut scratch = canvas(CHART_SIZE);
+        let area = BitMapBackend::with_buffer(&mut scratch, CHART_SIZE).into_drawing_area();
+        let pixels = draw_chart(&area, chart, (x, y)).map_err(fail)?;
+        let span = |coordinate: fn(&(f64, f64)) -> f64| {
+            chart
+                .series
+                .iter()
+                .flat_map(|s| s.points.iter().map(coordinate))
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+                    (lo.min(v), hi.max(v))
+                })
+        };
+        (x, y) = equal_scale(widen(span(|p| p.0)), widen(span(|p| p.1)), pixels);
+    }
+    let mut pixels = canvas(CHART_SIZE);
+    {
+        let root = BitMapBackend::with_buffer(&mut pixels, CHART_SIZE).into_drawing_area();
+        draw_chart(&root, chart, (x, y)).map_err(fail)?;
+    }
+    crate::output::write_png(path, CHART_SIZE, &pixels).map_err(|e| e.to_string())?;
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, CHART_SIZE).into_drawing_area();
+        draw_chart(&root, chart, (x, y)).map_err(fail)?;
+    }
+    crate::output::write(&path.with_extension("svg"), svg.as_bytes()).map_err(|e| e.to_string())
 }
 
 /// The RGB pixels of an image of `size`.
@@ -145,9 +253,15 @@ pub struct Heatmap<'a> {
     pub value_label: &'a str,
     /// The values, row by row.
     pub cells: &'a [Option<f64>],
+    /// Whether each case was not run (drawn grey, not black as a failure is).
+    pub not_run: &'a [bool],
+    /// Whether the colours follow the logarithm of the value (when all are positive).
+    pub log: bool,
 }
 
-/// A heatmap with a colour bar (logarithmic when the values span more than 20x), 1100x700.
+/// A heatmap with a colour bar (logarithmic when asked, or when the values span more than
+/// 20x), 1100x700. Each cell is one swept case: the axes list the swept values in order,
+/// evenly spaced whatever their spacing, and say so.
 pub fn heatmap(path: &Path, map: &Heatmap<'_>) -> Result<(), String> {
     ensure_font()?;
     let fail = |e: &dyn std::fmt::Display| format!("cannot draw {}: {e}", path.display());
@@ -172,7 +286,7 @@ pub fn heatmap(path: &Path, map: &Heatmap<'_>) -> Result<(), String> {
     } else {
         (lo.min(0.0), lo.max(0.0) + 1.0)
     };
-    let log = lo > 0.0 && hi / lo > 20.0;
+    let log = lo > 0.0 && (map.log || hi / lo > 20.0);
     let level = |v: f64| -> f64 {
         let t = if log {
             (v.ln() - lo.ln()) / (hi.ln() - lo.ln())
@@ -187,6 +301,7 @@ pub fn heatmap(path: &Path, map: &Heatmap<'_>) -> Result<(), String> {
     root.fill(&WHITE).map_err(|e| fail(&e))?;
     let (main, bar) = root.split_horizontally(930);
     let (x_label, y_label) = (axis_label(map.x.1), axis_label(map.y.1));
+    let (x_desc, y_desc) = (categorical(map.x), categorical(map.y));
     let mut chart = ChartBuilder::on(&main)
         .caption(map.title, ("sans-serif", 24))
         .margin(16)
@@ -197,8 +312,8 @@ pub fn heatmap(path: &Path, map: &Heatmap<'_>) -> Result<(), String> {
     chart
         .configure_mesh()
         .disable_mesh()
-        .x_desc(map.x.0)
-        .y_desc(map.y.0)
+        .x_desc(&x_desc)
+        .y_desc(&y_desc)
         .x_labels(nx.min(12))
         .y_labels(ny.min(12))
         .x_label_formatter(&x_label)
@@ -210,8 +325,10 @@ pub fn heatmap(path: &Path, map: &Heatmap<'_>) -> Result<(), String> {
     let cells = (0..ny).flat_map(|j| (0..nx).map(move |i| (i, j)));
     chart
         .draw_series(cells.map(|(i, j)| {
-            let color = match map.cells[j * nx + i] {
+            let k = j * nx + i;
+            let color = match map.cells[k] {
                 Some(v) if v.is_finite() => ViridisRGB.get_color(level(v) as f32),
+                _ if map.not_run.get(k) == Some(&true) => RGBColor(190, 190, 190),
                 _ => BLACK,
             };
             let (x, y) = (i as f64, j as f64);
@@ -222,6 +339,19 @@ pub fn heatmap(path: &Path, map: &Heatmap<'_>) -> Result<(), String> {
     root.present().map_err(|e| fail(&e))?;
     drop((chart, root, main, bar));
     crate::output::write_png(path, size, &pixels).map_err(|e| e.to_string())
+}
+
+/// An axis's label, saying when its cells are not to scale (unevenly spaced values).
+fn categorical((label, values): (&str, &[f64])) -> String {
+    let steps: Vec<f64> = values.windows(2).map(|w| w[1] - w[0]).collect();
+    let even = steps
+        .iter()
+        .all(|d| (d - steps[0]).abs() <= 1e-9 * steps[0].abs().max(1e-300));
+    if even {
+        label.to_string()
+    } else {
+        format!("{label}, the swept values in order (not to scale)")
+    }
 }
 
 /// Labels grid index `i` of an axis with its swept value (none between grid points).
@@ -237,12 +367,17 @@ fn axis_label(values: &[f64]) -> impl Fn(&f64) -> String + '_ {
 
 type Area<'a> = DrawingArea<BitMapBackend<'a>, plotters::coord::Shift>;
 
-/// A value in a few characters: fixed for ordinary magnitudes, else scientific.
-fn short(v: f64) -> String {
-    if v == 0.0 || (0.01..1e4).contains(&v.abs()) {
-        format!("{v:.3}")
-    } else {
-        format!("{v:.2e}")
+/// Labels of a colour bar over `(lo, hi)` in one format: fixed when every value fits in
+/// a few characters, scientific for all otherwise.
+fn bar_format((lo, hi): (f64, f64)) -> impl Fn(f64) -> String {
+    let big = lo.abs().max(hi.abs());
+    let fixed = (0.01..1e4).contains(&big) && (lo == 0.0 || lo.abs() >= 1e-3 || lo.abs() >= big * 1e-3);
+    move |v: f64| {
+        if fixed {
+            format!("{v:.3}")
+        } else {
+            format!("{v:.2e}")
+        }
     }
 }
 
@@ -253,6 +388,7 @@ fn draw_colour_bar(
     log: bool,
 ) -> Result<(), Box<dyn std::error::Error>> {
     const STEPS: usize = 200;
+    let format = bar_format((lo, hi));
     // The bar is drawn over the colour level in [0, 1]; its labels say the value at each level.
     let value = |t: f64| {
         if log {
@@ -272,7 +408,7 @@ fn draw_colour_bar(
         .disable_mesh()
         .disable_x_axis()
         .y_desc(label)
-        .y_label_formatter(&|t: &f64| short(value(*t)))
+        .y_label_formatter(&|t: &f64| format(value(*t)))
         .axis_desc_style(("sans-serif", 16))
         .label_style(("sans-serif", 14))
         .draw()?;
@@ -344,5 +480,15 @@ pub fn csv_columns(
             }
         })
         .collect();
-    line_chart(out, title, "time (s)", y_label, &series).map_err(Error::Invalid)
+    line_chart(
+        out,
+        &LineChart {
+            title,
+            x_label: "time (s)",
+            y_label,
+            series: &series,
+            equal_axes: false,
+        },
+    )
+    .map_err(Error::Invalid)
 }

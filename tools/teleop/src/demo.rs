@@ -9,25 +9,39 @@ use cosim::plan::Plan;
 use cosim::sink::Sink;
 
 use crate::figures::Figures;
-use crate::forward_delay;
 use crate::metrics::MetricsSink;
+use crate::{BACKWARD_DELAY, forward_delay};
 
 /// What a demo run streams into besides its CSV.
 pub struct Demo {
     metrics: MetricsSink,
     figures: Figures,
     delay: f64,
+    backward: Option<f64>,
 }
 
 impl Demo {
     /// The listeners for a run of `plan` on `grid`.
     pub fn new(plan: &Plan, grid: &Grid) -> Result<Demo> {
         let delay = forward_delay(plan).map_err(Error::Invalid)?;
+        let backward = match plan.value_of(BACKWARD_DELAY, "delay") {
+            Some(cosim::plan::Scalar::Real(d)) => Some(d),
+            _ => None,
+        };
         Ok(Demo {
             metrics: MetricsSink::new(grid.step, delay),
             figures: Figures::new(grid.points(), grid.step, delay),
             delay,
+            backward,
         })
+    }
+
+    /// The delays, as the summary and the figures' captions state them.
+    pub fn delays(&self) -> String {
+        match self.backward {
+            Some(b) => format!("delays T = {} s forward, {b} s backward", self.delay),
+            None => format!("delay T = {} s forward", self.delay),
+        }
     }
 
     /// The sinks to run the master with.
@@ -36,18 +50,28 @@ impl Demo {
     }
 
     /// Writes `metrics.json` and the figures into `out`; returns the summary to show, naming
-    /// the system `name` run on `grid`.
-    pub fn write(&self, out: &Path, name: &str, grid: &Grid) -> Result<String> {
+    /// the system `name` run on `grid`. A run that did not reach its stop time (`complete`
+    /// false) is written over the rows it has, and marked partial in both.
+    pub fn write(&self, out: &Path, name: &str, grid: &Grid, complete: bool) -> Result<String> {
         let metrics = self.metrics.metrics()?;
+        let (first, last) = self.metrics.span();
         let json = out.join("metrics.json");
-        cosim::output::write(&json, metrics.to_json().as_bytes())?;
-        let written = self.figures.write(out)?;
+        cosim::output::write(&json, metrics.to_json((!complete).then_some(last)).as_bytes())?;
+        let written = self
+            .figures
+            .write(out, &self.delays(), (!complete).then_some(last))?;
+        let partial = if complete {
+            String::new()
+        } else {
+            format!(" (partial: interrupted, the metrics and figures cover {first} to {last} s)")
+        };
         let mut summary = format!(
-            "\n{} over {} s at h = {} s, delay {} s:\n  {:<36} {:>12} {:>12}\n",
+            "\n{} from {} to {} s, step {} s, {}{partial}:\n  {:<36} {:>12} {:>12}\n",
             fmi_import::text::cap(name),
-            grid.stop - grid.start,
+            grid.start,
+            grid.stop,
             grid.step,
-            self.delay,
+            self.delays(),
             "metric",
             "joint 1",
             "joint 2"

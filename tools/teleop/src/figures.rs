@@ -7,7 +7,7 @@ use std::path::Path;
 use crate::metrics::real_slot;
 use cosim::error::{Error, Result};
 use cosim::plan::Column;
-use cosim::plot::{Series, line_chart};
+use cosim::plot::{LineChart, Series, line_chart};
 use cosim::sink::{Row, Sink};
 
 /// Most points kept per curve.
@@ -50,6 +50,8 @@ pub struct Figures {
     curves: Vec<Vec<f64>>,
     history: VecDeque<[f64; 2]>,
     tracking: [Vec<(f64, f64)>; 2],
+    /// The unit each drawn column declares (from the FMU or the SSD), if it declares one.
+    units: Vec<Option<String>>,
 }
 
 impl Figures {
@@ -65,6 +67,19 @@ impl Figures {
             curves: vec![Vec::new(); DRAWN.len()],
             history: VecDeque::new(),
             tracking: [Vec::new(), Vec::new()],
+            units: vec![None; DRAWN.len()],
+        }
+    }
+
+    /// `what` with the unit column `name` declares: `force (N)`, or `s` when it declares none.
+    fn label(&self, what: &str, name: &str) -> String {
+        match DRAWN
+            .iter()
+            .position(|d| *d == name)
+            .and_then(|i| self.units[i].as_deref())
+        {
+            Some(unit) => format!("{what} ({unit})"),
+            None => what.to_string(),
         }
     }
 
@@ -113,13 +128,19 @@ impl Figures {
         })
     }
 
-    /// Writes `fig2_force.png` ... `fig8_sliding_surfaces.png` into `dir`; returns their names.
-    pub fn write(&self, dir: &Path) -> Result<Vec<String>> {
-        let time_charts: [(&str, &str, &str, Vec<Series>); 5] = [
+    /// Writes `fig2_force.png` ... `fig8_sliding_surfaces.png` (and an SVG of each) into
+    /// `dir`; every title states `case`, and a run that stopped early (`stopped_at`) says so.
+    /// Returns the PNGs' names.
+    pub fn write(&self, dir: &Path, case: &str, stopped_at: Option<f64>) -> Result<Vec<String>> {
+        let case = match stopped_at {
+            Some(t) => format!("{case}; interrupted at t = {t} s"),
+            None => case.to_string(),
+        };
+        let time_charts: [(&str, &str, String, Vec<Series>); 5] = [
             (
                 "fig2_force.png",
                 "Fig. 2  Operator force on the master's end effector",
-                "force (N)",
+                self.label("force", "operator.F[1]"),
                 vec![
                     self.curve("operator.F[1]", "F x (down)".into())?,
                     self.curve("operator.F[2]", "F y (horizontal)".into())?,
@@ -127,42 +148,58 @@ impl Figures {
             ),
             (
                 "fig4_torques.png",
-                "Fig. 4  Input torques",
-                "torque (N.m)",
+                "Fig. 4  Input torques u",
+                self.label("torque", "master_ctrl.u[1]"),
                 self.both_sides("u")?,
             ),
             (
                 "fig5_human_torque.png",
                 "Fig. 5  Human torque on the master, J(q)^T F",
-                "torque (N.m)",
+                self.label("torque", "master_arm.tau_ext[1]"),
                 self.joints("master_arm.tau_ext", "tau_h")?,
             ),
             (
                 "fig7_adaptive_gains.png",
                 "Fig. 7  Adaptive gains",
-                "k_hat (1)",
+                self.label("k_hat", "master_ctrl.k_hat[1]"),
                 self.both_sides("k_hat")?,
             ),
             (
                 "fig8_sliding_surfaces.png",
                 "Fig. 8  Sliding surfaces",
-                "s (rad/s)",
+                self.label("s", "master_ctrl.s[1]"),
                 self.both_sides("s")?,
             ),
         ];
+        let draw = |file: &str, title: &str, x: &str, y: &str, series: &[Series], equal_axes: bool| {
+            let title = format!("{title} ({case})");
+            line_chart(
+                &dir.join(file),
+                &LineChart {
+                    title: &title,
+                    x_label: x,
+                    y_label: y,
+                    series,
+                    equal_axes,
+                },
+            )
+            .map_err(Error::Invalid)
+        };
         let mut written = Vec::new();
         for (file, title, y, series) in &time_charts {
-            line_chart(&dir.join(file), title, "time (s)", y, series).map_err(Error::Invalid)?;
+            draw(file, title, "time (s)", y, series, false)?;
             written.push(file.to_string());
         }
-        line_chart(
-            &dir.join("fig3_end_effector.png"),
+        // The plane of the arm with x pointing down (INTERFACE.md): drawn with up as up.
+        let length = self.label("", "master_arm.x[1]");
+        draw(
+            "fig3_end_effector.png",
             "Fig. 3  End-effector paths",
-            "y (m, horizontal)",
-            "-x (m, up)",
+            &format!("horizontal, x[2]{length}"),
+            &format!("up, -x[1]{length}"),
             &[self.path_of("master_arm")?, self.path_of("slave_arm")?],
-        )
-        .map_err(Error::Invalid)?;
+            true,
+        )?;
         written.push("fig3_end_effector.png".into());
         let errors: Vec<Series> = (0..2)
             .map(|j| Series {
@@ -171,14 +208,14 @@ impl Figures {
                 markers: false,
             })
             .collect();
-        line_chart(
-            &dir.join("fig6_tracking_error.png"),
+        draw(
+            "fig6_tracking_error.png",
             &format!("Fig. 6  Tracking error q_m(t - {} s) - q_s(t)", self.delay),
             "time (s)",
-            "error (rad)",
+            &self.label("error", "master_arm.q[1]"),
             &errors,
-        )
-        .map_err(Error::Invalid)?;
+            false,
+        )?;
         written.push("fig6_tracking_error.png".into());
         written.sort();
         Ok(written)
@@ -189,6 +226,10 @@ impl Sink for Figures {
     fn start(&mut self, columns: &[Column]) -> Result<()> {
         let find = |name: &str| real_slot(columns, name);
         self.slots = DRAWN.iter().map(|n| find(n)).collect::<Result<_>>()?;
+        self.units = DRAWN
+            .iter()
+            .map(|n| columns.iter().find(|c| c.name == *n).and_then(|c| c.unit.clone()))
+            .collect();
         self.slave_q = [find("slave_arm.q[1]")?, find("slave_arm.q[2]")?];
         Ok(())
     }

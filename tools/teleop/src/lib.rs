@@ -5,13 +5,18 @@
 
 pub mod demo;
 pub mod figures;
+pub mod journal;
 pub mod metrics;
+pub mod report;
 pub mod sweep;
 
 use cosim::plan::{Plan, Scalar};
 
 /// The component whose `delay` the slave sees the master through.
 pub const FORWARD_DELAY: &str = "fwd_delay";
+
+/// The component whose `delay` the master sees the slave through.
+pub const BACKWARD_DELAY: &str = "bwd_delay";
 
 /// The delay the slave sees in `plan`: `fwd_delay.delay` as the run starts it.
 pub fn forward_delay(plan: &Plan) -> Result<f64, String> {

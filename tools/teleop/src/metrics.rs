@@ -26,6 +26,25 @@ pub const NAMES: [&str; 12] = [
     "k_hat_slave_peak",
 ];
 
+/// What metric `name` (one of [`NAMES`]) measures, in words with its unit.
+pub fn describe(name: &str) -> String {
+    let side = if name.contains("master") {
+        "master"
+    } else {
+        "slave"
+    };
+    match name {
+        "tracking_rms_rad" => "RMS tracking error q_m(t - T) - q_s(t) (rad)".into(),
+        "tracking_max_rad" => "largest tracking error |q_m(t - T) - q_s(t)| (rad)".into(),
+        n if n.starts_with("e_") => format!("RMS of the {side} controller's e (rad)"),
+        n if n.ends_with("_max_Nm") => format!("largest {side} torque |u| (N.m)"),
+        n if n.contains("total_variation") => format!("{side} torque variation, chattering (N.m/s)"),
+        n if n.ends_with("_final") => format!("{side} adaptive gain k_hat at the end"),
+        n if n.ends_with("_peak") => format!("{side} adaptive gain k_hat, largest"),
+        other => other.to_string(),
+    }
+}
+
 /// The metrics of one run (`metrics.json`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Metrics {
@@ -105,6 +124,11 @@ pub struct MetricsSink {
 }
 
 impl MetricsSink {
+    /// The times of the first and last rows seen, s.
+    pub fn span(&self) -> (f64, f64) {
+        self.times
+    }
+
     /// Metrics of a run stepping by `step` with the forward channel's `delay`.
     pub fn new(step: f64, delay: f64) -> MetricsSink {
         let lag = delay / step;
@@ -230,6 +254,43 @@ impl Sink for MetricsSink {
 }
 
 impl Metrics {
+    /// The metrics of `delay` and the values of [`Metrics::rows`], in order (`None` unless
+    /// there is one pair per name).
+    pub fn from_rows(delay: f64, pairs: &[Pair]) -> Option<Metrics> {
+        let &[
+            tracking_rms,
+            tracking_max,
+            e_master_rms,
+            e_slave_rms,
+            u_master_max,
+            u_slave_max,
+            u_master_tv,
+            u_slave_tv,
+            k_hat_master_final,
+            k_hat_slave_final,
+            k_hat_master_peak,
+            k_hat_slave_peak,
+        ] = pairs
+        else {
+            return None;
+        };
+        Some(Metrics {
+            delay,
+            tracking_rms,
+            tracking_max,
+            e_master_rms,
+            e_slave_rms,
+            u_master_max,
+            u_slave_max,
+            u_master_tv,
+            u_slave_tv,
+            k_hat_master_final,
+            k_hat_slave_final,
+            k_hat_master_peak,
+            k_hat_slave_peak,
+        })
+    }
+
     /// (name, joint 1, joint 2) for every metric, in the order of `NAMES`.
     pub fn rows(&self) -> Vec<(&'static str, Pair)> {
         let values = [
@@ -249,9 +310,14 @@ impl Metrics {
         NAMES.into_iter().zip(values).collect()
     }
 
-    /// `metrics.json`: every metric as `[joint 1, joint 2]`, with the definitions.
-    pub fn to_json(&self) -> String {
+    /// `metrics.json`: every metric as `[joint 1, joint 2]`, with the definitions;
+    /// `stopped_at` marks the metrics of an interrupted run as partial.
+    pub fn to_json(&self, stopped_at: Option<f64>) -> String {
         let mut out = String::from("{\n");
+        out.push_str(&format!("  \"complete\": {},\n", stopped_at.is_none()));
+        if let Some(t) = stopped_at {
+            out.push_str(&format!("  \"stopped_at_s\": {},\n", json_number(t)));
+        }
         out.push_str(&format!("  \"delay_s\": {},\n", json_number(self.delay)));
         out.push_str("  \"definitions\": {\n");
         out.push_str("    \"tracking\": \"q_m(t - delay) - q_s(t) over t > delay, per joint\",\n");

@@ -6,12 +6,13 @@ use std::sync::atomic::AtomicUsize;
 
 use cosim::error::{Error, Result};
 use cosim::master::{End, Watch};
-use cosim::plot::{Heatmap, Series, heatmap, line_chart};
+use cosim::plot::{Heatmap, LineChart, Series, heatmap, line_chart};
 use cosim::setup::Prepared;
 use cosim::ssp::{Parameter, Value};
 use rayon::prelude::*;
 
 use crate::forward_delay;
+use crate::journal::Journal;
 use crate::metrics::{Metrics, MetricsSink, NAMES, Pair};
 
 /// What varies: one or more parameters set together to each value.
@@ -119,6 +120,16 @@ impl Design {
 
     /// Refuses a design larger than a sweep may be, before any case is made.
     pub fn check(&self) -> Result<()> {
+        for (i, axis) in self.axes.iter().enumerate() {
+            for other in &self.axes[i + 1..] {
+                if let Some(name) = axis.names.iter().find(|n| other.names.contains(n)) {
+                    return Err(Error::Invalid(format!(
+                        "--vary sets {} on both axes, so half the grid would overwrite the other; vary each parameter on one axis",
+                        fmi_import::text::cap(name)
+                    )));
+                }
+            }
+        }
         if let Some(n) = self.seeds.filter(|&n| n == 0 || n > MAX_SEEDS) {
             return Err(Error::Invalid(format!(
                 "--seeds {n}: give from 1 to {MAX_SEEDS} seeds"
@@ -147,6 +158,11 @@ pub struct Point {
 }
 
 impl Point {
+    /// Whether a run of it was not run (the sweep was interrupted first).
+    pub fn not_run(&self) -> bool {
+        self.runs.iter().any(|r| matches!(r, Err(Error::Interrupted(_))))
+    }
+
     /// The first failure, if any run failed.
     pub fn failure(&self) -> Option<&Error> {
         self.runs.iter().find_map(|r| r.as_ref().err())
@@ -233,7 +249,7 @@ fn run_case(prepared: &Prepared, parameters: &[Parameter], interrupt: &AtomicUsi
     );
     match outcome.end {
         End::Completed | End::Terminated { .. } => sink.metrics(),
-        End::Interrupted { time, .. } => Err(Error::Invalid(format!("interrupted at t = {time}"))),
+        End::Interrupted { signal, .. } => Err(Error::Interrupted(signal)),
         End::Failed(e) => Err(e),
     }
 }
@@ -257,12 +273,15 @@ fn case_parameters(
     parameters
 }
 
-/// Runs every case (grid point and seed) on all cores; `done()` is called as each finishes,
-/// and a case still to run when `interrupt` is set fails as interrupted.
+/// Runs every case (grid point and seed) on all cores; `done()` is called as each finishes.
+/// A case that `journal` holds is not run again, and each that finishes is recorded in it; a
+/// case still to run when `interrupt` is set is not run (its result is
+/// [`Error::Interrupted`]).
 pub fn sweep(
     prepared: &Prepared,
     design: &Design,
     interrupt: &AtomicUsize,
+    journal: Option<&Journal>,
     done: impl Fn() + Sync,
 ) -> Result<Vec<Point>> {
     design.check()?;
@@ -286,8 +305,21 @@ pub fn sweep(
     let runs: Vec<Result<Metrics>> = cases
         .par_iter()
         .map(|&(p, seed)| {
+            if let Some(metrics) = journal.and_then(|j| j.finished((p, seed))) {
+                done();
+                return Ok(metrics);
+            }
             let parameters = case_parameters(prepared, design, &points[p], seed);
             let metrics = run_case(prepared, &parameters, interrupt);
+            match &metrics {
+                Err(Error::Interrupted(_)) => return metrics,
+                Ok(m) => {
+                    if let Some(j) = journal {
+                        j.record((p, seed), m)?;
+                    }
+                }
+                Err(_) => {}
+            }
             done();
             metrics
         })
@@ -302,6 +334,9 @@ pub fn sweep(
         .collect())
 }
 
+/// The error cell of a case an interruption kept from running.
+pub const NOT_RUN: &str = "not run (interrupted; cosim sweep ... --resume runs it)";
+
 fn quoted(text: &str) -> String {
     format!("\"{}\"", text.replace('"', "\"\""))
 }
@@ -310,7 +345,7 @@ fn quoted(text: &str) -> String {
 /// and, in the column after, its worst value), then the error of a failed point (its metric
 /// cells empty).
 pub fn write_csv(path: &Path, design: &Design, points: &[Point]) -> Result<()> {
-    let mut columns: Vec<String> = design.axes.iter().map(|a| a.names.join("+")).collect();
+    let mut columns: Vec<String> = axis_names(design);
     for name in NAMES {
         for j in 1..=2 {
             columns.push(format!("{name}[{j}]"));
@@ -340,7 +375,11 @@ pub fn write_csv(path: &Path, design: &Design, points: &[Point]) -> Result<()> {
             }
             (None, failure) => {
                 out.push_str(&",".repeat(per_metric * NAMES.len()));
-                let why = failure.map_or(String::new(), |e| e.to_string());
+                let why = if point.not_run() {
+                    NOT_RUN.to_string()
+                } else {
+                    failure.map_or(String::new(), |e| e.to_string())
+                };
                 out.push_str(&format!(",{}\n", quoted(&why)));
             }
         }
@@ -352,7 +391,7 @@ pub fn write_csv(path: &Path, design: &Design, points: &[Point]) -> Result<()> {
 pub fn plot(path: &Path, label: &str, points: &[Point]) -> Result<()> {
     let series: Vec<Series> = (0..2)
         .map(|j| Series {
-            name: format!("joint {} RMS of q_m(t - h) - q_s(t)", j + 1),
+            name: format!("joint {} RMS of q_m(t - T) - q_s(t)", j + 1),
             points: points
                 .iter()
                 .filter_map(|p| p.summary().map(|s| (p.values[0], s[0].0[j])))
@@ -362,10 +401,13 @@ pub fn plot(path: &Path, label: &str, points: &[Point]) -> Result<()> {
         .collect();
     line_chart(
         path,
-        "Tracking error against the swept parameter",
-        label,
-        "RMS tracking error (rad)",
-        &series,
+        &LineChart {
+            title: &format!("RMS tracking error against {label}"),
+            x_label: label,
+            y_label: "RMS tracking error (rad)",
+            series: &series,
+            equal_axes: false,
+        },
     )
     .map_err(Error::Invalid)
 }
@@ -380,6 +422,7 @@ pub fn heatmaps(
 ) -> Result<Vec<std::path::PathBuf>> {
     let (x, y) = (&design.axes[0].values, &design.axes[1].values);
     let summaries: Vec<Option<Vec<(Pair, Pair)>>> = points.iter().map(Point::summary).collect();
+    let not_run: Vec<bool> = points.iter().map(Point::not_run).collect();
     let mut written = Vec::new();
     for (k, name) in NAMES.iter().enumerate() {
         let cells: Vec<Option<f64>> = summaries
@@ -387,9 +430,15 @@ pub fn heatmaps(
             .map(|s| s.as_ref().map(|s| s[k].0[0].max(s[k].0[1])))
             .collect();
         let path = out.join(format!("heatmap_{name}.png"));
+        let what = crate::metrics::describe(name);
+        let legend = if not_run.iter().any(|&n| n) {
+            "black: failed, grey: not run"
+        } else {
+            "black: failed"
+        };
         let title = match design.seeds {
-            Some(n) => format!("{name}, larger joint, mean of {n} seeds (black: failed)"),
-            None => format!("{name}, larger joint (black: failed)"),
+            Some(n) => format!("{what}, larger joint, mean of {n} seeds ({legend})"),
+            None => format!("{what}, larger joint ({legend})"),
         };
         heatmap(
             &path,
@@ -397,8 +446,10 @@ pub fn heatmaps(
                 title: &title,
                 x: (labels[0], x),
                 y: (labels[1], y),
-                value_label: name,
+                value_label: &what,
                 cells: &cells,
+                not_run: &not_run,
+                log: name.contains("total_variation"),
             },
         )
         .map_err(Error::Invalid)?;
@@ -429,9 +480,10 @@ pub fn write_outputs(
     Ok((csv, figures))
 }
 
-/// The axes' names as the table and the failures name them (`a.b+c.d`).
+/// The axes' names as the CSV, the table and the failures name them: `a.b=c.d` for an axis
+/// that sets both to each value.
 pub fn axis_names(design: &Design) -> Vec<String> {
-    design.axes.iter().map(|a| a.names.join("+")).collect()
+    design.axes.iter().map(|a| a.names.join("=")).collect()
 }
 
 /// The RMS tracking error of every point that ran, as a table with a header line.
@@ -442,7 +494,7 @@ pub fn table(design: &Design, points: &[Point]) -> String {
         .collect::<Vec<_>>()
         .join(" ");
     table.push_str(&format!(
-        " {:>16} {:>16}   (RMS of q_m(t - h) - q_s(t), rad{})\n",
+        " {:>16} {:>16}   (RMS of q_m(t - T) - q_s(t), T the forward delay, rad{})\n",
         "joint 1",
         "joint 2",
         if design.seeds.is_some() {
@@ -470,6 +522,7 @@ pub fn failures<'a>(design: &Design, points: &'a [Point]) -> Vec<(String, &'a Er
     let names = axis_names(design);
     points
         .iter()
+        .filter(|point| !point.not_run())
         .filter_map(|point| {
             let why = point.failure()?;
             let at: Vec<String> = names

@@ -67,17 +67,12 @@ fn test() -> Result<(), String> {
 
 fn demo() -> Result<(), String> {
     package::package_all()?;
-    run(cargo().args([
-        "run",
-        "--release",
-        "-p",
-        "cosim",
-        "--",
-        "demo",
-        "target/fmu/Teleoperation.ssp",
-        "--out",
-        "out",
-    ]))
+    eprintln!(
+        "cargo xtask demo: building cosim (cargo build --release -p cosim-cli; quick when it is up to date)"
+    );
+    run(cargo().args(["build", "--release", "-p", "cosim-cli"]))?;
+    eprintln!("cargo xtask demo: the paper's case, 20 s at a 1 ms step, into out/");
+    run(Command::new("target/release/cosim").args(["demo", "target/fmu/Teleoperation.ssp", "--out", "out"]))
 }
 
 fn main() -> ExitCode {

@@ -1,0 +1,134 @@
+//! A sweep's journal: every case that finished, appended as it finishes, so that an interrupted
+//! sweep resumes with only the missing cases. Values are written in their shortest round-trip
+//! form, so a resumed sweep's results equal an uninterrupted one's to the bit.
+
+use std::collections::HashMap;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+use cosim::error::{Error, Result};
+
+use crate::metrics::{Metrics, NAMES};
+
+/// Identifies a case: its grid point and its seed.
+pub type Case = (usize, Option<i32>);
+
+/// The journal file of a sweep, and the cases it already holds.
+pub struct Journal {
+    path: PathBuf,
+    file: Mutex<std::fs::File>,
+    done: HashMap<Case, Metrics>,
+}
+
+/// The journal's name in a sweep's folder.
+pub const NAME: &str = "sweep.journal";
+
+fn header(fingerprint: &str) -> String {
+    format!("# cosim sweep journal, one finished case a line: {fingerprint}\n")
+}
+
+fn line((point, seed): Case, m: &Metrics) -> String {
+    let mut text = format!(
+        "{point},{},{:?}",
+        seed.map_or(String::new(), |s| s.to_string()),
+        m.delay
+    );
+    for (_, pair) in m.rows() {
+        text.push_str(&format!(",{:?},{:?}", pair[0], pair[1]));
+    }
+    text.push('\n');
+    text
+}
+
+fn parse(text: &str) -> Option<(Case, Metrics)> {
+    let cells: Vec<&str> = text.split(',').collect();
+    if cells.len() != 3 + 2 * NAMES.len() {
+        return None;
+    }
+    let point = cells[0].parse().ok()?;
+    let seed = match cells[1] {
+        "" => None,
+        s => Some(s.parse().ok()?),
+    };
+    let numbers: Vec<f64> = cells[2..].iter().map(|c| c.parse().ok()).collect::<Option<_>>()?;
+    let pairs: Vec<[f64; 2]> = numbers[1..].chunks(2).map(|c| [c[0], c[1]]).collect();
+    Some(((point, seed), Metrics::from_rows(numbers[0], &pairs)?))
+}
+
+impl Journal {
+    /// A new journal in `folder` for the sweep `fingerprint` describes (any old one replaced).
+    pub fn start(folder: &Path, fingerprint: &str) -> Result<Journal> {
+        let path = folder.join(NAME);
+        let mut file = std::fs::File::create(&path).map_err(|e| Error::io("write", &path, e))?;
+        file.write_all(header(fingerprint).as_bytes())
+            .map_err(|e| Error::io("write", &path, e))?;
+        Ok(Journal {
+            path,
+            file: Mutex::new(file),
+            done: HashMap::new(),
+        })
+    }
+
+    /// The journal an interrupted sweep left in `folder`, to go on with; refused when it
+    /// belongs to another sweep.
+    pub fn resume(folder: &Path, fingerprint: &str) -> Result<Journal> {
+        let path = folder.join(NAME);
+        let shown = fmi_import::text::path(&path);
+        let text = fmi_import::archive::read_limited(&path, 1 << 30).map_err(|e| {
+            Error::Invalid(format!(
+                "--resume: {shown}: {e}; there is nothing to resume (run without --resume)"
+            ))
+        })?;
+        let mut lines = text.lines();
+        if lines.next().map(|l| format!("{l}\n")) != Some(header(fingerprint)) {
+            return Err(Error::Invalid(format!(
+                "--resume: {shown} is the journal of another sweep (other axes, seeds, parameters or grid); resume with the same options, or start afresh without --resume"
+            )));
+        }
+        let mut done = HashMap::new();
+        // A line cut short by the interruption does not parse: that case runs again.
+        for (case, metrics) in lines.filter_map(parse) {
+            done.insert(case, metrics);
+        }
+        let file = std::fs::OpenOptions::new()
+            .append(true)
+            .open(&path)
+            .map_err(|e| Error::io("write", &path, e))?;
+        Ok(Journal {
+            path,
+            file: Mutex::new(file),
+            done,
+        })
+    }
+
+    /// The metrics of `case` if it finished before.
+    pub fn finished(&self, case: Case) -> Option<Metrics> {
+        self.done.get(&case).cloned()
+    }
+
+    /// How many cases it holds from before.
+    pub fn len(&self) -> usize {
+        self.done.len()
+    }
+
+    /// Whether it holds no case from before.
+    pub fn is_empty(&self) -> bool {
+        self.done.is_empty()
+    }
+
+    /// Appends a case that finished (written at once: an interruption keeps it).
+    pub fn record(&self, case: Case, metrics: &Metrics) -> Result<()> {
+        let mut file = self
+            .file
+            .lock()
+            .map_err(|_| Error::Invalid("the sweep journal's lock was poisoned".into()))?;
+        file.write_all(line(case, metrics).as_bytes())
+            .map_err(|e| Error::io("write", &self.path, e))
+    }
+
+    /// The sweep finished: its journal is no longer needed.
+    pub fn remove(self) -> Result<()> {
+        std::fs::remove_file(&self.path).map_err(|e| Error::io("remove", &self.path, e))
+    }
+}
