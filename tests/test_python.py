@@ -135,11 +135,17 @@ def hostile_fmu(path):
     (lambda tmp: teleop_fmi.simulate_ssp(SSP, parameters={"operator.profile": 1.5}), "1.5 is not an Integer"),
     (lambda tmp: teleop_fmi.simulate_fmu(hostile_fmu(tmp / "hostile.fmu")), "contains a `..` component; refused"),
     (lambda tmp: teleop_fmi.simulate_ssp(SSP, mode="sideways"), "mode must be"),
+    # Messages name the keyword arguments, not the CLI's flags.
+    (lambda tmp: teleop_fmi.simulate_ssp(SSP, stop_time=1, step_size=0), "step_size 0: the communication step must be > 0"),
+    (lambda tmp: teleop_fmi.simulate_ssp(SSP, stop_time=1, output_interval=0.0015), "output_interval 0.0015: must be"),
+    (lambda tmp: teleop_fmi.simulate_ssp(SSP, parameters={"nobody.delay": 1.0}), "nobody.delay (parameters)"),
+    (lambda tmp: teleop_fmi.simulate_ssp(SSP, stop_time=1, outputs=["nothing.*"]), "outputs nothing.*: matches no output"),
 ])
 def test_bad_input_raises_teleop_fmi_error_with_the_masters_message(call, words, tmp_path):
     with pytest.raises(teleop_fmi.Error) as raised:
         call(tmp_path)
     assert words in str(raised.value)
+    assert "--" not in str(raised.value), str(raised.value)
     assert isinstance(raised.value, RuntimeError)
     assert not (tmp_path.parent / "escaped.txt").exists()
 

@@ -1,9 +1,13 @@
-"""Runs the sweeps of docs/ATLAS.md with target/release/cosim, keeps three heatmaps of each in
-docs/atlas/<name>/, and prints per sweep, for each value of its second axis, the longest delay
-that keeps the RMS tracking error below 0.1 rad and the number of failed (diverged) cases.
+"""Runs the sweeps of docs/ATLAS.md with target/release/cosim, refines each along the delay
+where the tracking error changes (between two neighbouring delays whose larger-joint RMS
+tracking errors differ by more than TOLERANCE, every delay at SPACING is run too), keeps the
+merged results in docs/atlas/<name>/sweep.csv with three heatmaps of the coarse grid, and
+prints per sweep, for each value of its second axis, the error at a few delays, the longest
+delay that keeps it below 0.1 rad and the number of failed (diverged) cases.
 
-    python3 tools/scripts/atlas.py            # all sweeps (a few minutes on 2 cores)
+    python3 tools/scripts/atlas.py            # all sweeps (about ten minutes on 2 cores)
     python3 tools/scripts/atlas.py jitter     # one of them
+    python3 tools/scripts/atlas.py --summary  # the tables again, from docs/atlas/*/sweep.csv
 """
 
 import csv
@@ -27,10 +31,40 @@ SWEEPS = {
                       "--param", "master_ctrl.k0=5", "--param", "slave_ctrl.k0=5"],
 }
 KEPT = ["tracking_rms_rad", "tracking_max_rad", "u_slave_total_variation_Nm_per_s"]
+TOLERANCE = 0.02  # rad: neighbouring delays whose errors differ by more get the delays between
+SPACING = 0.01  # s: the delays run between them (a multiple of the 1 ms step)
 
 
 def command(name):
     return ["cosim", "sweep", SSP, *SWEEPS[name], "--out", f"out/atlas/{name}", "--quiet"]
+
+
+def read(path):
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    return rows[0], rows[1:]
+
+
+def larger(row, columns):
+    """The larger joint's value of a metric in `row` (NaN for a failed case)."""
+    return max(float(row[c]) for c in columns) if row[columns[0]] != "" else float("nan")
+
+
+def refinements(header, rows):
+    """Per value of the second axis, the delays to add: every SPACING between two neighbours
+    whose larger-joint RMS errors differ by more than TOLERANCE (or where one failed)."""
+    rms = [header.index("tracking_rms_rad[1]"), header.index("tracking_rms_rad[2]")]
+    wanted = {}
+    for second in dict.fromkeys(r[1] for r in rows):
+        line = sorted((float(r[0]), larger(r, rms)) for r in rows if r[1] == second)
+        added = []
+        for (d0, e0), (d1, e1) in zip(line, line[1:]):
+            if not abs(e1 - e0) <= TOLERANCE:
+                steps = round((d1 - d0) / SPACING)
+                added += [round(d0 + k * SPACING, 10) for k in range(1, steps)]
+        if added:
+            wanted[second] = added
+    return wanted
 
 
 def run(name):
@@ -41,10 +75,22 @@ def run(name):
     docs.mkdir(parents=True, exist_ok=True)
     for metric in KEPT:
         shutil.copy(out / f"heatmap_{metric}.png", docs / f"{metric}.png")
-    with open(out / "sweep.csv", newline="") as f:
-        rows = list(csv.reader(f))
-    header, rows = rows[0], rows[1:]
-    print(f"## {name}: {' '.join(args)}  (exit {done.returncode})")
+    header, rows = read(out / "sweep.csv")
+    # The same sweep at the added delays, one value of the second axis at a time.
+    axes = [i for i, a in enumerate(SWEEPS[name]) if a == "--vary"]
+    rest = [a for i, a in enumerate(SWEEPS[name]) if i not in axes and i - 1 not in axes]
+    delay_names, second_names = (SWEEPS[name][i + 1].split("=")[0] for i in axes)
+    for k, (second, delays) in enumerate(refinements(header, rows).items()):
+        folder = out / f"refined{k}"
+        subprocess.run([str(COSIM), "sweep", SSP, "--vary", f"{delay_names}={','.join(map(str, delays))}",
+                        "--vary", f"{second_names}={second}", *rest, "--out", str(folder), "--quiet"],
+                       cwd=ROOT, capture_output=True, text=True)
+        rows += read(folder / "sweep.csv")[1]
+    order = list(dict.fromkeys(r[1] for r in rows))
+    rows.sort(key=lambda r: (order.index(r[1]), float(r[0])))
+    with open(docs / "sweep.csv", "w", newline="") as f:
+        csv.writer(f, lineterminator="\n").writerows([header, *rows])
+    print(f"## {name}: {' '.join(args)}  (exit {done.returncode}), refined to {len(rows)} cases")
     summarize(header, rows)
 
 
@@ -77,10 +123,9 @@ def summarize(header, rows):
 
 
 def summary_only(name):
-    with open(ROOT / "out" / "atlas" / name / "sweep.csv", newline="") as f:
-        rows = list(csv.reader(f))
+    header, rows = read(ROOT / "docs" / "atlas" / name / "sweep.csv")
     print(f"## {name}: {' '.join(command(name))}")
-    summarize(rows[0], rows[1:])
+    summarize(header, rows)
 
 
 if __name__ == "__main__":

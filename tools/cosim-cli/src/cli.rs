@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use cosim::plan::Overrides;
-use cosim::setup::RunConfig;
+use cosim::setup::{OptionNames, RunConfig};
 use cosim::stepping::Stepping;
 use fmi_import::PythonPreload;
 
@@ -45,6 +45,16 @@ impl From<Python> for PythonPreload {
         }
     }
 }
+
+/// How the library's messages name the run's options: by their flags.
+pub const FLAGS: OptionNames = OptionNames {
+    step: "--step",
+    stop: "--stop",
+    param: "--param",
+    parameter_set: "--parameter-set",
+    output_interval: "--output-interval",
+    outputs: "--outputs",
+};
 
 /// What `demo` and `sweep` run.
 const TELEOPERATION_PATH: &str = "The teleoperation system of docs/INTERFACE.md (its fwd_delay, arms and controllers): an .ssp, an .ssd or a folder holding SystemStructure.ssd";
@@ -233,6 +243,7 @@ impl RunArgs {
             allow_non_finite: self.allow_non_finite,
             verbose: self.verbose,
             interrupt: Some(crate::interrupt::flag()),
+            names: FLAGS,
         }
     }
 }

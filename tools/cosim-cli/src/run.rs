@@ -45,7 +45,7 @@ pub fn simulate(
         eprintln!("warning: {warning}");
     }
     // Columns that match nothing are refused before the run, not at its first row.
-    cosim::csv::select(&prepared.checked.columns, &args.outputs)?;
+    cosim::csv::select_named(&prepared.checked.columns, &args.outputs, "--outputs")?;
     let path = csv_path(prepared, &args.out);
     let mut csv = CsvSink::create(&path, &args.outputs, prepared.every)?.raw_strings(args.raw_strings);
     let mut progress = Progress::new(master.grid().steps(), "steps", args.quiet);

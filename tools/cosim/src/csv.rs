@@ -517,6 +517,11 @@ impl CsvSink {
 
 /// The columns `patterns` select (all for none); a pattern that selects nothing is an error.
 pub fn select(columns: &[Column], patterns: &[String]) -> Result<Vec<Column>> {
+    select_named(columns, patterns, crate::setup::OptionNames::FIELDS.outputs)
+}
+
+/// [`select`], with the option named `option` in messages.
+pub fn select_named(columns: &[Column], patterns: &[String], option: &str) -> Result<Vec<Column>> {
     if patterns.is_empty() {
         return Ok(columns.to_vec());
     }
@@ -524,7 +529,7 @@ pub fn select(columns: &[Column], patterns: &[String]) -> Result<Vec<Column>> {
         if !columns.iter().any(|c| matches(pattern, &c.name)) {
             let some: Vec<&str> = columns.iter().take(6).map(|c| c.name.as_str()).collect();
             return Err(Error::Invalid(format!(
-                "--outputs {}: matches no output (outputs are named like {}{})",
+                "{option} {}: matches no output (outputs are named like {}{})",
                 fmi_import::text::cap(pattern),
                 some.join(", "),
                 if columns.len() > 6 { ", ..." } else { "" }

@@ -3,6 +3,7 @@
 //! decimal of the intended grid point (`0.009`, not `0.009000000000000001`).
 
 use crate::error::{Error, Result};
+use crate::setup::OptionNames;
 
 /// Most communication points a run may have: beyond 2^53 an f64 step counter is not exact.
 pub const MAX_POINTS: f64 = 9_007_199_254_740_992.0;
@@ -123,32 +124,38 @@ fn finite(name: &str, x: f64) -> Result<f64> {
 impl Grid {
     /// The grid from `start` to `stop` by `step`; refuses what cannot be run or counted exactly.
     pub fn new(start: f64, step: f64, stop: f64) -> Result<Grid> {
+        Grid::named(start, step, stop, &OptionNames::FIELDS)
+    }
+
+    /// [`Grid::new`], with the step and stop named in messages as the caller's options are.
+    pub fn named(start: f64, step: f64, stop: f64, names: &OptionNames) -> Result<Grid> {
         let (start, step, stop) = (
             finite("start time", start)?,
-            finite("--step", step)?,
-            finite("--stop", stop)?,
+            finite(names.step, step)?,
+            finite(names.stop, stop)?,
         );
+        let (step_name, stop_name) = (names.step, names.stop);
         if step <= 0.0 {
             return Err(Error::Invalid(format!(
-                "--step {step}: the communication step must be > 0"
+                "{step_name} {step}: the communication step must be > 0"
             )));
         }
         if stop <= start {
             return Err(Error::Invalid(format!(
-                "--stop {stop}: the stop time must be after the start time {start}"
+                "{stop_name} {stop}: the stop time must be after the start time {start}"
             )));
         }
         let span = stop - start;
         if step > span * (1.0 + 1e-12) {
             return Err(Error::Invalid(format!(
-                "--step {step}: longer than the run ({start} to {stop} s); choose a step of at most {span}"
+                "{step_name} {step}: longer than the run ({start} to {stop} s); choose a step of at most {span}"
             )));
         }
         let ratio = span / step;
         let largest = start.abs().max(stop.abs());
         if ratio + 1.0 > MAX_POINTS || step < largest * MIN_RELATIVE_STEP {
             return Err(Error::Invalid(format!(
-                "--step {step}: {ratio:.3e} steps from {start} to {stop} s cannot be counted exactly on an f64 time axis; use a step of at least {:.3e}",
+                "{step_name} {step}: {ratio:.3e} steps from {start} to {stop} s cannot be counted exactly on an f64 time axis; use a step of at least {:.3e}",
                 (span / MAX_POINTS).max(largest * MIN_RELATIVE_STEP)
             )));
         }

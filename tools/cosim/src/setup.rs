@@ -19,14 +19,19 @@ use crate::stepping::Stepping;
 /// Parses `component.variable=value`; `true`/`false` are Booleans, other text is typed by the
 /// variable when it is applied (so Strings need no quotes); non-finite numbers are refused.
 pub fn parse_param(text: &str) -> Result<Parameter> {
+    parse_param_named(text, OptionNames::FIELDS.param)
+}
+
+/// [`parse_param`], with the option named `option` in messages and as the origin.
+pub fn parse_param_named(text: &str, option: &str) -> Result<Parameter> {
     let shown = cap(text);
     let (name, value) = text
         .split_once('=')
-        .ok_or_else(|| Error::Invalid(format!("--param `{shown}`: expected component.variable=value")))?;
+        .ok_or_else(|| Error::Invalid(format!("{option} `{shown}`: expected component.variable=value")))?;
     let name = name.trim();
     if name.is_empty() {
         return Err(Error::Invalid(format!(
-            "--param `{shown}`: no name before `=`; write component.variable=value"
+            "{option} `{shown}`: no name before `=`; write component.variable=value"
         )));
     }
     // Numbers and Booleans may have spaces around them; other text is kept as written.
@@ -35,13 +40,13 @@ pub fn parse_param(text: &str) -> Result<Parameter> {
         "false" => Value::Boolean(false),
         number => match number.parse::<f64>() {
             Ok(x) if !x.is_finite() => {
-                return Err(Error::Invalid(format!("--param `{shown}`: must be finite")));
+                return Err(Error::Invalid(format!("{option} `{shown}`: must be finite")));
             }
             Ok(_) => Value::Text(number.to_string()),
             Err(_) => Value::Text(value.to_string()),
         },
     };
-    Ok(Parameter::new(name, value, "--param"))
+    Ok(Parameter::new(name, value, option))
 }
 
 /// A single FMU as a system of one component named after the file, with no connections.
@@ -222,6 +227,35 @@ impl Prepared {
     }
 }
 
+/// How messages name a run's options: the CLI gives its flags, a library caller its own words.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OptionNames {
+    /// The communication step.
+    pub step: &'static str,
+    /// The stop time.
+    pub stop: &'static str,
+    /// A `component.variable=value` setting.
+    pub param: &'static str,
+    /// A parameter set (`.ssv`).
+    pub parameter_set: &'static str,
+    /// The interval between rows.
+    pub output_interval: &'static str,
+    /// The patterns of the columns to keep.
+    pub outputs: &'static str,
+}
+
+impl OptionNames {
+    /// The names of [`RunConfig`]'s own fields.
+    pub const FIELDS: OptionNames = OptionNames {
+        step: "step",
+        stop: "stop",
+        param: "params",
+        parameter_set: "parameter_sets",
+        output_interval: "output_interval",
+        outputs: "outputs",
+    };
+}
+
 /// A run as the library takes it: what to load, how to step it, what to take differently from
 /// the FMUs' descriptions. [`RunConfig::new`] gives the defaults `cosim run` has.
 #[derive(Debug, Clone)]
@@ -257,6 +291,8 @@ pub struct RunConfig {
     /// The flag a signal handler sets (0 for none): a wait for an isolated component ends
     /// when it is set, as a run in this process stops at its next step.
     pub interrupt: Option<&'static std::sync::atomic::AtomicUsize>,
+    /// How messages name the options above.
+    pub names: OptionNames,
 }
 
 impl RunConfig {
@@ -278,6 +314,7 @@ impl RunConfig {
             allow_non_finite: false,
             verbose: false,
             interrupt: None,
+            names: OptionNames::FIELDS,
         }
     }
 }
@@ -333,6 +370,7 @@ fn isolation(args: &RunConfig, system: &System) -> Result<Isolation> {
 /// Resolves a run: loads the system, opens its FMUs, reads the parameter sets, builds the
 /// grid, and checks the plan once.
 pub fn prepare(args: &RunConfig) -> Result<Prepared> {
+    let names = &args.names;
     let mut system = load(&args.path)?;
     let mut parameters = Vec::new();
     for set in &args.parameter_sets {
@@ -341,24 +379,24 @@ pub fn prepare(args: &RunConfig) -> Result<Prepared> {
             set.clone()
         } else {
             ssp::inside(&system.root, &set.to_string_lossy())
-                .map_err(|e| Error::Invalid(format!("--parameter-set {e}")))?
+                .map_err(|e| Error::Invalid(format!("{} {e}", names.parameter_set)))?
         };
         // Whether it is a regular file is checked as it is read, not before (no race).
         if std::fs::symlink_metadata(&file).is_err() {
             return Err(Error::Invalid(format!(
-                "--parameter-set {shown}: no such file (looked here and inside {})",
-                system.origin
+                "{} {shown}: no such file (looked here and inside {})",
+                names.parameter_set, system.origin
             )));
         }
-        let (set, units) =
-            ssp::read_ssv(&file, &shown).map_err(|e| Error::Invalid(format!("--parameter-set {e}")))?;
+        let (set, units) = ssp::read_ssv(&file, &shown)
+            .map_err(|e| Error::Invalid(format!("{} {e}", names.parameter_set)))?;
         parameters.extend(set);
         system
             .add_units(units, &shown)
-            .map_err(|e| Error::Invalid(format!("--parameter-set {e}")))?;
+            .map_err(|e| Error::Invalid(format!("{} {e}", names.parameter_set)))?;
     }
     for p in &args.params {
-        parameters.push(parse_param(p)?);
+        parameters.push(parse_param_named(p, names.param)?);
     }
     Error::check_interrupt(args.interrupt)?;
     let isolation = isolation(args, &system)?;
@@ -380,7 +418,7 @@ pub fn prepare(args: &RunConfig) -> Result<Prepared> {
         .or(experiment.and_then(|e| e.stop_time))
         .unwrap_or(start + 1.0);
     let step = args.step.or(experiment.and_then(|e| e.step_size)).unwrap_or(1e-3);
-    let grid = Grid::new(start, step, stop)?.with_step_sizes(args.step_sizes);
+    let grid = Grid::named(start, step, stop, names)?.with_step_sizes(args.step_sizes);
     let every = match args.output_interval {
         None => 1,
         Some(dt) => {
@@ -388,7 +426,8 @@ pub fn prepare(args: &RunConfig) -> Result<Prepared> {
             let whole = ratio.round();
             if !(dt.is_finite() && whole >= 1.0 && (ratio - whole).abs() <= 1e-9 * whole) {
                 return Err(Error::Invalid(format!(
-                    "--output-interval {dt}: must be a positive multiple of the step {step} s (e.g. {})",
+                    "{} {dt}: must be a positive multiple of the step {step} s (e.g. {})",
+                    names.output_interval,
                     10.0 * step
                 )));
             }

@@ -11,7 +11,7 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use cosim::grid::StepSizes;
 use cosim::master::{End, Watch};
 use cosim::plan::{Column, Kind};
-use cosim::setup::{Prepared, RunConfig, prepare};
+use cosim::setup::{OptionNames, Prepared, RunConfig, prepare};
 use cosim::sink::{Row, Sink};
 use cosim::stepping::Stepping;
 use pyo3::create_exception;
@@ -64,9 +64,21 @@ fn run_config(
         step,
         parameter_sets,
         params,
+        names: KEYWORDS,
         ..RunConfig::new(path)
     }
 }
+
+/// How the master's messages name the run's options: by the keyword arguments of
+/// `simulate_ssp` (and `simulate_fmu`).
+const KEYWORDS: OptionNames = OptionNames {
+    step: "step_size",
+    stop: "stop_time",
+    param: "parameters",
+    parameter_set: "parameter_set",
+    output_interval: "output_interval",
+    outputs: "outputs",
+};
 
 /// One column gathered in memory.
 enum Values {
@@ -88,7 +100,7 @@ struct Gather {
 
 impl Sink for Gather {
     fn start(&mut self, columns: &[Column]) -> cosim::error::Result<()> {
-        self.columns = cosim::csv::select(columns, &self.patterns)?;
+        self.columns = cosim::csv::select_named(columns, &self.patterns, KEYWORDS.outputs)?;
         self.values = self
             .columns
             .iter()
@@ -221,7 +233,8 @@ fn gathered<'py>(
     outputs: Vec<String>,
 ) -> PyResult<(Vec<String>, Vec<&'static str>, Bound<'py, PyList>)> {
     let prepared = py.detach(|| prepare(config)).map_err(error)?;
-    let selected = cosim::csv::select(&prepared.checked.columns, &outputs).map_err(error)?;
+    let selected =
+        cosim::csv::select_named(&prepared.checked.columns, &outputs, KEYWORDS.outputs).map_err(error)?;
     let rows = prepared.grid.points().div_ceil(prepared.every) + 1;
     let bytes = rows.saturating_mul(selected.len() as u64 + 1).saturating_mul(8);
     if bytes > MAX_GATHERED_BYTES {
