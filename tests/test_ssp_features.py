@@ -401,3 +401,17 @@ def test_enumeration_items_and_mapped_booleans_set_a_components_inputs(fmus, tmp
     error = one_error(cosim("run", pack(tmp_path / "four.ssp", wrong, {"typed": fmus["typed"]}), "--out", tmp_path,
                             check=False))
     assert "`four` is not an item of its enumeration (one, two, three)" in error, error
+
+
+def test_archives_nested_beyond_the_limit_are_refused(fmus, tmp_path):
+    """An .ssp inside an .ssp inside ...: at most 16 are unpacked for one system (an archive
+    that contains itself would otherwise unpack without end)."""
+    inner = pack(tmp_path / "level0.ssp", document(system("L0", [ramp()])), {"ramp": fmus["ramp"]})
+    for level in range(1, 18):
+        nested = ('<ssd:Component name="In" type="application/x-ssp-package" source="resources/inner.ssp"/>')
+        inner = pack(tmp_path / f"level{level}.ssp", document(system(f"L{level}", [nested])), {},
+                     [("resources/inner.ssp", inner.read_bytes())])
+    error = one_error(cosim("info", inner, check=False))
+    assert "more than 16 nested .ssp archives" in error, error
+    shallow = tmp_path / "level3.ssp"
+    assert "In.In.In.ramp" in cosim("info", shallow).stdout

@@ -104,7 +104,8 @@ pub enum Command {
         /// The folder.
         folder: PathBuf,
     },
-    /// Draw columns of a results CSV (ours or FMPy's) against time as a PNG line chart.
+    /// Draw columns of a results CSV (ours or FMPy's) against time as a PNG line chart (and an
+    /// SVG beside it).
     Plot {
         /// The CSV: a `time` column, then one column per variable.
         csv: PathBuf,

@@ -51,7 +51,21 @@ fn dispatch(command: &Command) -> cosim::error::Result<Finish> {
             title,
             ylabel,
         } => {
-            cosim::plot::csv_columns(csv, columns, out, title, ylabel)?;
+            // Without a title or label, the chart says what it draws and from which file.
+            let file = csv
+                .file_name()
+                .map_or(String::new(), |n| n.to_string_lossy().into_owned());
+            let title = if title.is_empty() {
+                format!("{} in {file}", columns.join(", "))
+            } else {
+                title.clone()
+            };
+            let ylabel = if ylabel.is_empty() {
+                columns.join(", ")
+            } else {
+                ylabel.clone()
+            };
+            cosim::plot::csv_columns(csv, columns, out, &title, &ylabel)?;
             say(&format!("wrote {}", fmi_import::text::path(out)));
             Ok(Finish::Done)
         }

@@ -19,6 +19,10 @@ use super::{
 /// How deep systems may nest (through files or inline) before the SSD is refused.
 const MAX_DEPTH: usize = 32;
 
+/// Most nested `.ssp` archives one system may unpack (an archive that contains itself stops
+/// here); together they unpack at most one archive's limit of bytes.
+const MAX_NESTED_ARCHIVES: usize = 16;
+
 /// One SSD being read: the folder its references resolve in, and its name in messages.
 pub struct File<'a> {
     /// The folder of the SSD.
@@ -61,7 +65,6 @@ pub struct Traced {
 }
 
 /// Everything read from the hierarchy, before the connections are traced.
-#[derive(Default)]
 pub struct Flat {
     /// The FMU components, named by their paths.
     pub components: Vec<Component>,
@@ -77,6 +80,8 @@ pub struct Flat {
     edges: Vec<Edge>,
     /// The files being read, outermost first (a file that references itself is refused).
     open: Vec<PathBuf>,
+    /// What nested `.ssp` archives may still unpack, bytes.
+    nested_budget: u64,
 }
 
 /// The connectors an element declares: (name, kind, unit, line).
@@ -102,6 +107,22 @@ fn connectors(element: &Element, file: &File<'_>) -> Result<Vec<(String, String,
     Ok(out)
 }
 
+/// The bytes of the files under `dir` (an unpacked archive: files and folders only).
+fn folder_bytes(dir: &Path) -> u64 {
+    std::fs::read_dir(dir)
+        .map(|entries| {
+            entries
+                .flatten()
+                .map(|e| match e.file_type() {
+                    Ok(t) if t.is_dir() => folder_bytes(&e.path()),
+                    Ok(t) if t.is_file() => e.metadata().map_or(0, |m| m.len()),
+                    _ => 0,
+                })
+                .sum()
+        })
+        .unwrap_or(0)
+}
+
 /// Signal dictionaries carry values cosim would not route: refused where they are declared.
 fn refuse_dictionaries(element: &Element, file: &File<'_>) -> Result<(), String> {
     match element.child("SignalDictionaries") {
@@ -122,6 +143,22 @@ fn produces(kind: &str) -> bool {
 /// Whether values arrive at a connector of this kind.
 fn receives(kind: &str) -> bool {
     matches!(kind, "input" | "parameter")
+}
+
+impl Default for Flat {
+    fn default() -> Flat {
+        Flat {
+            components: Vec::new(),
+            parameters: Vec::new(),
+            units: Vec::new(),
+            warnings: Vec::new(),
+            nested: Vec::new(),
+            nodes: HashMap::new(),
+            edges: Vec::new(),
+            open: Vec::new(),
+            nested_budget: Limits::default().max_total_bytes,
+        }
+    }
 }
 
 impl Flat {
@@ -358,10 +395,25 @@ impl Flat {
     ) -> Result<(), String> {
         let shown = cap(source);
         let ssd = if resolved.extension().is_some_and(|e| e == "ssp") {
+            if self.nested.len() >= MAX_NESTED_ARCHIVES {
+                return Err(at(
+                    file.shown,
+                    element.line,
+                    format!(
+                        "component `{}`: more than {MAX_NESTED_ARCHIVES} nested .ssp archives (does an archive contain itself?); refused",
+                        cap(path)
+                    ),
+                ));
+            }
             let dir = fmi_import::scratch::folder("ssp-")
                 .map_err(|e| format!("cannot create a folder to unpack {shown} into: {e}"))?;
-            archive::extract_keeping(resolved, dir.path(), Limits::default(), None)
+            let limits = Limits {
+                max_total_bytes: self.nested_budget,
+                ..Limits::default()
+            };
+            archive::extract_keeping(resolved, dir.path(), limits, None)
                 .map_err(|e| at(file.shown, element.line, format!("{shown}: {e}")))?;
+            self.nested_budget = self.nested_budget.saturating_sub(folder_bytes(dir.path()));
             let inner = fragment.unwrap_or("SystemStructure.ssd");
             let ssd = inside(dir.path(), inner)
                 .map_err(|e| at(file.shown, element.line, format!("{shown}: {e}")))?;
