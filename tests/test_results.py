@@ -215,3 +215,17 @@ def test_a_sweep_folder_gets_a_report_too(tmp_path):
     assert page.count("<figure>") == 12 and "sweep.csv" in page
     (tmp_path / "report.html").unlink()
     assert "wrote" in cosim("report", tmp_path).stdout and (tmp_path / "report.html").exists()
+
+
+def test_a_sweep_of_three_axes_writes_every_case_and_a_report(tmp_path):
+    cosim("sweep", SSP, "--stop", "3", "--vary", "fwd_delay.delay=0.5,1", "--vary", "bwd_delay.delay=0.5,1",
+          "--vary", "slave_arm.m2=1,1.1", "--out", tmp_path)
+    lines = (tmp_path / "sweep.csv").read_text().splitlines()
+    header = [h.strip('"') for h in lines[0].split(",")]
+    assert header[:3] == ["fwd_delay.delay", "bwd_delay.delay", "slave_arm.m2"] and len(lines) == 9
+    # The first axis varies fastest.
+    assert [line.split(",")[:3] for line in lines[1:3]] == [["0.5", "0.5", "1.0"], ["1.0", "0.5", "1.0"]]
+    assert not list(tmp_path.glob("*.png")) and (tmp_path / "report.html").exists()
+    error = one_error(cosim("sweep", SSP, *sum((["--vary", f"slave_arm.m{k % 2 + 1}=1"] for k in range(7)), []),
+                            "--out", tmp_path / "many", check=False))
+    assert "at most 6 axes" in error

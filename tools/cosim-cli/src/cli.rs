@@ -74,9 +74,9 @@ pub enum Command {
     /// paper's Fig. 2-8 as PNG files, with a summary on the terminal.
     #[command(mut_arg("path", |a| a.help(TELEOPERATION_PATH)))]
     Demo(RunArgs),
-    /// Run a teleoperation system many times in parallel, varying one or two parameters;
-    /// writes one metrics row per case (sweep.csv) and the tracking error against the value
-    /// (sweep.png), or a heatmap per metric over two axes.
+    /// Run a teleoperation system many times in parallel, varying parameters on one or more
+    /// axes; writes one metrics row per case (sweep.csv), the tracking error against the value
+    /// (sweep.png) or a heatmap per metric over two axes, and report.html.
     #[command(mut_arg("path", |a| a.help(TELEOPERATION_PATH)))]
     Sweep {
         /// The run every case starts from.
@@ -84,7 +84,8 @@ pub enum Command {
         run: RunArgs,
         /// What to vary: `component.variable[,component.variable]=start:stop:step` (stop
         /// included) or `=v1,v2,...`; e.g. `fwd_delay.delay,bwd_delay.delay=0:5:0.5`. Given
-        /// twice, the cases are the grid of both, and a heatmap is drawn per metric.
+        /// more than once (up to six times), the cases are the grid of all; two axes draw a
+        /// heatmap per metric, more are in the CSV, the table and the report.
         #[arg(long, required = true, allow_hyphen_values = true)]
         vary: Vec<String>,
         /// Run every case with the seeds 1..=N (every component's `seed` parameter) and report

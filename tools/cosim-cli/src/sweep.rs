@@ -13,11 +13,14 @@ use crate::interrupt;
 use crate::progress::Progress;
 use crate::run::Finish;
 
+/// Most `--vary` axes of one sweep.
+const MAX_AXES: usize = 6;
+
 /// The design `--vary` and `--seeds` describe.
 fn design(vary: &[String], seeds: Option<u32>) -> Result<Design> {
-    if vary.len() > 2 {
+    if vary.len() > MAX_AXES {
         return Err(Error::Invalid(format!(
-            "--vary is given {} times; a sweep has one or two axes",
+            "--vary is given {} times; a sweep has at most {MAX_AXES} axes",
             vary.len()
         )));
     }

@@ -82,10 +82,10 @@ pub fn parse_vary(text: &str) -> Result<Vary> {
     Ok(Vary { names, values })
 }
 
-/// The cases of a sweep: the grid of one or two axes, each point run over the seeds.
+/// The cases of a sweep: the grid of its axes, each point run over the seeds.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Design {
-    /// One or two axes.
+    /// One or more axes (a heatmap per metric for two, a table beyond).
     pub axes: Vec<Vary>,
     /// `Some(n)`: every point runs with the seeds 1..=n.
     pub seeds: Option<u32>,
@@ -94,14 +94,25 @@ pub struct Design {
 impl Design {
     /// The grid points in the order given, the first axis varying fastest.
     pub fn points(&self) -> Vec<Vec<f64>> {
-        match self.axes.as_slice() {
-            [x] => x.values.iter().map(|&a| vec![a]).collect(),
-            [x, y] => y
+        let mut points: Vec<Vec<f64>> = vec![Vec::new()];
+        for axis in &self.axes {
+            points = axis
                 .values
                 .iter()
-                .flat_map(|&b| x.values.iter().map(move |&a| vec![a, b]))
-                .collect(),
-            _ => Vec::new(),
+                .flat_map(|&v| {
+                    points.iter().map(move |p| {
+                        let mut point = p.clone();
+                        point.push(v);
+                        point
+                    })
+                })
+                .collect();
+        }
+        if self.axes.is_empty() {
+            Vec::new()
+        } else {
+            // Built with the last axis outermost: the first varies fastest.
+            points
         }
     }
 
@@ -470,12 +481,15 @@ pub fn write_outputs(
     let csv = out.join("sweep.csv");
     write_csv(&csv, design, points)?;
     let labels: Vec<String> = design.axes.iter().map(|a| a.label(prepared)).collect();
-    let figures = if design.axes.len() == 2 {
-        heatmaps(out, [&labels[0], &labels[1]], design, points)?
-    } else {
-        let png = out.join("sweep.png");
-        plot(&png, &labels[0], points)?;
-        vec![png]
+    let figures = match design.axes.len() {
+        1 => {
+            let png = out.join("sweep.png");
+            plot(&png, &labels[0], points)?;
+            vec![png]
+        }
+        2 => heatmaps(out, [&labels[0], &labels[1]], design, points)?,
+        // Beyond two axes a grid does not fit one picture: the CSV, the table and the report.
+        _ => Vec::new(),
     };
     Ok((csv, figures))
 }

@@ -220,6 +220,16 @@ impl File<'_> {
             units.extend(set_units);
         }
         for values in binding.children_named("ParameterValues") {
+            if let Some(other) = values.children.iter().find(|c| c.name != "ParameterSet") {
+                return Err(at(
+                    self.shown,
+                    other.line,
+                    format!(
+                        "<{}> inside ParameterValues; cosim reads inline parameters as an ssv:ParameterSet",
+                        cap(&other.name)
+                    ),
+                ));
+            }
             for set in values.children_named("ParameterSet") {
                 schema::check(set, self.shown, schema::Format::Ssv, warnings);
                 let origin = format!("inline in {} line {}", self.shown, set.line);
