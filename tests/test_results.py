@@ -142,7 +142,6 @@ def test_an_interrupted_sweep_marks_cases_not_run_and_resumes_to_the_uninterrupt
 
 @pytest.mark.parametrize("args,words", [
     (["sweep", "--vary", "fwd_delay.delay=1,2", "--vary", "fwd_delay.delay=3"], "sets fwd_delay.delay on both axes"),
-    (["sweep", "--vary", "fwd_delay.delay=1,2", "--outputs", "x"], "--outputs does nothing in a sweep"),
     (["sweep", "--vary", "fwd_delay.delay=1,2", "--output-interval", "0.01"], "--output-interval does nothing in a sweep"),
 ])
 def test_sweep_options_that_do_nothing_are_refused(tmp_path, args, words):
@@ -168,9 +167,10 @@ def test_demo_and_sweep_refuse_a_system_they_cannot_run_before_running(tmp_path)
     from conftest import ROOT
     multilateral = ROOT / "target" / "fmu" / "Multilateral.ssp"
     error = one_error(cosim("sweep", multilateral, "--vary", "bwd_delay_1.delay=1,2", "--out", tmp_path, check=False))
-    assert "computes the teleoperation metrics" in error and "no component `fwd_delay`" in error
+    assert "no component `fwd_delay`" in error and "choose the outputs to measure with --outputs" in error
+    assert not list(tmp_path.iterdir())
     assert "teleoperation system of docs/INTERFACE.md" in cosim("demo", "--help").stdout
-    assert "teleoperation system of docs/INTERFACE.md" in cosim("sweep", "--help").stdout
+    assert "RMS, largest magnitude and final value" in " ".join(cosim("sweep", "--help").stdout.split())
 
 
 def chromium(*args):
@@ -229,3 +229,24 @@ def test_a_sweep_of_three_axes_writes_every_case_and_a_report(tmp_path):
     error = one_error(cosim("sweep", SSP, *sum((["--vary", f"slave_arm.m{k % 2 + 1}=1"] for k in range(7)), []),
                             "--out", tmp_path / "many", check=False))
     assert "at most 6 axes" in error
+
+
+def test_any_system_sweeps_on_the_outputs_it_chooses_measured_as_a_run_of_each_case(tmp_path):
+    import numpy as np
+    from conftest import ROOT
+    from fmpy.util import read_csv
+    multilateral = ROOT / "target" / "fmu" / "Multilateral.ssp"
+    cosim("sweep", multilateral, "--stop", "6", "--vary", "operator_1.amplitude=2,4", "--outputs", "slave_arm.q[?]",
+          "--out", tmp_path / "sweep")
+    lines = (tmp_path / "sweep" / "sweep.csv").read_text().splitlines()
+    header = [h.strip('"') for h in lines[0].split(",")]
+    assert header[1:4] == ["slave_arm.q[1] rms", "slave_arm.q[1] max_abs", "slave_arm.q[1] final"]
+    for line in lines[1:]:
+        cells = line.split(",")
+        cosim("run", multilateral, "--stop", "6", "--param", f"operator_1.amplitude={cells[0]}", "--out", tmp_path / "one")
+        q = read_csv(tmp_path / "one" / "Multilateral.csv")["slave_arm.q[1]"]
+        assert float(cells[1]) == pytest.approx(np.sqrt(np.mean(q ** 2)), rel=1e-12)
+        assert float(cells[2]) == pytest.approx(np.abs(q).max(), rel=1e-15)
+        assert float(cells[3]) == q[-1]
+    first, second = (float(l.split(",")[1]) for l in lines[1:])
+    assert first != second  # the swept force changes what is measured

@@ -74,10 +74,10 @@ pub enum Command {
     /// paper's Fig. 2-8 as PNG files, with a summary on the terminal.
     #[command(mut_arg("path", |a| a.help(TELEOPERATION_PATH)))]
     Demo(RunArgs),
-    /// Run a teleoperation system many times in parallel, varying parameters on one or more
-    /// axes; writes one metrics row per case (sweep.csv), the tracking error against the value
-    /// (sweep.png) or a heatmap per metric over two axes, and report.html.
-    #[command(mut_arg("path", |a| a.help(TELEOPERATION_PATH)))]
+    /// Run a system many times in parallel, varying parameters on one or more axes; writes one
+    /// row of measures per case (sweep.csv: the teleoperation metrics, or with --outputs the
+    /// RMS, largest magnitude and final value of those columns, for any system), sweep.png or
+    /// a heatmap per measure over two axes, and report.html.
     Sweep {
         /// The run every case starts from.
         #[command(flatten)]

@@ -6,6 +6,7 @@ use std::sync::atomic::Ordering;
 use cosim::error::{Error, Result};
 use cosim::setup::prepare;
 use teleop::journal::Journal;
+use teleop::measure::Measure;
 use teleop::sweep::{Design, failures, parse_vary, sweep, table, write_outputs};
 
 use crate::cli::RunArgs;
@@ -27,6 +28,8 @@ fn design(vary: &[String], seeds: Option<u32>) -> Result<Design> {
     let design = Design {
         axes: vary.iter().map(|v| parse_vary(v)).collect::<Result<_>>()?,
         seeds,
+        // Chosen once the system is loaded (`Measure::of`).
+        measure: Measure::Teleoperation,
     };
     design.check()?;
     Ok(design)
@@ -34,21 +37,15 @@ fn design(vary: &[String], seeds: Option<u32>) -> Result<Design> {
 
 /// `cosim sweep`.
 pub fn command(args: &RunArgs, vary: &[String], seeds: Option<u32>, resume: bool) -> Result<Finish> {
-    if !args.outputs.is_empty() || args.output_interval.is_some() {
-        return Err(Error::Invalid(format!(
-            "{} does nothing in a sweep, which writes one metrics row per case and no time series; remove it (cosim run writes a case's time series)",
-            if args.outputs.is_empty() {
-                "--output-interval"
-            } else {
-                "--outputs"
-            }
-        )));
+    if args.output_interval.is_some() {
+        return Err(Error::Invalid(
+            "--output-interval does nothing in a sweep, which writes one row of measures per case and no time series; remove it (cosim run writes a case's time series)".into(),
+        ));
     }
-    let design = design(vary, seeds)?;
+    let mut design = design(vary, seeds)?;
     cosim::output::check_writable(&args.out)?;
     let prepared = prepare(&args.config())?;
-    teleop::forward_delay(&prepared.checked)
-        .map_err(|why| Error::Invalid(format!("cosim sweep computes the teleoperation metrics: {why}")))?;
+    design.measure = Measure::of(&prepared.checked, &args.outputs, "--outputs")?;
     for warning in prepared.warnings() {
         eprintln!("warning: {warning}");
     }
@@ -65,7 +62,7 @@ pub fn command(args: &RunArgs, vary: &[String], seeds: Option<u32>, resume: bool
         design
     );
     let journal = if resume {
-        Journal::resume(&args.out, &fingerprint)?
+        Journal::resume(&args.out, &fingerprint, design.measure.columns().len())?
     } else {
         Journal::start(&args.out, &fingerprint)?
     };

@@ -9,8 +9,6 @@ use std::sync::Mutex;
 
 use cosim::error::{Error, Result};
 
-use crate::metrics::{Metrics, NAMES};
-
 /// Identifies a case: its grid point and its seed.
 pub type Case = (usize, Option<i32>);
 
@@ -18,7 +16,7 @@ pub type Case = (usize, Option<i32>);
 pub struct Journal {
     path: PathBuf,
     file: Mutex<std::fs::File>,
-    done: HashMap<Case, Metrics>,
+    done: HashMap<Case, Vec<f64>>,
 }
 
 /// The journal's name in a sweep's folder.
@@ -28,22 +26,19 @@ fn header(fingerprint: &str) -> String {
     format!("# cosim sweep journal, one finished case a line: {fingerprint}\n")
 }
 
-fn line((point, seed): Case, m: &Metrics) -> String {
-    let mut text = format!(
-        "{point},{},{:?}",
-        seed.map_or(String::new(), |s| s.to_string()),
-        m.delay
-    );
-    for (_, pair) in m.rows() {
-        text.push_str(&format!(",{:?},{:?}", pair[0], pair[1]));
+fn line((point, seed): Case, values: &[f64]) -> String {
+    let mut text = format!("{point},{}", seed.map_or(String::new(), |s| s.to_string()));
+    for v in values {
+        text.push_str(&format!(",{v:?}"));
     }
     text.push('\n');
     text
 }
 
-fn parse(text: &str) -> Option<(Case, Metrics)> {
+/// A case's line, when it is whole: `columns` values after the point and the seed.
+fn parse(text: &str, columns: usize) -> Option<(Case, Vec<f64>)> {
     let cells: Vec<&str> = text.split(',').collect();
-    if cells.len() != 3 + 2 * NAMES.len() {
+    if cells.len() != 2 + columns {
         return None;
     }
     let point = cells[0].parse().ok()?;
@@ -51,9 +46,8 @@ fn parse(text: &str) -> Option<(Case, Metrics)> {
         "" => None,
         s => Some(s.parse().ok()?),
     };
-    let numbers: Vec<f64> = cells[2..].iter().map(|c| c.parse().ok()).collect::<Option<_>>()?;
-    let pairs: Vec<[f64; 2]> = numbers[1..].chunks(2).map(|c| [c[0], c[1]]).collect();
-    Some(((point, seed), Metrics::from_rows(numbers[0], &pairs)?))
+    let values: Vec<f64> = cells[2..].iter().map(|c| c.parse().ok()).collect::<Option<_>>()?;
+    Some(((point, seed), values))
 }
 
 impl Journal {
@@ -70,9 +64,9 @@ impl Journal {
         })
     }
 
-    /// The journal an interrupted sweep left in `folder`, to go on with; refused when it
-    /// belongs to another sweep.
-    pub fn resume(folder: &Path, fingerprint: &str) -> Result<Journal> {
+    /// The journal an interrupted sweep left in `folder`, to go on with (each case with
+    /// `columns` values); refused when it belongs to another sweep.
+    pub fn resume(folder: &Path, fingerprint: &str, columns: usize) -> Result<Journal> {
         let path = folder.join(NAME);
         let shown = fmi_import::text::path(&path);
         let text = fmi_import::archive::read_limited(&path, 1 << 30).map_err(|e| {
@@ -88,8 +82,8 @@ impl Journal {
         }
         let mut done = HashMap::new();
         // A line cut short by the interruption does not parse: that case runs again.
-        for (case, metrics) in lines.filter_map(parse) {
-            done.insert(case, metrics);
+        for (case, values) in lines.filter_map(|l| parse(l, columns)) {
+            done.insert(case, values);
         }
         let file = std::fs::OpenOptions::new()
             .append(true)
@@ -102,8 +96,8 @@ impl Journal {
         })
     }
 
-    /// The metrics of `case` if it finished before.
-    pub fn finished(&self, case: Case) -> Option<Metrics> {
+    /// The values of `case` if it finished before.
+    pub fn finished(&self, case: Case) -> Option<Vec<f64>> {
         self.done.get(&case).cloned()
     }
 
@@ -118,12 +112,12 @@ impl Journal {
     }
 
     /// Appends a case that finished (written at once: an interruption keeps it).
-    pub fn record(&self, case: Case, metrics: &Metrics) -> Result<()> {
+    pub fn record(&self, case: Case, values: &[f64]) -> Result<()> {
         let mut file = self
             .file
             .lock()
             .map_err(|_| Error::Invalid("the sweep journal's lock was poisoned".into()))?;
-        file.write_all(line(case, metrics).as_bytes())
+        file.write_all(line(case, values).as_bytes())
             .map_err(|e| Error::io("write", &self.path, e))
     }
 

@@ -6,6 +6,7 @@
 pub mod demo;
 pub mod figures;
 pub mod journal;
+pub mod measure;
 pub mod metrics;
 pub mod report;
 pub mod sweep;

@@ -254,43 +254,6 @@ impl Sink for MetricsSink {
 }
 
 impl Metrics {
-    /// The metrics of `delay` and the values of [`Metrics::rows`], in order (`None` unless
-    /// there is one pair per name).
-    pub fn from_rows(delay: f64, pairs: &[Pair]) -> Option<Metrics> {
-        let &[
-            tracking_rms,
-            tracking_max,
-            e_master_rms,
-            e_slave_rms,
-            u_master_max,
-            u_slave_max,
-            u_master_tv,
-            u_slave_tv,
-            k_hat_master_final,
-            k_hat_slave_final,
-            k_hat_master_peak,
-            k_hat_slave_peak,
-        ] = pairs
-        else {
-            return None;
-        };
-        Some(Metrics {
-            delay,
-            tracking_rms,
-            tracking_max,
-            e_master_rms,
-            e_slave_rms,
-            u_master_max,
-            u_slave_max,
-            u_master_tv,
-            u_slave_tv,
-            k_hat_master_final,
-            k_hat_slave_final,
-            k_hat_master_peak,
-            k_hat_slave_peak,
-        })
-    }
-
     /// (name, joint 1, joint 2) for every metric, in the order of `NAMES`.
     pub fn rows(&self) -> Vec<(&'static str, Pair)> {
         let values = [

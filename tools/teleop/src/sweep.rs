@@ -11,9 +11,8 @@ use cosim::setup::Prepared;
 use cosim::ssp::{Parameter, Value};
 use rayon::prelude::*;
 
-use crate::forward_delay;
 use crate::journal::Journal;
-use crate::metrics::{Metrics, MetricsSink, NAMES, Pair};
+use crate::measure::Measure;
 
 /// What varies: one or more parameters set together to each value.
 #[derive(Debug, Clone, PartialEq)]
@@ -89,6 +88,8 @@ pub struct Design {
     pub axes: Vec<Vary>,
     /// `Some(n)`: every point runs with the seeds 1..=n.
     pub seeds: Option<u32>,
+    /// What each run is measured by.
+    pub measure: Measure,
 }
 
 impl Design {
@@ -164,8 +165,8 @@ impl Design {
 pub struct Point {
     /// The value of each axis.
     pub values: Vec<f64>,
-    /// One run per seed (one run without seeds).
-    pub runs: Vec<Result<Metrics>>,
+    /// One run per seed (one run without seeds): its measured values.
+    pub runs: Vec<Result<Vec<f64>>>,
 }
 
 impl Point {
@@ -179,20 +180,17 @@ impl Point {
         self.runs.iter().find_map(|r| r.as_ref().err())
     }
 
-    /// Per metric, the mean and the largest value over the runs; `None` if any run failed.
-    pub fn summary(&self) -> Option<Vec<(Pair, Pair)>> {
-        let runs: Vec<&Metrics> = self.runs.iter().map(|r| r.as_ref().ok()).collect::<Option<_>>()?;
-        let rows: Vec<Vec<Pair>> = runs
-            .iter()
-            .map(|m| m.rows().into_iter().map(|(_, p)| p).collect())
-            .collect();
-        let n = rows.len() as f64;
+    /// Per value column, the mean and the largest value over the runs; `None` if any run
+    /// failed.
+    pub fn summary(&self) -> Option<Vec<(f64, f64)>> {
+        let runs: Vec<&Vec<f64>> = self.runs.iter().map(|r| r.as_ref().ok()).collect::<Option<_>>()?;
+        let n = runs.len() as f64;
+        let columns = runs.first()?.len();
         Some(
-            (0..NAMES.len())
+            (0..columns)
                 .map(|k| {
-                    let mean = [0, 1].map(|j| rows.iter().map(|r| r[k][j]).sum::<f64>() / n);
-                    let worst =
-                        [0, 1].map(|j| rows.iter().map(|r| r[k][j]).fold(f64::NEG_INFINITY, f64::max));
+                    let mean = runs.iter().map(|r| r[k]).sum::<f64>() / n;
+                    let worst = runs.iter().map(|r| r[k]).fold(f64::NEG_INFINITY, f64::max);
                     (mean, worst)
                 })
                 .collect(),
@@ -246,20 +244,24 @@ fn seed_parameters(prepared: &Prepared, seed: i32) -> Vec<Parameter> {
         .collect()
 }
 
-fn run_case(prepared: &Prepared, parameters: &[Parameter], interrupt: &AtomicUsize) -> Result<Metrics> {
+fn run_case(
+    prepared: &Prepared,
+    measure: &Measure,
+    parameters: &[Parameter],
+    interrupt: &AtomicUsize,
+) -> Result<Vec<f64>> {
     let plan = prepared.plan(parameters)?;
-    let delay = forward_delay(&plan).map_err(Error::Invalid)?;
+    let mut sink = measure.sink(&plan, prepared.grid.step)?;
     let mut master = prepared.master(&plan)?;
-    let mut sink = MetricsSink::new(prepared.grid.step, delay);
     let outcome = master.run(
-        &mut sink,
+        &mut *sink,
         &mut Watch {
             interrupt,
             progress: &mut |_, _| {},
         },
     );
     match outcome.end {
-        End::Completed | End::Terminated { .. } => sink.metrics(),
+        End::Completed | End::Terminated { .. } => sink.values(),
         End::Interrupted { signal, .. } => Err(Error::Interrupted(signal)),
         End::Failed(e) => Err(e),
     }
@@ -313,7 +315,7 @@ pub fn sweep(
     let cases: Vec<(usize, Option<i32>)> = (0..points.len())
         .flat_map(|p| seeds.iter().map(move |&s| (p, s)))
         .collect();
-    let runs: Vec<Result<Metrics>> = cases
+    let runs: Vec<Result<Vec<f64>>> = cases
         .par_iter()
         .map(|&(p, seed)| {
             if let Some(metrics) = journal.and_then(|j| j.finished((p, seed))) {
@@ -321,7 +323,7 @@ pub fn sweep(
                 return Ok(metrics);
             }
             let parameters = case_parameters(prepared, design, &points[p], seed);
-            let metrics = run_case(prepared, &parameters, interrupt);
+            let metrics = run_case(prepared, &design.measure, &parameters, interrupt);
             match &metrics {
                 Err(Error::Interrupted(_)) => return metrics,
                 Ok(m) => {
@@ -357,35 +359,32 @@ fn quoted(text: &str) -> String {
 /// cells empty).
 pub fn write_csv(path: &Path, design: &Design, points: &[Point]) -> Result<()> {
     let mut columns: Vec<String> = axis_names(design);
-    for name in NAMES {
-        for j in 1..=2 {
-            columns.push(format!("{name}[{j}]"));
-            if design.seeds.is_some() {
-                columns.push(format!("{name}[{j}] worst"));
-            }
+    for name in design.measure.columns() {
+        columns.push(name.clone());
+        if design.seeds.is_some() {
+            columns.push(format!("{name} worst"));
         }
     }
     columns.push("error".into());
     let mut out = columns.iter().map(|c| quoted(c)).collect::<Vec<_>>().join(",");
     out.push('\n');
-    let per_metric = if design.seeds.is_some() { 4 } else { 2 };
+    let per_value = if design.seeds.is_some() { 2 } else { 1 };
+    let values_per_run = design.measure.columns().len();
     for point in points {
         let values: Vec<String> = point.values.iter().map(|v| format!("{v:?}")).collect();
         out.push_str(&values.join(","));
         match (point.summary(), point.failure()) {
             (Some(summary), _) => {
                 for (mean, worst) in summary {
-                    for j in 0..2 {
-                        out.push_str(&format!(",{:?}", mean[j]));
-                        if design.seeds.is_some() {
-                            out.push_str(&format!(",{:?}", worst[j]));
-                        }
+                    out.push_str(&format!(",{mean:?}"));
+                    if design.seeds.is_some() {
+                        out.push_str(&format!(",{worst:?}"));
                     }
                 }
                 out.push_str(",\n");
             }
             (None, failure) => {
-                out.push_str(&",".repeat(per_metric * NAMES.len()));
+                out.push_str(&",".repeat(per_value * values_per_run));
                 let why = if point.not_run() {
                     NOT_RUN.to_string()
                 } else {
@@ -398,14 +397,17 @@ pub fn write_csv(path: &Path, design: &Design, points: &[Point]) -> Result<()> {
     cosim::output::write(path, out.as_bytes())
 }
 
-/// `sweep.png`: RMS tracking error per joint (the mean over seeds) against the swept value.
-pub fn plot(path: &Path, label: &str, points: &[Point]) -> Result<()> {
-    let series: Vec<Series> = (0..2)
-        .map(|j| Series {
-            name: format!("joint {} RMS of q_m(t - T) - q_s(t)", j + 1),
+/// `sweep.png`: what the measure shows (the RMS tracking error per joint, or each output's
+/// RMS; the mean over seeds) against the swept value.
+pub fn plot(path: &Path, label: &str, design: &Design, points: &[Point]) -> Result<()> {
+    let (caption, shown) = design.measure.shown();
+    let series: Vec<Series> = shown
+        .iter()
+        .map(|(legend, k)| Series {
+            name: legend.clone(),
             points: points
                 .iter()
-                .filter_map(|p| p.summary().map(|s| (p.values[0], s[0].0[j])))
+                .filter_map(|p| p.summary().map(|s| (p.values[0], s[*k].0)))
                 .collect(),
             markers: true,
         })
@@ -413,9 +415,9 @@ pub fn plot(path: &Path, label: &str, points: &[Point]) -> Result<()> {
     line_chart(
         path,
         &LineChart {
-            title: &format!("RMS tracking error against {label}"),
+            title: &format!("{caption}, against {label}"),
             x_label: label,
-            y_label: "RMS tracking error (rad)",
+            y_label: &caption,
             series: &series,
             equal_axes: false,
         },
@@ -432,24 +434,32 @@ pub fn heatmaps(
     points: &[Point],
 ) -> Result<Vec<std::path::PathBuf>> {
     let (x, y) = (&design.axes[0].values, &design.axes[1].values);
-    let summaries: Vec<Option<Vec<(Pair, Pair)>>> = points.iter().map(Point::summary).collect();
+    let summaries: Vec<Option<Vec<(f64, f64)>>> = points.iter().map(Point::summary).collect();
     let not_run: Vec<bool> = points.iter().map(Point::not_run).collect();
     let mut written = Vec::new();
-    for (k, name) in NAMES.iter().enumerate() {
+    for group in design.measure.groups() {
         let cells: Vec<Option<f64>> = summaries
             .iter()
-            .map(|s| s.as_ref().map(|s| s[k].0[0].max(s[k].0[1])))
+            .map(|s| {
+                s.as_ref().map(|s| {
+                    group
+                        .columns
+                        .iter()
+                        .map(|&k| s[k].0)
+                        .fold(f64::NEG_INFINITY, f64::max)
+                })
+            })
             .collect();
-        let path = out.join(format!("heatmap_{name}.png"));
-        let what = crate::metrics::describe(name);
+        let path = out.join(format!("heatmap_{}.png", group.name));
+        let what = group.words.clone();
         let legend = if not_run.iter().any(|&n| n) {
             "black: failed, grey: not run"
         } else {
             "black: failed"
         };
         let title = match design.seeds {
-            Some(n) => format!("{what}, larger joint, mean of {n} seeds ({legend})"),
-            None => format!("{what}, larger joint ({legend})"),
+            Some(n) => format!("{what}, mean of {n} seeds ({legend})"),
+            None => format!("{what} ({legend})"),
         };
         heatmap(
             &path,
@@ -460,7 +470,7 @@ pub fn heatmaps(
                 value_label: &what,
                 cells: &cells,
                 not_run: &not_run,
-                log: name.contains("total_variation"),
+                log: group.log,
             },
         )
         .map_err(Error::Invalid)?;
@@ -484,7 +494,7 @@ pub fn write_outputs(
     let figures = match design.axes.len() {
         1 => {
             let png = out.join("sweep.png");
-            plot(&png, &labels[0], points)?;
+            plot(&png, &labels[0], design, points)?;
             vec![png]
         }
         2 => heatmaps(out, [&labels[0], &labels[1]], design, points)?,
@@ -507,10 +517,12 @@ pub fn table(design: &Design, points: &[Point]) -> String {
         .map(|n| format!("{n:>10}"))
         .collect::<Vec<_>>()
         .join(" ");
+    let (caption, shown) = design.measure.shown();
+    for (legend, _) in shown.iter().take(2) {
+        table.push_str(&format!(" {:>16}", short_legend(legend)));
+    }
     table.push_str(&format!(
-        " {:>16} {:>16}   (RMS of q_m(t - T) - q_s(t), T the forward delay, rad{})\n",
-        "joint 1",
-        "joint 2",
+        "   ({caption}{})\n",
         if design.seeds.is_some() {
             ", mean over seeds"
         } else {
@@ -520,15 +532,25 @@ pub fn table(design: &Design, points: &[Point]) -> String {
     for point in points {
         if let Some(summary) = point.summary() {
             let values: Vec<String> = point.values.iter().map(|v| format!("{v:>10}")).collect();
-            table.push_str(&format!(
-                "{} {:>16.6} {:>16.6}\n",
-                values.join(" "),
-                summary[0].0[0],
-                summary[0].0[1]
-            ));
+            table.push_str(&values.join(" "));
+            for (_, k) in shown.iter().take(2) {
+                table.push_str(&format!(" {:>16.6}", summary[*k].0));
+            }
+            table.push('\n');
         }
     }
     table
+}
+
+/// A legend in a table's header: its first words.
+fn short_legend(legend: &str) -> String {
+    legend
+        .split(" RMS")
+        .next()
+        .unwrap_or(legend)
+        .chars()
+        .take(16)
+        .collect()
 }
 
 /// Each failed point as `name = value, ...` and why it failed.
