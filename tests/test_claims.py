@@ -6,6 +6,7 @@ the data supports it, so a claim the data does not support fails the suite."""
 import csv
 import json
 import math
+import statistics
 
 import pytest
 
@@ -34,14 +35,43 @@ def curve(claim):
     return sorted((float(r[0]), value(r)) for r in picked)
 
 
+def larger(header, row, metric):
+    columns = [header.index(f"{metric}[1]"), header.index(f"{metric}[2]")]
+    return max(float(row[c]) for c in columns) if row[columns[0]] != "" else math.nan
+
+
+def grid(path, metric):
+    """{(second axis, delay): the larger joint's value} of a two-axis sweep."""
+    header, rows = rows_of(path)
+    return {(float(r[1]), round(float(r[0]), 9)): larger(header, r, metric) for r in rows}
+
+
 def evaluate(claim):
     """What the data says for the claim's kind: a number, or a (low, high) pair."""
     kind = claim["kind"]
-    if kind == "failed":
-        header, rows = rows_of(claim["data"])
-        return float(sum(1 for r in rows if r[header.index("error")] != ""))
-    if kind == "cases":
-        return float(len(rows_of(claim["data"])[1]))
+    if kind == "runs":
+        # Runs and failed runs over several sweeps: rows times seeds.
+        runs = failed = 0
+        for path, seeds in claim["sweeps"]:
+            header, rows = rows_of(path)
+            runs += len(rows) * seeds
+            failed += sum(1 for r in rows if r[header.index("error")] != "")
+        return (float(runs), float(failed))
+    if kind == "span":
+        values = grid(claim["data"], claim["metric"]).values()
+        return (min(values), max(values))
+    if kind == "change":
+        # The largest change from the `where` row to any other row, at the delays both have.
+        values = grid(claim["data"], claim["metric"])
+        lo, hi = claim["delays"]
+        base = {d: v for (s, d), v in values.items() if s == claim["where"] and lo - 1e-9 <= d <= hi + 1e-9}
+        return max(abs(v - base[d]) for (s, d), v in values.items() if s != claim["where"] and d in base)
+    if kind == "ratio_grid":
+        # data / other at every (second axis, delay) both sweeps ran, delays in range: min, median, max.
+        mine, theirs = grid(claim["data"], claim["metric"]), grid(claim["other"], claim["metric"])
+        lo, hi = claim["delays"]
+        ratios = sorted(mine[k] / theirs[k] for k in mine if k in theirs and lo - 1e-9 <= k[1] <= hi + 1e-9)
+        return (ratios[0], statistics.median(ratios), ratios[-1])
     points = curve(claim)
     if kind == "ratio":
         # The claim's metric over the same metric of another sweep, at the claim's delay.
