@@ -28,6 +28,8 @@ pub struct LineChart<'a> {
     /// Whether both axes are drawn at one scale (both are lengths: a path in a plane); the
     /// start and end of each curve are then marked too.
     pub equal_axes: bool,
+    /// A line under the title (the case the chart shows), if any.
+    pub subtitle: Option<&'a str>,
 }
 
 const COLORS: [RGBColor; 4] = [
@@ -139,8 +141,14 @@ where
 {
     let fail = |e: &dyn std::fmt::Display| e.to_string();
     root.fill(&WHITE).map_err(|e| fail(&e))?;
-    let mut context = ChartBuilder::on(root)
-        .caption(chart.title, ("sans-serif", 22))
+    let titled = root
+        .titled(chart.title, ("sans-serif", 22))
+        .map_err(|e| fail(&e))?;
+    let area = match chart.subtitle {
+        Some(line) => titled.titled(line, ("sans-serif", 15)).map_err(|e| fail(&e))?,
+        None => titled,
+    };
+    let mut context = ChartBuilder::on(&area)
         .margin(18)
         .x_label_area_size(52)
         .y_label_area_size(80)
@@ -488,6 +496,7 @@ pub fn csv_columns(
             y_label,
             series: &series,
             equal_axes: false,
+            subtitle: None,
         },
     )
     .map_err(Error::Invalid)

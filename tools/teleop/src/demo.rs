@@ -18,6 +18,51 @@ pub struct Demo {
     figures: Figures,
     delay: f64,
     backward: Option<f64>,
+    /// The control law and its gains (`adaptive, C1 = 1, C2 = 0.001, Gamma = 100, eps = 0.1`).
+    law: String,
+    /// The operator's force profile (`pulses, A = 5 N`).
+    profile: String,
+}
+
+/// `component.variable` as the run starts it, in words (`?` when it has no such variable).
+fn start_value(plan: &Plan, component: &str, variable: &str) -> String {
+    match plan.value_of(component, variable) {
+        Some(cosim::plan::Scalar::Real(x)) => format!("{x}"),
+        Some(cosim::plan::Scalar::Integer(i)) => format!("{i}"),
+        Some(cosim::plan::Scalar::Boolean(b)) => format!("{b}"),
+        Some(cosim::plan::Scalar::String(s)) => s,
+        None => "?".into(),
+    }
+}
+
+/// The control law of the master's controller, in words.
+fn law(plan: &Plan) -> String {
+    let gain = |v: &str| start_value(plan, "master_ctrl", v);
+    let gains = format!("C1 = {}, C2 = {}", gain("C1"), gain("C2"));
+    if gain("adaptive") == "false" {
+        format!("fixed gain k0 = {}, {gains}", gain("k0"))
+    } else {
+        format!(
+            "adaptive, {gains}, Gamma = {}, eps = {}",
+            gain("Gamma"),
+            gain("eps")
+        )
+    }
+}
+
+/// The operator's force profile, in words.
+fn profile(plan: &Plan) -> String {
+    let amplitude = start_value(plan, "operator", "amplitude");
+    match start_value(plan, "operator", "profile").as_str() {
+        "0" => "no operator force".into(),
+        "1" => format!("pulses, A = {amplitude} N"),
+        "2" => format!(
+            "sine, A = {amplitude} N, f = {} Hz",
+            start_value(plan, "operator", "frequency")
+        ),
+        "3" => format!("step, A = {amplitude} N"),
+        other => format!("profile {other}"),
+    }
 }
 
 impl Demo {
@@ -33,6 +78,8 @@ impl Demo {
             figures: Figures::new(grid.points(), grid.step, delay),
             delay,
             backward,
+            law: law(plan),
+            profile: profile(plan),
         })
     }
 
@@ -42,6 +89,11 @@ impl Demo {
             Some(b) => format!("delays T = {} s forward, {b} s backward", self.delay),
             None => format!("delay T = {} s forward", self.delay),
         }
+    }
+
+    /// The case in one line: the delays, the control law and its gains, the operator's profile.
+    pub fn case(&self) -> String {
+        format!("{}; {}; {}", self.delays(), self.law, self.profile)
     }
 
     /// The sinks to run the master with.
@@ -59,7 +111,7 @@ impl Demo {
         cosim::output::write(&json, metrics.to_json((!complete).then_some(last)).as_bytes())?;
         let written = self
             .figures
-            .write(out, &self.delays(), (!complete).then_some(last))?;
+            .write(out, &self.case(), (!complete).then_some(last))?;
         let partial = if complete {
             String::new()
         } else {
@@ -71,7 +123,7 @@ impl Demo {
             grid.start,
             grid.stop,
             grid.step,
-            self.delays(),
+            self.case(),
             "metric",
             "joint 1",
             "joint 2"

@@ -172,15 +172,15 @@ impl Figures {
             ),
         ];
         let draw = |file: &str, title: &str, x: &str, y: &str, series: &[Series], equal_axes: bool| {
-            let title = format!("{title} ({case})");
             line_chart(
                 &dir.join(file),
                 &LineChart {
-                    title: &title,
+                    title,
                     x_label: x,
                     y_label: y,
                     series,
                     equal_axes,
+                    subtitle: Some(&case),
                 },
             )
             .map_err(Error::Invalid)

@@ -420,6 +420,7 @@ pub fn plot(path: &Path, label: &str, design: &Design, points: &[Point]) -> Resu
             y_label: &caption,
             series: &series,
             equal_axes: false,
+            subtitle: None,
         },
     )
     .map_err(Error::Invalid)
