@@ -226,8 +226,23 @@ fn resource_folder(uri: &str) -> Option<PathBuf> {
             }
         }
     }
+    decoded_path(decoded)
+}
+
+/// A decoded URI path as a path of this platform: any bytes on Unix.
+#[cfg(unix)]
+fn decoded_path(decoded: Vec<u8>) -> Option<PathBuf> {
     use std::os::unix::ffi::OsStringExt;
     Some(PathBuf::from(std::ffi::OsString::from_vec(decoded)))
+}
+
+/// A decoded URI path as a path of this platform: UTF-8 on Windows, where `/C:/x` is `C:/x`.
+#[cfg(not(unix))]
+fn decoded_path(decoded: Vec<u8>) -> Option<PathBuf> {
+    let text = String::from_utf8(decoded).ok()?;
+    let bytes = text.as_bytes();
+    let drive = bytes.len() >= 3 && bytes[0] == b'/' && bytes[1].is_ascii_alphabetic() && bytes[2] == b':';
+    Some(PathBuf::from(if drive { &text[1..] } else { &text[..] }))
 }
 
 /// `fmi2Instantiate`: NULL, with the reason logged, for a wrong type, GUID or resource location.

@@ -3,7 +3,8 @@
 //! delay), and a receiver that holds the newest packet that has arrived.
 #![forbid(unsafe_code)]
 
-use std::collections::VecDeque;
+use std::cmp::Ordering;
+use std::collections::BinaryHeap;
 
 use rand_core::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -47,6 +48,36 @@ struct Packet {
     u: [f64; CHANNELS],
 }
 
+/// A packet in flight, ordered by arrival so that the heap's top is the next to arrive (each
+/// step pops what has arrived instead of scanning every packet in flight).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
+struct InFlight(Packet);
+
+impl Ord for InFlight {
+    fn cmp(&self, other: &Self) -> Ordering {
+        // Reversed: the earliest arrival (then the oldest packet) is the greatest.
+        other
+            .0
+            .arrival
+            .total_cmp(&self.0.arrival)
+            .then(other.0.n.cmp(&self.0.n))
+    }
+}
+
+impl PartialOrd for InFlight {
+    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+impl PartialEq for InFlight {
+    fn eq(&self, other: &Self) -> bool {
+        self.cmp(other) == Ordering::Equal
+    }
+}
+
+impl Eq for InFlight {}
+
 /// What the receiver shows after a step.
 pub struct Received {
     /// The held packet's inputs, `None` before the first arrival.
@@ -69,7 +100,7 @@ pub struct Packets {
     next_multiple: i64,
     sent: u64,
     lost: u64,
-    in_flight: VecDeque<Packet>,
+    in_flight: BinaryHeap<InFlight>,
     held: Option<Packet>,
 }
 
@@ -89,7 +120,7 @@ impl Packets {
             next_multiple,
             sent: 0,
             lost: 0,
-            in_flight: VecDeque::new(),
+            in_flight: BinaryHeap::new(),
             held: None,
         }
     }
@@ -142,30 +173,25 @@ impl Packets {
                 } else {
                     0.0
                 };
-                self.in_flight.push_back(Packet {
+                self.in_flight.push(InFlight(Packet {
                     n,
                     sent: t,
                     arrival: t + (base + extra),
                     u,
-                });
+                }));
             }
         }
         let end = t + h;
         let horizon = end + eps(end);
-        let newest = self
-            .in_flight
-            .iter()
-            .filter(|p| p.arrival <= horizon)
-            .max_by_key(|p| p.n)
-            .copied();
-        if let Some(packet) = newest
-            && self.held.is_none_or(|held| packet.n > held.n)
+        // Every packet that has arrived by now leaves the heap; the receiver holds the newest
+        // (a packet older than the one held is dropped as it arrives: it can never be shown).
+        while let Some(&InFlight(packet)) = self.in_flight.peek()
+            && packet.arrival <= horizon
         {
-            self.held = Some(packet);
-        }
-        if let Some(held) = self.held {
-            // Arrived or not, a packet older than the one held can never be shown.
-            self.in_flight.retain(|p| p.n > held.n && p.arrival > horizon);
+            self.in_flight.pop();
+            if self.held.is_none_or(|held| packet.n > held.n) {
+                self.held = Some(packet);
+            }
         }
         Received {
             y: self.held.map(|p| p.u),
@@ -183,15 +209,13 @@ impl Packets {
     pub fn is_valid(&self, built: &Packets) -> bool {
         let finite =
             |p: &Packet| p.sent.is_finite() && p.arrival.is_finite() && p.u.iter().all(|x| x.is_finite());
+        let mut numbers: Vec<u64> = self.in_flight.iter().map(|p| p.0.n).collect();
+        numbers.sort_unstable();
         self.link == built.link
             && self.start == built.start
             && self.lost <= self.sent
-            && self.in_flight.iter().chain(&self.held).all(finite)
-            && self
-                .in_flight
-                .iter()
-                .zip(self.in_flight.iter().skip(1))
-                .all(|(a, b)| a.n < b.n)
-            && self.in_flight.iter().all(|p| p.n < self.sent)
+            && self.in_flight.iter().map(|p| &p.0).chain(&self.held).all(finite)
+            && numbers.windows(2).all(|w| w[0] < w[1])
+            && numbers.iter().all(|&n| n < self.sent)
     }
 }

@@ -20,6 +20,9 @@ pub struct Limits {
     pub max_ratio: u64,
     /// Largest text file read whole (modelDescription.xml, SystemStructure.ssd, .ssv).
     pub max_text_bytes: u64,
+    /// When unpacking an FMU: the one platform folder of `binaries/` to write (`linux64`); the
+    /// other platforms' binaries are left in the archive, unread.
+    pub binaries_for: Option<&'static str>,
 }
 
 impl Default for Limits {
@@ -29,6 +32,7 @@ impl Default for Limits {
             max_total_bytes: 2 << 30,
             max_ratio: 200,
             max_text_bytes: 256 << 20,
+            binaries_for: None,
         }
     }
 }
@@ -332,6 +336,17 @@ fn unpack<R: Read + Seek>(
                 format!("entry `{name}` is a symbolic link; refused"),
             ));
         }
+        if let Some(platform) = limits.binaries_for
+            && let Some(rest) = raw.strip_prefix("binaries/")
+            && !rest.starts_with(&format!("{platform}/"))
+        {
+            // Its folder is made (empty), so that messages can say which platforms it has.
+            if let Some(other) = relative.iter().nth(1).filter(|_| relative.iter().count() > 2) {
+                fs::create_dir_all(target.join("binaries").join(other))
+                    .map_err(|e| refuse(archive, format!("cannot create `{name}`: {e}")))?;
+            }
+            continue;
+        }
         let destination = target.join(&relative);
         if entry.is_dir() {
             fs::create_dir_all(&destination)
@@ -474,6 +489,29 @@ mod tests {
         .to_string();
         assert!(error.contains("a.ssp!/b.fmu") && error.contains(".."), "{error}");
         assert!(!folder.path().join("../escape").exists());
+    }
+
+    #[test]
+    fn only_this_platforms_binaries_are_written_the_others_leave_an_empty_folder() {
+        let folder = tempfile::tempdir().unwrap();
+        let entries: [(&str, &[u8]); 3] = [
+            ("modelDescription.xml", b"<m/>"),
+            ("binaries/linux64/x.so", &[7u8; 500]),
+            ("binaries/win64/x.dll", &[9u8; 500]),
+        ];
+        let archive = folder.path().join("x.fmu");
+        fs::write(&archive, zip_of(&entries, true)).unwrap();
+        let target = folder.path().join("x");
+        let limits = Limits {
+            binaries_for: Some("linux64"),
+            ..Limits::default()
+        };
+        extract(&archive, &target, limits).unwrap();
+        assert_eq!(
+            fs::read(target.join("binaries/linux64/x.so")).unwrap(),
+            [7u8; 500]
+        );
+        assert!(target.join("binaries/win64").is_dir() && !target.join("binaries/win64/x.dll").exists());
     }
 
     #[test]

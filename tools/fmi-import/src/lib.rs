@@ -113,8 +113,16 @@ fn unpack_folder() -> Result<tempfile::TempDir> {
     })
 }
 
+/// The platform folder of `binaries/` this importer loads from.
+pub const PLATFORM: &str = "linux64";
+
 /// Unpacks (or finds) an FMU and parses its description; loads nothing.
 fn unpack_and_describe(source: Source<'_>, shown: &str, limits: Limits) -> Result<Unpacked> {
+    // Only this platform's binaries are written out: the others are never loaded here.
+    let limits = Limits {
+        binaries_for: Some(PLATFORM),
+        ..limits
+    };
     let (root, unpacked) = match source {
         Source::Path(path) if path.is_dir() => (path.to_path_buf(), None),
         Source::Path(path) => {

@@ -250,6 +250,20 @@ pub fn bench() -> Result<(), String> {
     let whole = whole_process(5, &[])?;
     let one_isolated = whole_process(3, &["--isolate", "slave_arm"])?;
     let all_isolated = whole_process(1, &["--isolate", "all"])?;
+    // Both channels in packet mode: a packet every step, each with its own exponential jitter.
+    let packets = whole_process(
+        5,
+        &[
+            "--param",
+            "fwd_delay.packet_period=0.001",
+            "--param",
+            "bwd_delay.packet_period=0.001",
+            "--param",
+            "fwd_delay.jitter=0.05",
+            "--param",
+            "bwd_delay.jitter=0.05",
+        ],
+    )?;
     let (sweep_one, sweep_all, sweep_ratio) = delay_sweeps(3)?;
     let (chain_set_up, trace_set_up) = set_up()?;
     let python = python::venv()?;
@@ -289,6 +303,8 @@ pub fn bench() -> Result<(), String> {
          isolation mode (whole process): `--isolate slave_arm` {one_isolated:.2} s (+{:.0} us per step \
          for the one isolated FMU), `--isolate all` {all_isolated:.2} s (+{:.0} us per step, \
          {:.0} us per FMU-step).\n\n\
+         the packet channel (whole process, both directions a packet every 1 ms with 0.05 s of \
+         jitter): {packets:.3} s, {:.2}x the constant delay's run.\n\n\
          from Python, in one process: `teleop_fmi.simulate_ssp` {from_python:.3} s against FMPy's \
          simulate_ssp {fmpy:.2} s ({:.0}x); a 100-case delay sweep (20 s each) {:.1} cases/s on the \
          local cores ({:.2}x one core's {:.1}), {:.1} cases/s on a 2-worker Dask LocalCluster.\n",
@@ -317,6 +333,7 @@ pub fn bench() -> Result<(), String> {
         per_step(one_isolated - whole),
         per_step(all_isolated - whole),
         per_step(all_isolated - whole) / 7.0,
+        packets / whole,
         fmpy / from_python,
         100.0 / sweep_local,
         sweep_one_core / sweep_local,
@@ -347,6 +364,13 @@ pub fn bench() -> Result<(), String> {
             &format!(
                 "the whole `cosim run` with its CSV within 3x of its stepping: {:.2}x",
                 pairs.whole_over_stepping
+            ),
+        ),
+        target(
+            packets / whole <= 1.3,
+            &format!(
+                "the packet channel within 1.3x of the constant delay (whole process): {:.2}x",
+                packets / whole
             ),
         ),
         target(

@@ -52,15 +52,29 @@ pub fn fmu_crates() -> Result<Vec<FmuCrate>, String> {
     Ok(crates)
 }
 
-/// Builds every FMU crate in release mode and writes `target/fmu/<model>.fmu`.
+/// The Rust target of the FMUs' `binaries/win64` DLLs.
+pub const WINDOWS: &str = "x86_64-pc-windows-gnu";
+
+/// Builds every FMU crate in release mode, for Linux and for Windows, and writes
+/// `target/fmu/<model>.fmu` with both binaries.
 pub fn package_all() -> Result<(), String> {
     let fmus = fmu_crates()?;
-    let mut build = cargo();
-    build.args(["build", "--release"]);
-    for fmu in &fmus {
-        build.args(["-p", &fmu.package]);
+    for target in [None, Some(WINDOWS)] {
+        let mut build = cargo();
+        build.args(["build", "--release"]);
+        if let Some(target) = target {
+            build.args(["--target", target]);
+        }
+        for fmu in &fmus {
+            build.args(["-p", &fmu.package]);
+        }
+        run(&mut build).map_err(|e| match target {
+            Some(target) => format!(
+                "{e}\nthe FMUs carry Windows binaries too, so packaging needs the {target} target and its linker: `rustup target add {target}` and `apt-get install gcc-mingw-w64-x86-64` (.ci/run does both)"
+            ),
+            None => e,
+        })?;
     }
-    run(&mut build)?;
     let root = root();
     let out = root.join("target/fmu");
     fs::create_dir_all(&out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
@@ -72,9 +86,14 @@ pub fn package_all() -> Result<(), String> {
         let library = root
             .join("target/release")
             .join(format!("lib{}.so", krate.replace('-', "_")));
+        let dll = root
+            .join("target")
+            .join(WINDOWS)
+            .join("release")
+            .join(format!("{}.dll", krate.replace('-', "_")));
         let description = root.join("modelDescription").join(format!("{model}.xml"));
         let fmu = out.join(format!("{model}.fmu"));
-        write_fmu(&fmu, model, &description, &library)?;
+        write_fmu(&fmu, model, &description, &library, &dll)?;
         println!("wrote {}", fmu.display());
     }
     write_ssp(&out, &teleoperation::teleoperation())?;
@@ -114,9 +133,10 @@ fn read(path: &Path) -> Result<Vec<u8>, String> {
 
 /// A zip whose bytes depend only on its contents: fixed timestamps, modes and order. FMUs
 /// inside an SSP are stored as they are: they are zips already, and deflating them again saves
-/// nothing but costs every run that opens the SSP an inflate of each. The FMUs' binaries are
-/// stored too (as Android stores native libraries in an APK): inflating four of them was a third
-/// of a run's start-up (CPU), for 0.3 MB saved per FMU. Any zip reader takes either method.
+/// nothing but costs every run that opens the SSP an inflate of each. The FMUs' Linux binaries
+/// are stored too (as Android stores native libraries in an APK): inflating four of them was a
+/// third of a run's start-up (CPU), for 0.3 MB saved per FMU; the Windows DLLs, which no run
+/// here unpacks, are deflated. Any zip reader takes either method.
 pub fn write_zip(path: &Path, entries: &[(String, Vec<u8>)]) -> Result<(), String> {
     let fail = |e: &dyn std::fmt::Display| format!("cannot write {}: {e}", path.display());
     let mut zip = ZipWriter::new(fs::File::create(path).map_err(|e| fail(&e))?);
@@ -124,7 +144,8 @@ pub fn write_zip(path: &Path, entries: &[(String, Vec<u8>)]) -> Result<(), Strin
         .last_modified_time(DateTime::default())
         .unix_permissions(0o644);
     for (name, bytes) in entries {
-        let method = if name.ends_with(".fmu") || name.starts_with("binaries/") {
+        // The Linux binary is stored (it is what our runs unpack); other platforms' deflate.
+        let method = if name.ends_with(".fmu") || name.starts_with("binaries/linux64/") {
             CompressionMethod::Stored
         } else {
             CompressionMethod::Deflated
@@ -137,10 +158,11 @@ pub fn write_zip(path: &Path, entries: &[(String, Vec<u8>)]) -> Result<(), Strin
     Ok(())
 }
 
-fn write_fmu(fmu: &Path, model: &str, description: &Path, library: &Path) -> Result<(), String> {
+fn write_fmu(fmu: &Path, model: &str, description: &Path, library: &Path, dll: &Path) -> Result<(), String> {
     let entries = vec![
         ("modelDescription.xml".to_string(), read(description)?),
         (format!("binaries/linux64/{model}.so"), read(library)?),
+        (format!("binaries/win64/{model}.dll"), read(dll)?),
     ];
     write_zip(fmu, &entries)
 }

@@ -1,0 +1,121 @@
+"""Our FMUs carry a Windows binary beside the Linux one, and it behaves as the Linux one does:
+a C driver (tests/platforms/driver.c), built with cc for Linux and with mingw for Windows, runs
+the same sequence on each FMU's .so natively and on its .dll under Wine (instantiate, set the
+inputs, initialize, 1000 steps, state saved, serialized and restored, refused calls), and the
+two printouts agree line by line (statuses exactly, values within 1e-12 relative). The DLLs
+import system DLLs only. Wine 8.0 lacks two Windows 10 functions that current Rust imports
+(ProcessPrng, WaitOnAddress): two stand-in DLLs beside the driver provide them for the test."""
+
+import re
+import shutil
+import subprocess
+import zipfile
+
+import pytest
+from fmpy import read_model_description
+
+from conftest import MODELS, ROOT, fmu_path
+
+PLATFORMS = ROOT / "tests" / "platforms"
+MINGW = "x86_64-w64-mingw32-gcc"
+# What a DLL of ours may import: Windows' own libraries (no libgcc_s, no libwinpthread).
+SYSTEM_DLLS = {"kernel32.dll", "msvcrt.dll", "ntdll.dll", "userenv.dll", "ws2_32.dll", "advapi32.dll",
+               "bcryptprimitives.dll", "api-ms-win-core-synch-l1-2-0.dll"}
+
+
+# Parameters set before initialization, by model: a delay the run's second can show.
+PARAMETERS = {"TransportDelay": {"delay": 0.05}}
+
+
+def tool(name, *fallbacks):
+    found = shutil.which(name) or next((f for f in fallbacks if shutil.which(f) or __import__("os").path.exists(f)), None)
+    assert found, f"{name} is missing (.ci/run installs gcc-mingw-w64-x86-64 and wine64)"
+    return found
+
+
+@pytest.fixture(scope="module")
+def drivers(tmp_path_factory):
+    """The driver for both platforms, the two stand-in DLLs beside the Windows one, a Wine prefix."""
+    root = tmp_path_factory.mktemp("platforms")
+    mingw = tool(MINGW)
+    subprocess.run(["cc", "-O1", "-Wall", "-Wextra", "-Werror", "-o", root / "driver", PLATFORMS / "driver.c", "-ldl"],
+                   check=True)
+    subprocess.run([mingw, "-O1", "-Wall", "-Wextra", "-Werror", "-o", root / "driver.exe", PLATFORMS / "driver.c"],
+                   check=True)
+    subprocess.run([mingw, "-shared", "-o", root / "bcryptprimitives.dll", PLATFORMS / "bcryptprimitives.c",
+                    "-ladvapi32"], check=True)
+    subprocess.run([mingw, "-shared", "-o", root / "api-ms-win-core-synch-l1-2-0.dll", PLATFORMS / "empty.c",
+                    PLATFORMS / "synch.def"], check=True)
+    wine = tool("wine64", "/usr/lib/wine/wine64", "wine")
+    env = dict(__import__("os").environ, WINEPREFIX=str(root / "prefix"), WINEDEBUG="-all")
+    return root, wine, env
+
+
+def unpacked(model, folder):
+    with zipfile.ZipFile(fmu_path(model)) as z:
+        z.extractall(folder)
+    return folder
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_every_fmu_carries_a_linux64_and_a_win64_binary_of_system_imports_only(model, tmp_path):
+    with zipfile.ZipFile(fmu_path(model)) as z:
+        names = z.namelist()
+    assert f"binaries/linux64/{model}.so" in names and f"binaries/win64/{model}.dll" in names, names
+    dll = unpacked(model, tmp_path) / "binaries" / "win64" / f"{model}.dll"
+    dump = subprocess.run([tool("x86_64-w64-mingw32-objdump"), "-p", dll], capture_output=True, text=True,
+                          check=True).stdout
+    imports = {m.lower() for m in re.findall(r"DLL Name: (\S+)", dump)}
+    assert imports and imports <= SYSTEM_DLLS, imports - SYSTEM_DLLS
+    exports = set(re.findall(r"\] (fmi2\w+)", dump))
+    assert len(exports) == 34, sorted(exports)
+
+
+def printout(text):
+    """The lines of a driver's output, each split into tokens (Windows ends lines with CR)."""
+    return [line.split() for line in text.replace("\r", "").splitlines()]
+
+
+def same(a, b):
+    if a == b:
+        return True
+    try:
+        x, y = float(a), float(b)
+    except ValueError:
+        return False
+    return abs(x - y) <= 1e-12 * max(abs(x), abs(y), 1e-300)
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_the_win64_binary_under_wine_does_what_the_linux64_one_does(model, drivers, tmp_path):
+    root, wine, env = drivers
+    folder = unpacked(model, tmp_path / model)
+    description = read_model_description(str(folder))
+    reals = [v for v in description.modelVariables if v.type == "Real"]
+    # Every Real input a distinct ramp, so that the model computes something; the delay short
+    # enough to show within the run.
+    sets = [f"{v.valueReference}~{0.3 + 0.1 * k}" for k, v in enumerate(r for r in reals if r.causality == "input")]
+    sets += [f"{v.valueReference}={PARAMETERS[model][v.name]}" for v in reals if v.name in PARAMETERS.get(model, {})]
+    shown = [str(v.valueReference) for v in reals if v.causality == "output"]
+    assert shown, model
+    linux = subprocess.run([root / "driver", folder / "binaries" / "linux64" / f"{model}.so", description.guid,
+                            (folder / "resources").as_uri(), *sets, *shown],
+                           capture_output=True, text=True, timeout=120)
+    assert linux.returncode == 0, linux.stderr[-2000:]
+    # The DLL beside the driver and its stand-ins; Wine names the root folder Z:.
+    shutil.copy(folder / "binaries" / "win64" / f"{model}.dll", root / f"{model}.dll")
+    windows = subprocess.run([wine, root / "driver.exe", f"{model}.dll", description.guid,
+                              "file:///Z:" + str(folder / "resources"), *sets, *shown],
+                             capture_output=True, text=True, timeout=300, cwd=root, env=env)
+    assert windows.returncode == 0, windows.stderr[-2000:]
+    ours, theirs = printout(linux.stdout), printout(windows.stdout)
+    assert ours[-1] == ["done"] and len(ours) == len(theirs), (linux.stdout[-500:], windows.stdout[-500:])
+    for a, b in zip(ours, theirs):
+        assert len(a) == len(b) and all(same(x, y) for x, y in zip(a, b)), (a, b)
+    # The run did something: the outputs moved, the state round trip repeated them, wrong calls
+    # were refused.
+    steps = [line for line in ours if line[0].startswith("t=")]
+    assert len(steps) == 10 and len({tuple(line[3:]) for line in steps}) > 1, (model, steps)
+    after = {" ".join(line[:3]): line[3:] for line in ours if line[0] == "ten"}
+    assert after["ten steps on"] == after["ten steps again"]
+    assert ["enter", "again", "3"] in ours and ["corrupted", "state", "3"] in ours and ["wrong", "guid", "0"] in ours
