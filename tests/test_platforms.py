@@ -119,3 +119,60 @@ def test_the_win64_binary_under_wine_does_what_the_linux64_one_does(model, drive
     after = {" ".join(line[:3]): line[3:] for line in ours if line[0] == "ten"}
     assert after["ten steps on"] == after["ten steps again"]
     assert ["enter", "again", "3"] in ours and ["corrupted", "state", "3"] in ours and ["wrong", "guid", "0"] in ours
+
+
+def test_the_papers_system_stepped_through_the_win64_dlls_under_wine_ends_where_the_linux_run_does(drivers, tmp_path):
+    """Teleoperation.ssp, its seven components wired as its SSD says and parameterized by
+    resources/paper.ssv, stepped 20 s at 1 ms by the same driver (Jacobi: every connection
+    carries the previous step's outputs) through the .so files and, under Wine, through the
+    .dll files: the arms' angles agree within 1e-9 rad at every second."""
+    import xml.etree.ElementTree as ET
+    root, wine, env = drivers
+    from system import SSP
+    with zipfile.ZipFile(SSP) as z:
+        ssd = ET.fromstring(z.read("SystemStructure.ssd"))
+        ssv = ET.fromstring(z.read("resources/paper.ssv"))
+    local = lambda e: e.tag.rsplit("}", 1)[-1]
+    components = {c.get("name"): c.get("source").split("/")[-1][:-4]
+                  for c in ssd.iter() if local(c) == "Component"}
+    variables = {}
+    for model in set(components.values()):
+        folder = unpacked(model, tmp_path / model)
+        description = read_model_description(str(folder))
+        variables[model] = (folder, description.guid, {v.name: v.valueReference for v in description.modelVariables})
+        shutil.copy(folder / "binaries" / "win64" / f"{model}.dll", root / f"{model}.dll")
+    vr = lambda component, name: variables[components[component]][2][name]
+
+    def wiring(windows):
+        lines = []
+        for name, model in components.items():
+            folder, guid, _ = variables[model]
+            library = f"{model}.dll" if windows else str(folder / "binaries" / "linux64" / f"{model}.so")
+            uri = "file:///Z:" + str(folder / "resources") if windows else (folder / "resources").as_uri()
+            lines.append(f"fmu {name} {library} {guid} {uri}")
+        for p in (e for e in ssv.iter() if local(e) == "Parameter"):
+            component, variable = p.get("name").split(".", 1)
+            typed = next(iter(p))
+            kind = {"Real": "real", "Integer": "integer"}[local(typed)]
+            lines.append(f"{kind} {component} {vr(component, variable)} {typed.get('value')}")
+        for c in (e for e in ssd.iter() if local(e) == "Connection"):
+            lines.append(f"connect {c.get('startElement')} {vr(c.get('startElement'), c.get('startConnector'))} "
+                         f"{c.get('endElement')} {vr(c.get('endElement'), c.get('endConnector'))}")
+        for arm in ("master_arm", "slave_arm"):
+            lines += [f"print {arm} {vr(arm, 'q[1]')}", f"print {arm} {vr(arm, 'q[2]')}"]
+        path = tmp_path / ("windows.txt" if windows else "linux.txt")
+        path.write_text("\n".join(lines) + "\n")
+        return path
+
+    linux = subprocess.run([root / "driver", "--system", wiring(False), "20000"], capture_output=True, text=True,
+                           timeout=300)
+    assert linux.returncode == 0, linux.stdout[-500:] + linux.stderr[-2000:]
+    windows = subprocess.run([wine, root / "driver.exe", "--system", "Z:" + str(wiring(True)), "20000"],
+                             capture_output=True, text=True, timeout=600, cwd=root, env=env)
+    assert windows.returncode == 0, windows.stdout[-500:] + windows.stderr[-2000:]
+    ours, theirs = printout(linux.stdout), printout(windows.stdout)
+    assert len(ours) == 22 and ours[-1] == ["done"] and len(theirs) == len(ours), (ours[-2:], theirs[-2:])
+    for a, b in zip(ours[:-1], theirs[:-1]):
+        assert a[0] == b[0] and all(abs(float(x) - float(y)) <= 1e-9 for x, y in zip(a[1:], b[1:])), (a, b)
+    # The arms moved: the comparison is of a motion, not of a rest.
+    assert abs(float(ours[-2][3]) - float(ours[0][3])) > 0.1, ours[-2]

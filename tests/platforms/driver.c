@@ -9,6 +9,14 @@
  *
  * VR=VALUE sets a Real (a parameter) before initialization; VR~VALUE sets an input to VALUE
  * before initialization and to VALUE + 0.001 k before step k; a bare VR is printed.
+ *
+ *   driver --system WIRING STEPS
+ *
+ * runs a whole system instead, Jacobi-stepped at 1 ms (every connection carries the outputs
+ * read after the previous step, or after initialization), printing the `print` values every
+ * 1000 steps. WIRING has one item a line:
+ *   fmu NAME LIBRARY GUID RESOURCE_URI | real NAME VR VALUE | integer NAME VR VALUE |
+ *   connect FROM VR TO VR | print NAME VR
  */
 #include <stdarg.h>
 #include <stdio.h>
@@ -77,7 +85,136 @@ static void print_reals(int (*get_real)(Component, const unsigned *, size_t, dou
     printf("\n");
 }
 
+/* One FMU of a system: its library, instance and entry points. */
+typedef struct {
+    char name[512];
+    Library library;
+    Component c;
+    int (*set_real)(Component, const unsigned *, size_t, const double *);
+    int (*get_real)(Component, const unsigned *, size_t, double *);
+    int (*do_step)(Component, double, double, int);
+} Member;
+
+typedef struct {
+    int from, to;
+    unsigned from_vr, to_vr;
+    double value;
+} Link;
+
+static Member members[16];
+static int member_count;
+static Link links[256];
+static int link_count;
+static struct { int member; unsigned vr; } printed[64];
+static int print_count;
+
+static int member(const char *name) {
+    for (int i = 0; i < member_count; i++)
+        if (strcmp(members[i].name, name) == 0) return i;
+    fprintf(stderr, "no fmu %s in the wiring\n", name);
+    exit(5);
+}
+
+static void *member_symbol(Member *m, const char *name) {
+    void *f = find(m->library, name);
+    if (!f) {
+        fprintf(stderr, "%s: no symbol %s\n", m->name, name);
+        exit(100);
+    }
+    return f;
+}
+
+static int run_system(const char *wiring, long steps) {
+    FILE *file = fopen(wiring, "r");
+    if (!file) return 6;
+    char line[4096], kind[16], a[512], b[512], c[512], d[1024];
+    while (fgets(line, sizeof line, file)) {
+        if (sscanf(line, "%15s", kind) != 1) continue;
+        if (strcmp(kind, "fmu") == 0 && sscanf(line, "%*s %511s %511s %511s %1023s", a, b, c, d) == 4) {
+            Member *m = &members[member_count++];
+            snprintf(m->name, sizeof m->name, "%s", a);
+            m->library = open_library(b);
+            if (!m->library) {
+                fprintf(stderr, "cannot load %s\n", b);
+                return 3;
+            }
+            Component (*instantiate)(const char *, int, const char *, const char *, const Callbacks *, int, int) =
+                (Component (*)(const char *, int, const char *, const char *, const Callbacks *, int, int))
+                    member_symbol(m, "fmi2Instantiate");
+            int (*setup)(Component, int, double, double, int, double) =
+                (int (*)(Component, int, double, double, int, double))member_symbol(m, "fmi2SetupExperiment");
+            m->c = instantiate(a, 1, c, d, &callbacks, 0, 0);
+            if (!m->c || setup(m->c, 0, 0.0, 0.0, 0, 0.0) != 0) return 4;
+            m->set_real = (int (*)(Component, const unsigned *, size_t, const double *))member_symbol(m, "fmi2SetReal");
+            m->get_real = (int (*)(Component, const unsigned *, size_t, double *))member_symbol(m, "fmi2GetReal");
+            m->do_step = (int (*)(Component, double, double, int))member_symbol(m, "fmi2DoStep");
+        } else if (strcmp(kind, "real") == 0 && sscanf(line, "%*s %511s %511s %511s", a, b, c) == 3) {
+            Member *m = &members[member(a)];
+            unsigned vr = (unsigned)strtoul(b, NULL, 10);
+            double value = strtod(c, NULL);
+            if (m->set_real(m->c, &vr, 1, &value) != 0) return 7;
+        } else if (strcmp(kind, "integer") == 0 && sscanf(line, "%*s %511s %511s %511s", a, b, c) == 3) {
+            Member *m = &members[member(a)];
+            int (*set_integer)(Component, const unsigned *, size_t, const int *) =
+                (int (*)(Component, const unsigned *, size_t, const int *))member_symbol(m, "fmi2SetInteger");
+            unsigned vr = (unsigned)strtoul(b, NULL, 10);
+            int value = atoi(c);
+            if (set_integer(m->c, &vr, 1, &value) != 0) return 7;
+        } else if (strcmp(kind, "connect") == 0 && sscanf(line, "%*s %511s %511s %511s %1023s", a, b, c, d) == 4) {
+            Link *l = &links[link_count++];
+            l->from = member(a);
+            l->from_vr = (unsigned)strtoul(b, NULL, 10);
+            l->to = member(c);
+            l->to_vr = (unsigned)strtoul(d, NULL, 10);
+        } else if (strcmp(kind, "print") == 0 && sscanf(line, "%*s %511s %511s", a, b) == 2) {
+            printed[print_count].member = member(a);
+            printed[print_count++].vr = (unsigned)strtoul(b, NULL, 10);
+        }
+    }
+    fclose(file);
+    for (int i = 0; i < member_count; i++) {
+        int (*enter)(Component) = (int (*)(Component))member_symbol(&members[i], "fmi2EnterInitializationMode");
+        if (enter(members[i].c) != 0) return 8;
+    }
+    for (int i = 0; i < member_count; i++) {
+        int (*exit_init)(Component) = (int (*)(Component))member_symbol(&members[i], "fmi2ExitInitializationMode");
+        if (exit_init(members[i].c) != 0) return 8;
+    }
+    const double h = 0.001;
+    for (long k = 0; k <= steps; k++) {
+        for (int i = 0; i < link_count; i++) {
+            Member *m = &members[links[i].from];
+            m->get_real(m->c, &links[i].from_vr, 1, &links[i].value);
+        }
+        if (k % 1000 == 0) {
+            printf("t=%ld", k);
+            for (int i = 0; i < print_count; i++) {
+                double value;
+                Member *m = &members[printed[i].member];
+                m->get_real(m->c, &printed[i].vr, 1, &value);
+                printf(" %.17g", value);
+            }
+            printf("\n");
+        }
+        if (k == steps) break;
+        for (int i = 0; i < link_count; i++) {
+            Member *m = &members[links[i].to];
+            m->set_real(m->c, &links[i].to_vr, 1, &links[i].value);
+        }
+        for (int i = 0; i < member_count; i++) {
+            int status = members[i].do_step(members[i].c, k * h, h, 1);
+            if (status != 0) {
+                printf("step %ld of %s status %d\n", k, members[i].name, status);
+                return 9;
+            }
+        }
+    }
+    printf("done\n");
+    return 0;
+}
+
 int main(int argc, char **argv) {
+    if (argc == 4 && strcmp(argv[1], "--system") == 0) return run_system(argv[2], atol(argv[3]));
     if (argc < 5) {
         fprintf(stderr, "usage: driver LIBRARY GUID RESOURCE_URI VR [VR ...]\n");
         return 2;
