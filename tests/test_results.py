@@ -213,6 +213,7 @@ def test_a_sweep_folder_gets_a_report_too(tmp_path):
           "--out", tmp_path)
     page = (tmp_path / "report.html").read_text()
     assert page.count("<figure>") == 12 and "sweep.csv" in page
+    assert len(list(tmp_path.glob("heatmap_*.svg"))) == 12  # each heatmap as SVG too
     (tmp_path / "report.html").unlink()
     assert "wrote" in cosim("report", tmp_path).stdout and (tmp_path / "report.html").exists()
 
@@ -250,3 +251,15 @@ def test_any_system_sweeps_on_the_outputs_it_chooses_measured_as_a_run_of_each_c
         assert float(cells[3]) == q[-1]
     first, second = (float(l.split(",")[1]) for l in lines[1:])
     assert first != second  # the swept force changes what is measured
+
+
+def test_cosim_plot_titles_labels_and_takes_units_from_the_system(tmp_path):
+    cosim("run", SSP, "--stop", "1", "--out", tmp_path)
+    csv = tmp_path / "Teleoperation.csv"
+    cosim("plot", csv, "--columns", "slave_arm.q[?]", "--system", SSP, "--out", tmp_path / "q.png")
+    words = [t for _, _, t in texts((tmp_path / "q.svg").read_text())]
+    assert "slave_arm.q[?] (rad)" in words and "slave_arm.q[?] in Teleoperation.csv" in words, words[:4]
+    # Columns of different units get no unit, rather than a wrong one.
+    cosim("plot", csv, "--columns", "slave_arm.q[1]", "operator.F[1]", "--system", SSP, "--out", tmp_path / "m.png")
+    words = [t for _, _, t in texts((tmp_path / "m.svg").read_text())]
+    assert "slave_arm.q[1], operator.F[1]" in words and not any("(rad)" in w or "(N)" in w for w in words)

@@ -122,6 +122,10 @@ pub enum Command {
         /// The y axis label.
         #[arg(long, default_value = "")]
         ylabel: String,
+        /// The system (or FMU) the CSV came from: the y axis then says the drawn columns'
+        /// unit, read from its descriptions.
+        #[arg(long, value_name = "PATH")]
+        system: Option<PathBuf>,
     },
     /// The process an isolated component runs in (started by `cosim run --isolate`).
     #[command(hide = true)]

@@ -50,6 +50,7 @@ fn dispatch(command: &Command) -> cosim::error::Result<Finish> {
             out,
             title,
             ylabel,
+            system,
         } => {
             // Without a title or label, the chart says what it draws and from which file.
             let file = csv
@@ -60,11 +61,22 @@ fn dispatch(command: &Command) -> cosim::error::Result<Finish> {
             } else {
                 title.clone()
             };
-            let ylabel = if ylabel.is_empty() {
+            let mut ylabel = if ylabel.is_empty() {
                 columns.join(", ")
             } else {
                 ylabel.clone()
             };
+            if let Some(system) = system {
+                let units = cosim::info::column_units(system)?;
+                let drawn = cosim::plot::matching_columns(csv, columns)?;
+                let found: std::collections::BTreeSet<&String> =
+                    drawn.iter().filter_map(|c| units.get(c)).collect();
+                if let [unit] = found.into_iter().collect::<Vec<_>>()[..]
+                    && drawn.iter().all(|c| units.contains_key(c))
+                {
+                    ylabel = format!("{ylabel} ({unit})");
+                }
+            }
             cosim::plot::csv_columns(csv, columns, out, &title, &ylabel)?;
             say(&format!("wrote {}", fmi_import::text::path(out)));
             Ok(Finish::Done)

@@ -227,3 +227,27 @@ pub fn text(path: &Path) -> Result<String> {
     }
     Ok(out)
 }
+
+/// The unit of every variable of the system (or FMU) at `path` that declares one, by column
+/// name (`component.variable`; a connector's own unit first), read from the XML alone.
+pub fn column_units(path: &Path) -> Result<std::collections::HashMap<String, String>> {
+    let system = load(path)?;
+    let mut units = std::collections::HashMap::new();
+    for c in &system.components {
+        let md = fmi_import::read_description(
+            system.fmu_source(c),
+            &system.entry(&c.shown),
+            fmi_import::Limits::default(),
+        )?;
+        for v in &md.variables {
+            if let Some(unit) = c
+                .connector_unit(&v.name)
+                .map(str::to_string)
+                .or_else(|| v.unit.clone())
+            {
+                units.insert(format!("{}.{}", c.name, v.name), unit);
+            }
+        }
+    }
+    Ok(units)
+}

@@ -295,18 +295,54 @@ pub fn heatmap(path: &Path, map: &Heatmap<'_>) -> Result<(), String> {
         (lo.min(0.0), lo.max(0.0) + 1.0)
     };
     let log = lo > 0.0 && (map.log || hi / lo > 20.0);
-    let level = |v: f64| -> f64 {
+    let size = (1100, 700);
+    let scale = Scale { lo, hi, log };
+    let mut pixels = canvas(size);
+    {
+        let root = BitMapBackend::with_buffer(&mut pixels, size).into_drawing_area();
+        draw_heatmap(&root, map, &scale).map_err(|e| fail(&e))?;
+    }
+    crate::output::write_png(path, size, &pixels).map_err(|e| e.to_string())?;
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
+        draw_heatmap(&root, map, &scale).map_err(|e| fail(&e))?;
+    }
+    crate::output::write(&path.with_extension("svg"), svg.as_bytes()).map_err(|e| e.to_string())
+}
+
+/// A heatmap's colour scale: the values' range, and whether it is logarithmic.
+struct Scale {
+    lo: f64,
+    hi: f64,
+    log: bool,
+}
+
+impl Scale {
+    /// The colour level of `v`, in [0, 1].
+    fn level(&self, v: f64) -> f64 {
+        let Scale { lo, hi, log } = *self;
         let t = if log {
             (v.ln() - lo.ln()) / (hi.ln() - lo.ln())
         } else {
             (v - lo) / (hi - lo)
         };
         t.clamp(0.0, 1.0)
-    };
-    let size = (1100, 700);
-    let mut pixels = canvas(size);
-    let root = BitMapBackend::with_buffer(&mut pixels, size).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| fail(&e))?;
+    }
+}
+
+/// Draws `map` with its colour bar on `root`.
+fn draw_heatmap<DB: DrawingBackend>(
+    root: &DrawingArea<DB, plotters::coord::Shift>,
+    map: &Heatmap<'_>,
+    scale: &Scale,
+) -> Result<(), Box<dyn std::error::Error>>
+where
+    DB::ErrorType: 'static,
+{
+    let (nx, ny) = (map.x.1.len(), map.y.1.len());
+    let level = |v: f64| scale.level(v);
+    root.fill(&WHITE)?;
     let (main, bar) = root.split_horizontally(930);
     let (x_label, y_label) = (axis_label(map.x.1), axis_label(map.y.1));
     let (x_desc, y_desc) = (categorical(map.x), categorical(map.y));
@@ -315,8 +351,7 @@ pub fn heatmap(path: &Path, map: &Heatmap<'_>) -> Result<(), String> {
         .margin(16)
         .x_label_area_size(56)
         .y_label_area_size(80)
-        .build_cartesian_2d(-0.5..nx as f64 - 0.5, -0.5..ny as f64 - 0.5)
-        .map_err(|e| fail(&e))?;
+        .build_cartesian_2d(-0.5..nx as f64 - 0.5, -0.5..ny as f64 - 0.5)?;
     chart
         .configure_mesh()
         .disable_mesh()
@@ -328,25 +363,21 @@ pub fn heatmap(path: &Path, map: &Heatmap<'_>) -> Result<(), String> {
         .y_label_formatter(&y_label)
         .axis_desc_style(("sans-serif", 20))
         .label_style(("sans-serif", 15))
-        .draw()
-        .map_err(|e| fail(&e))?;
+        .draw()?;
     let cells = (0..ny).flat_map(|j| (0..nx).map(move |i| (i, j)));
-    chart
-        .draw_series(cells.map(|(i, j)| {
-            let k = j * nx + i;
-            let color = match map.cells[k] {
-                Some(v) if v.is_finite() => ViridisRGB.get_color(level(v) as f32),
-                _ if map.not_run.get(k) == Some(&true) => RGBColor(190, 190, 190),
-                _ => BLACK,
-            };
-            let (x, y) = (i as f64, j as f64);
-            Rectangle::new([(x - 0.5, y - 0.5), (x + 0.5, y + 0.5)], color.filled())
-        }))
-        .map_err(|e| fail(&e))?;
-    draw_colour_bar(&bar, map.value_label, (lo, hi), log).map_err(|e| fail(&e))?;
-    root.present().map_err(|e| fail(&e))?;
-    drop((chart, root, main, bar));
-    crate::output::write_png(path, size, &pixels).map_err(|e| e.to_string())
+    chart.draw_series(cells.map(|(i, j)| {
+        let k = j * nx + i;
+        let color = match map.cells[k] {
+            Some(v) if v.is_finite() => ViridisRGB.get_color(level(v) as f32),
+            _ if map.not_run.get(k) == Some(&true) => RGBColor(190, 190, 190),
+            _ => BLACK,
+        };
+        let (x, y) = (i as f64, j as f64);
+        Rectangle::new([(x - 0.5, y - 0.5), (x + 0.5, y + 0.5)], color.filled())
+    }))?;
+    draw_colour_bar(&bar, map.value_label, (scale.lo, scale.hi), scale.log)?;
+    root.present()?;
+    Ok(())
 }
 
 /// An axis's label, saying when its cells are not to scale (unevenly spaced values).
@@ -373,8 +404,6 @@ fn axis_label(values: &[f64]) -> impl Fn(&f64) -> String + '_ {
     }
 }
 
-type Area<'a> = DrawingArea<BitMapBackend<'a>, plotters::coord::Shift>;
-
 /// Labels of a colour bar over `(lo, hi)` in one format: fixed when every value fits in
 /// a few characters, scientific for all otherwise.
 fn bar_format((lo, hi): (f64, f64)) -> impl Fn(f64) -> String {
@@ -389,12 +418,15 @@ fn bar_format((lo, hi): (f64, f64)) -> impl Fn(f64) -> String {
     }
 }
 
-fn draw_colour_bar(
-    area: &Area<'_>,
+fn draw_colour_bar<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
     label: &str,
     (lo, hi): (f64, f64),
     log: bool,
-) -> Result<(), Box<dyn std::error::Error>> {
+) -> Result<(), Box<dyn std::error::Error>>
+where
+    DB::ErrorType: 'static,
+{
     const STEPS: usize = 200;
     let format = bar_format((lo, hi));
     // The bar is drawn over the colour level in [0, 1]; its labels say the value at each level.
@@ -430,6 +462,25 @@ fn draw_colour_bar(
 
 /// Most points drawn per curve (a long run is thinned evenly).
 const MAX_POINTS: usize = 4000;
+
+/// The names of the columns of `csv` that `patterns` match (its header alone is read).
+pub fn matching_columns(csv: &Path, patterns: &[String]) -> crate::error::Result<Vec<String>> {
+    use std::io::{BufRead, Read};
+    let shown = fmi_import::text::path(csv);
+    let file = std::fs::File::open(csv)
+        .map_err(|e| crate::error::Error::Invalid(format!("{shown}: cannot read ({e})")))?;
+    let mut header = String::new();
+    std::io::BufReader::new(file.take(1 << 20))
+        .read_line(&mut header)
+        .map_err(|e| crate::error::Error::Invalid(format!("{shown}: cannot read ({e})")))?;
+    Ok(header
+        .trim_end()
+        .split(',')
+        .skip(1)
+        .map(|h| h.trim().trim_matches('"').to_string())
+        .filter(|h| patterns.iter().any(|p| crate::sink::matches(p, h)))
+        .collect())
+}
 
 /// The matching columns of `csv` against its first column, time, drawn into `out`.
 pub fn csv_columns(
