@@ -35,16 +35,7 @@ static Library open_library(const char *path) { return dlopen(path, RTLD_NOW | R
 static void *find(Library lib, const char *name) { return dlsym(lib, name); }
 #endif
 
-typedef void *Component;
-typedef void *State;
-
-typedef struct {
-    void (*logger)(void *, const char *, int, const char *, const char *, ...);
-    void *(*allocate)(size_t, size_t);
-    void (*free)(void *);
-    void (*step_finished)(void *, int);
-    void *environment;
-} Callbacks;
+#include "../fixtures/host.h"
 
 /* Messages go to stderr: the platforms' printouts on stdout are compared. */
 static void logger(void *env, const char *name, int status, const char *category, const char *format, ...) {

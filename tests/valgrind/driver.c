@@ -11,16 +11,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-typedef void *Component;
-typedef void *State;
-
-typedef struct {
-    void (*logger)(void *, const char *, int, const char *, const char *, ...);
-    void *(*allocate)(size_t, size_t);
-    void (*free)(void *);
-    void (*step_finished)(void *, int);
-    void *environment;
-} Callbacks;
+#include "../fixtures/host.h"
 
 enum { OK = 0, DISCARD = 2, ERROR = 3 };
 

@@ -463,6 +463,26 @@ where
 /// Most points drawn per curve (a long run is thinned evenly).
 const MAX_POINTS: usize = 4000;
 
+/// The column names of a CSV header line (quotes removed).
+pub fn header_names(line: &str) -> Vec<String> {
+    line.trim_end()
+        .split(',')
+        .map(|h| h.trim().trim_matches('"').to_string())
+        .collect()
+}
+
+/// The header and the lines after it of the CSV text `text` (`shown` names it).
+pub fn header_and_rows<'a>(
+    text: &'a str,
+    shown: &str,
+) -> crate::error::Result<(Vec<String>, std::str::Lines<'a>)> {
+    let mut lines = text.lines();
+    let first = lines
+        .next()
+        .ok_or_else(|| crate::error::Error::Invalid(format!("{shown} is empty")))?;
+    Ok((header_names(first), lines))
+}
+
 /// The names of the columns of `csv` that `patterns` match (its header alone is read).
 pub fn matching_columns(csv: &Path, patterns: &[String]) -> crate::error::Result<Vec<String>> {
     use std::io::{BufRead, Read};
@@ -473,11 +493,9 @@ pub fn matching_columns(csv: &Path, patterns: &[String]) -> crate::error::Result
     std::io::BufReader::new(file.take(1 << 20))
         .read_line(&mut header)
         .map_err(|e| crate::error::Error::Invalid(format!("{shown}: cannot read ({e})")))?;
-    Ok(header
-        .trim_end()
-        .split(',')
+    Ok(header_names(&header)
+        .into_iter()
         .skip(1)
-        .map(|h| h.trim().trim_matches('"').to_string())
         .filter(|h| patterns.iter().any(|p| crate::sink::matches(p, h)))
         .collect())
 }
@@ -494,13 +512,7 @@ pub fn csv_columns(
     let shown = fmi_import::text::path(csv);
     let text = fmi_import::archive::read_limited(csv, 1 << 30)
         .map_err(|e| Error::Invalid(format!("{shown}: {e}")))?;
-    let mut lines = text.lines();
-    let header: Vec<String> = lines
-        .next()
-        .ok_or_else(|| Error::Invalid(format!("{shown} is empty")))?
-        .split(',')
-        .map(|h| h.trim().trim_matches('"').to_string())
-        .collect();
+    let (header, lines) = header_and_rows(&text, &shown)?;
     let wanted: Vec<usize> = (1..header.len())
         .filter(|&i| patterns.iter().any(|p| crate::sink::matches(p, &header[i])))
         .collect();

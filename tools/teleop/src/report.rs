@@ -37,13 +37,7 @@ fn read_table(path: &Path) -> Result<Table> {
     let shown = fmi_import::text::path(path);
     let text = fmi_import::archive::read_limited(path, 1 << 31)
         .map_err(|e| Error::Invalid(format!("{shown}: {e}")))?;
-    let mut lines = text.lines();
-    let header: Vec<String> = lines
-        .next()
-        .ok_or_else(|| Error::Invalid(format!("{shown} is empty")))?
-        .split(',')
-        .map(|h| h.trim().trim_matches('"').to_string())
-        .collect();
+    let (header, lines) = cosim::plot::header_and_rows(&text, &shown)?;
     let body: Vec<&str> = lines.filter(|l| !l.is_empty()).collect();
     let rows = body.len();
     let every = (rows * header.len()).div_ceil(MAX_VALUES).max(1);
