@@ -6,6 +6,7 @@ two printouts agree line by line (statuses exactly, values within 1e-12 relative
 import system DLLs only. Wine 8.0 lacks two Windows 10 functions that current Rust imports
 (ProcessPrng, WaitOnAddress): two stand-in DLLs beside the driver provide them for the test."""
 
+import os
 import re
 import shutil
 import subprocess
@@ -28,7 +29,7 @@ PARAMETERS = {"TransportDelay": {"delay": 0.05}}
 
 
 def tool(name, *fallbacks):
-    found = shutil.which(name) or next((f for f in fallbacks if shutil.which(f) or __import__("os").path.exists(f)), None)
+    found = shutil.which(name) or next((f for f in fallbacks if shutil.which(f) or os.path.exists(f)), None)
     assert found, f"{name} is missing (.ci/run installs gcc-mingw-w64-x86-64 and wine64)"
     return found
 
@@ -47,7 +48,7 @@ def drivers(tmp_path_factory):
     subprocess.run([mingw, "-shared", "-o", root / "api-ms-win-core-synch-l1-2-0.dll", PLATFORMS / "empty.c",
                     PLATFORMS / "synch.def"], check=True)
     wine = tool("wine64", "/usr/lib/wine/wine64", "wine")
-    env = dict(__import__("os").environ, WINEPREFIX=str(root / "prefix"), WINEDEBUG="-all")
+    env = dict(os.environ, WINEPREFIX=str(root / "prefix"), WINEDEBUG="-all")
     return root, wine, env
 
 

@@ -103,10 +103,6 @@ def integrate(u):
     return np.concatenate([[0.0], np.cumsum(H * np.broadcast_to(np.asarray(u, float), (N,)))])
 
 
-RAMP = ["s", "output"]
-INTEGRATOR = [("u", "input"), ("z", "output"), ("y", "output")]
-
-
 def ramp(name="ramp", unit=None, inner="", folder="resources/"):
     return component(name, "ramp", [connector("s", "output", unit)], inner, folder)
 

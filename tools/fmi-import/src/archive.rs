@@ -166,6 +166,8 @@ pub struct Kept {
     pub archive: fs::File,
     /// The entries held back.
     pub entries: BTreeMap<PathBuf, Held>,
+    /// The bytes written out (or held in memory), all entries together.
+    pub unpacked_bytes: u64,
 }
 
 /// [`extract`], holding back the entries that `keep` names instead of writing them: a stored
@@ -174,10 +176,11 @@ pub struct Kept {
 pub fn extract_keeping(archive: &Path, target: &Path, limits: Limits, keep: Option<Keep>) -> Result<Kept> {
     let shown = crate::text::path(archive);
     let file = fs::File::open(archive).map_err(|e| refuse(&shown, format!("cannot open: {e}")))?;
-    let entries = unpack(&file, &shown, target, limits, keep, true)?;
+    let (entries, unpacked_bytes) = unpack(&file, &shown, target, limits, keep, true)?;
     Ok(Kept {
         archive: file,
         entries,
+        unpacked_bytes,
     })
 }
 
@@ -315,7 +318,7 @@ fn unpack<R: Read + Seek>(
     limits: Limits,
     keep: Option<Keep>,
     in_place: bool,
-) -> Result<BTreeMap<PathBuf, Held>> {
+) -> Result<(BTreeMap<PathBuf, Held>, u64)> {
     let (mut kept, mut held) = (BTreeMap::new(), 0);
     let mut zip = open_checked(reader, archive, limits)?;
     let mut total: u64 = 0;
@@ -400,7 +403,7 @@ fn unpack<R: Read + Seek>(
         }
         total += written;
     }
-    Ok(kept)
+    Ok((kept, total))
 }
 
 #[cfg(test)]

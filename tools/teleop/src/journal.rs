@@ -101,16 +101,6 @@ impl Journal {
         self.done.get(&case).cloned()
     }
 
-    /// How many cases it holds from before.
-    pub fn len(&self) -> usize {
-        self.done.len()
-    }
-
-    /// Whether it holds no case from before.
-    pub fn is_empty(&self) -> bool {
-        self.done.is_empty()
-    }
-
     /// Appends a case that finished (written at once: an interruption keeps it).
     pub fn record(&self, case: Case, values: &[f64]) -> Result<()> {
         let mut file = self

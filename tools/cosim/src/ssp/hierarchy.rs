@@ -107,22 +107,6 @@ fn connectors(element: &Element, file: &File<'_>) -> Result<Vec<(String, String,
     Ok(out)
 }
 
-/// The bytes of the files under `dir` (an unpacked archive: files and folders only).
-fn folder_bytes(dir: &Path) -> u64 {
-    std::fs::read_dir(dir)
-        .map(|entries| {
-            entries
-                .flatten()
-                .map(|e| match e.file_type() {
-                    Ok(t) if t.is_dir() => folder_bytes(&e.path()),
-                    Ok(t) if t.is_file() => e.metadata().map_or(0, |m| m.len()),
-                    _ => 0,
-                })
-                .sum()
-        })
-        .unwrap_or(0)
-}
-
 /// Signal dictionaries carry values cosim would not route: refused where they are declared.
 fn refuse_dictionaries(element: &Element, file: &File<'_>) -> Result<(), String> {
     match element.child("SignalDictionaries") {
@@ -411,9 +395,9 @@ impl Flat {
                 max_total_bytes: self.nested_budget,
                 ..Limits::default()
             };
-            archive::extract_keeping(resolved, dir.path(), limits, None)
+            let unpacked = archive::extract_keeping(resolved, dir.path(), limits, None)
                 .map_err(|e| at(file.shown, element.line, format!("{shown}: {e}")))?;
-            self.nested_budget = self.nested_budget.saturating_sub(folder_bytes(dir.path()));
+            self.nested_budget = self.nested_budget.saturating_sub(unpacked.unpacked_bytes);
             let inner = fragment.unwrap_or("SystemStructure.ssd");
             let ssd = inside(dir.path(), inner)
                 .map_err(|e| at(file.shown, element.line, format!("{shown}: {e}")))?;

@@ -37,7 +37,8 @@ const TRANSFORMATIONS: [&str; 4] = [
 
 /// What an element may hold.
 enum Allowed {
-    /// These attributes (beside `id` and `description` where `BASE` applies) and children.
+    /// These attributes and children; with `true`, `id` and `description` too (SSP's
+    /// `ABaseElement`).
     Only(&'static [&'static str], &'static [&'static str], bool),
     /// Anything: its content is another format, or free (annotations, meta data).
     Anything,
@@ -47,20 +48,18 @@ use Allowed::{Anything, Only};
 
 /// What `name` (inside `parent`) may hold in `format`, or `None` where it may not appear.
 fn allowed(format: Format, parent: &str, name: &str) -> Option<Allowed> {
-    let geometry: &'static [&'static str] = &["x1", "y1", "x2", "y2"];
-    let with_base = true;
     Some(match (name, parent) {
         ("Annotations", _) => Only(&[], &["Annotation"], false),
         ("Annotation" | "MetaData" | "Signature", _) => Anything,
         ("Units", _) => Only(&[], &["Unit"], false),
-        ("Unit", "Units") => Only(&["name"], &["BaseUnit", "Annotations"], with_base),
+        ("Unit", "Units") => Only(&["name"], &["BaseUnit", "Annotations"], true),
         ("BaseUnit", "Unit") => Only(
             &["kg", "m", "s", "A", "K", "mol", "cd", "rad", "factor", "offset"],
             &[],
             false,
         ),
         ("Enumerations", _) => Only(&[], &["Enumeration"], false),
-        ("Enumeration", "Enumerations") => Only(&["name"], &["Item", "Annotations"], with_base),
+        ("Enumeration", "Enumerations") => Only(&["name"], &["Item", "Annotations"], true),
         ("Item", "Enumeration") => Only(&["name", "value"], &[], false),
         ("LinearTransformation", "Connection" | "MappingEntry") => Only(&["factor", "offset"], &[], false),
         (
@@ -71,7 +70,7 @@ fn allowed(format: Format, parent: &str, name: &str) -> Option<Allowed> {
         ) => Only(&[], &["MapEntry"], false),
         ("MapEntry", _) => Only(&["source", "target"], &[], false),
         _ => match format {
-            Format::Ssd => ssd(parent, name, geometry)?,
+            Format::Ssd => ssd(parent, name)?,
             Format::Ssv => ssv(parent, name)?,
             Format::Ssm => match (name, parent) {
                 ("MappingEntry", "ParameterMapping") => Only(
@@ -91,7 +90,7 @@ fn allowed(format: Format, parent: &str, name: &str) -> Option<Allowed> {
     })
 }
 
-fn ssd(parent: &str, name: &str, geometry: &'static [&'static str]) -> Option<Allowed> {
+fn ssd(parent: &str, name: &str) -> Option<Allowed> {
     const ELEMENT: [&str; 4] = [
         "Connectors",
         "ElementGeometry",
@@ -172,7 +171,7 @@ fn ssd(parent: &str, name: &str, geometry: &'static [&'static str]) -> Option<Al
             true,
         ),
         ("ConnectionGeometry", "Connection") => Only(&["pointsX", "pointsY"], &[], false),
-        ("SystemGeometry", "System") => Only(geometry, &[], false),
+        ("SystemGeometry", "System") => Only(&["x1", "y1", "x2", "y2"], &[], false),
         ("GraphicalElements", "System") => Only(&[], &["Note"], false),
         ("Note", "GraphicalElements") => Only(&["x1", "y1", "x2", "y2", "text"], &[], false),
         ("ParameterBindings", "System" | "Component") => Only(&[], &["ParameterBinding"], false),
