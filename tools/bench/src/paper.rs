@@ -79,6 +79,7 @@ impl Paper {
             Stepping::Ordered,
             false,
             &self.in_process,
+            cosim::master::Threads::ONE,
         )
         .expect("the system loads")
     }

@@ -4,6 +4,7 @@
 use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
+use cosim::master::Threads;
 use cosim::plan::Overrides;
 use cosim::setup::{OptionNames, RunConfig};
 use cosim::stepping::Stepping;
@@ -268,6 +269,11 @@ pub struct RunArgs {
     /// Stop an isolated FMU whose call takes longer than SECONDS (needs --isolate).
     #[arg(long, value_name = "SECONDS")]
     pub call_timeout: Option<f64>,
+    /// Step components that do not wait on each other's outputs on N threads (the rows are the
+    /// same for any N); `auto` times the first 50 steps and takes one thread per core if two
+    /// such components each take over 40 us a step, else one (a sweep's cases take one).
+    #[arg(long, value_name = "N|auto", default_value = "auto", value_parser = parse_threads)]
+    pub threads: Threads,
     /// Write String outputs into the CSV as they are, even those a spreadsheet would run as a
     /// formula (cells starting with = + - @ get a leading ' by default).
     #[arg(long)]
@@ -281,6 +287,17 @@ pub struct RunArgs {
     /// No progress reports.
     #[arg(long, short)]
     pub quiet: bool,
+}
+
+/// `--threads`: `auto` or a whole number from 1 to 1024.
+fn parse_threads(text: &str) -> Result<Threads, String> {
+    if text == "auto" {
+        return Ok(Threads::Auto);
+    }
+    match text.parse::<usize>() {
+        Ok(n @ 1..=1024) => Ok(Threads::Fixed(n.try_into().map_err(|_| "zero")?)),
+        _ => Err("expected `auto` or a number of threads from 1 to 1024".into()),
+    }
 }
 
 impl RunArgs {
@@ -311,6 +328,7 @@ impl RunArgs {
                 solver: self.solver.solver(),
             },
             call_timeout: self.call_timeout,
+            threads: self.threads,
             allow_non_finite: self.allow_non_finite,
             verbose: self.verbose,
             interrupt: Some(crate::interrupt::flag()),

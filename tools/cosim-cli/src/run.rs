@@ -64,7 +64,10 @@ pub fn simulate(
     };
     progress.finish();
     let shown = fmi_import::text::path(&path);
-    let written = rows(csv.rows());
+    let written = match outcome.threads {
+        1 => rows(csv.rows()),
+        n => format!("{}; stepped on {n} threads", rows(csv.rows())),
+    };
     match outcome.end {
         End::Completed => {
             crate::say(&format!("wrote {shown} ({written})"));

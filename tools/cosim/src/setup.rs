@@ -11,7 +11,7 @@ use fmi_import::{Fmu, Interface, PythonPreload};
 use crate::error::{Error, Result};
 use crate::grid::{Grid, StepSizes};
 use crate::isolate::Isolation;
-use crate::master::Master;
+use crate::master::{Master, Threads};
 use crate::plan::{Overrides, Plan};
 use crate::ssp::{self, Component, Parameter, System, Value};
 use crate::stepping::Stepping;
@@ -278,6 +278,8 @@ pub struct Prepared {
     pub every: u64,
     /// Which components run in worker processes.
     pub isolation: Isolation,
+    /// How many threads step the components of a run.
+    pub threads: Threads,
     /// The plan of the run as configured, checked once.
     pub checked: Plan,
 }
@@ -308,12 +310,23 @@ impl Prepared {
 
     /// A master of `plan` (the checked one, or a case's), ready to step.
     pub fn master(&self, plan: &Plan) -> Result<Master> {
+        self.master_on(plan, self.threads)
+    }
+
+    /// A master of a sweep's case `plan`: on one thread unless the run asked for more, since
+    /// the sweep's cases already fill the cores.
+    pub fn case_master(&self, plan: &Plan) -> Result<Master> {
+        self.master_on(plan, self.threads.within_a_sweep())
+    }
+
+    fn master_on(&self, plan: &Plan, threads: Threads) -> Result<Master> {
         Master::new(
             plan,
             self.grid.clone(),
             self.stepping,
             self.allow_non_finite,
             &self.isolation,
+            threads,
         )
     }
 }
@@ -380,6 +393,8 @@ pub struct RunConfig {
     pub integration: Integration,
     /// How long an isolated component's call may take, s.
     pub call_timeout: Option<f64>,
+    /// How many threads step independent components.
+    pub threads: Threads,
     /// Whether non-finite outputs are written instead of stopping the run.
     pub allow_non_finite: bool,
     /// Whether every message the FMUs log is printed.
@@ -408,6 +423,7 @@ impl RunConfig {
             isolate: Vec::new(),
             integration: Integration::default(),
             call_timeout: None,
+            threads: Threads::Auto,
             allow_non_finite: false,
             verbose: false,
             interrupt: None,
@@ -548,6 +564,7 @@ pub fn prepare(args: &RunConfig) -> Result<Prepared> {
         allow_non_finite: args.allow_non_finite,
         every,
         isolation,
+        threads: args.threads,
         checked,
     })
 }

@@ -8,7 +8,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use cosim::grid::Grid;
 use cosim::isolate::Isolation;
-use cosim::master::{End, Master, Watch};
+use cosim::master::{End, Master, Threads, Watch};
 use cosim::plan::{Column, Kind, Overrides, Plan};
 use cosim::sink::{Row, Sink};
 use cosim::slave::{CustomFactory, CustomSlave};
@@ -287,8 +287,14 @@ fn integrator() -> CustomFactory {
 
 /// Runs `plan` to the stop time; returns the rows and how it ended.
 fn run(plan: &Plan, stepping: Stepping, interrupt: &AtomicUsize) -> (Rows, End) {
+    run_on(plan, stepping, interrupt, Threads::ONE)
+}
+
+/// [`run`] on `threads`.
+fn run_on(plan: &Plan, stepping: Stepping, interrupt: &AtomicUsize, threads: Threads) -> (Rows, End) {
     let grid = Grid::new(0.0, H, STOP).expect("a grid");
-    let mut master = Master::new(plan, grid, stepping, false, &Isolation::default()).expect("a master");
+    let mut master =
+        Master::new(plan, grid, stepping, false, &Isolation::default(), threads).expect("a master");
     let mut rows = Rows::default();
     let outcome = master.run(
         &mut rows,
@@ -393,6 +399,76 @@ fn a_feedthrough_connection_orders_the_step_and_jacobi_lags_it() {
     let (z, y) = reported(&u, 0.0);
     assert_eq!(jacobi.column("second.z"), z);
     assert_eq!(jacobi.column("second.y"), y);
+}
+
+/// The rows bit for bit, and how the run ended, as text.
+fn fingerprint((rows, end): (Rows, End)) -> (Vec<u64>, Vec<Vec<u64>>, String) {
+    let bits = |row: &[f64]| row.iter().map(|x| x.to_bits()).collect::<Vec<u64>>();
+    let real = rows.real.iter().map(|row| bits(row)).collect();
+    (bits(&rows.time), real, format!("{end:?}"))
+}
+
+#[test]
+fn any_number_of_threads_gives_the_same_rows_and_the_same_ending() {
+    // Two segments under the ordered stepping (`second` reads integrator's y of the same step),
+    // one under Jacobi; a stopper that ends the run at 0.3 in the first segment, or a
+    // failing integrator at 0.5 (whichever comes first in step order wins).
+    for (stopper, fail_at) in [
+        (false, None),
+        (true, None),
+        (false, Some(0.5)),
+        (true, Some(0.25)),
+    ] {
+        let mut components = vec![
+            ("second", "clock/integrator.xml"),
+            ("ramp", "clock/ramp.xml"),
+            ("integrator", "clock/integrator.xml"),
+        ];
+        if stopper {
+            components.push(("stopper", "stopper/stopper.xml"));
+        }
+        let case = Case::new(
+            &components,
+            &[
+                ("ramp", "s", "integrator", "u"),
+                ("integrator", "y", "second", "u"),
+            ],
+        );
+        let failing = factory(move || {
+            Box::new(Integrator {
+                fail_at,
+                ..Integrator::default()
+            })
+        });
+        let stops = factory(|| {
+            Box::new(Stopper {
+                time: 0.0,
+                terminated: false,
+            })
+        });
+        let make = [
+            ("ramp", ramp()),
+            ("integrator", failing),
+            ("second", integrator()),
+            ("stopper", stops),
+        ];
+        let make = &make[..if stopper { 4 } else { 3 }];
+        let plan = case.plan(&Overrides::default(), make);
+        for stepping in [Stepping::Ordered, Stepping::Jacobi] {
+            let one = fingerprint(run(&plan, stepping, &AtomicUsize::new(0)));
+            assert!(one.1.len() >= 2, "{one:?}");
+            for n in [2, 3, 8] {
+                let threads = Threads::Fixed(n.try_into().unwrap());
+                let many = fingerprint(run_on(&plan, stepping, &AtomicUsize::new(0), threads));
+                assert_eq!(
+                    one, many,
+                    "{stepping:?} on {n} threads, stopper {stopper}, fail at {fail_at:?}"
+                );
+            }
+            let auto = fingerprint(run_on(&plan, stepping, &AtomicUsize::new(0), Threads::Auto));
+            assert_eq!(one, auto);
+        }
+    }
 }
 
 #[test]

@@ -169,20 +169,30 @@ impl Signals {
 
 /// Runs `prepared` into `sink` with the GIL released, checking Python's signals now and then.
 fn step_detached(py: Python<'_>, prepared: &Prepared, sink: &mut (dyn Sink + Send)) -> PyResult<()> {
-    step_plan_detached(py, prepared, &prepared.checked, sink)
+    step_master_detached(py, || prepared.master(&prepared.checked), sink)
 }
 
-/// Runs `plan` (the checked one, or a case's) of `prepared` into `sink`, as [`step_detached`].
+/// Runs a sweep's case `plan` of `prepared` into `sink`, as [`step_detached`].
 fn step_plan_detached(
     py: Python<'_>,
     prepared: &Prepared,
     plan: &cosim::plan::Plan,
     sink: &mut (dyn Sink + Send),
 ) -> PyResult<()> {
+    step_master_detached(py, || prepared.case_master(plan), sink)
+}
+
+/// Runs the master `make` gives (or reports why there is none) into `sink`, as
+/// [`step_detached`].
+fn step_master_detached(
+    py: Python<'_>,
+    make: impl FnOnce() -> cosim::error::Result<cosim::master::Master> + Send,
+    sink: &mut (dyn Sink + Send),
+) -> PyResult<()> {
     let signals = Signals::default();
     let flag = AtomicUsize::new(0);
     let end = py.detach(|| {
-        let mut master = prepared.master(plan).map_err(|e| e.to_string())?;
+        let mut master = make().map_err(|e| e.to_string())?;
         let mut check = |_, _| {
             if signals.arrived() || CANCELLED.load(Ordering::Relaxed) {
                 flag.store(2, Ordering::Relaxed);

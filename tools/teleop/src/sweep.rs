@@ -252,7 +252,7 @@ fn run_case(
 ) -> Result<Vec<f64>> {
     let plan = prepared.plan(parameters)?;
     let mut sink = measure.sink(&plan, prepared.grid.step)?;
-    let mut master = prepared.master(&plan)?;
+    let mut master = prepared.case_master(&plan)?;
     let outcome = master.run(
         &mut *sink,
         &mut Watch {

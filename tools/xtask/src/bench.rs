@@ -103,6 +103,93 @@ fn delay_system(path: &std::path::Path, delays: usize, parameters: &[(&str, &str
     )
 }
 
+/// The iterations of the burner fixture's map that take about 100 us a step here.
+const BURNER_ITERATIONS: u32 = 50_000;
+
+/// `tests/fixtures/burner` built into an FMU and four of them in a ring (each reads the next
+/// one's output of the previous step, so all four step at once), as an SSP in `folder`.
+fn burner_system(folder: &std::path::Path) -> Result<std::path::PathBuf, String> {
+    fs::create_dir_all(folder).map_err(|e| format!("cannot create {}: {e}", folder.display()))?;
+    let fixture = root().join("tests/fixtures/burner");
+    let library = folder.join("burner.so");
+    run(Command::new("cc")
+        .args(["-shared", "-fPIC", "-O1", "-fvisibility=hidden", "-o"])
+        .arg(&library)
+        .arg(fixture.join("burner.c"))
+        .arg("-lm"))?;
+    let fmu = folder.join("burner.fmu");
+    crate::package::write_zip(
+        &fmu,
+        &[
+            (
+                "modelDescription.xml".to_string(),
+                fs::read(fixture.join("burner.xml")).map_err(|e| e.to_string())?,
+            ),
+            (
+                "binaries/linux64/burner.so".to_string(),
+                fs::read(&library).map_err(|e| e.to_string())?,
+            ),
+        ],
+    )?;
+    let component = |i: usize| {
+        format!(
+            r#"<ssd:Component name="b{i}" type="application/x-fmu-sharedlibrary" source="resources/burner.fmu"><ssd:Connectors><ssd:Connector name="u" kind="input"><ssc:Real/></ssd:Connector><ssd:Connector name="y" kind="output"><ssc:Real/></ssd:Connector></ssd:Connectors><ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues><ssv:ParameterSet version="1.0" name="p"><ssv:Parameters><ssv:Parameter name="iterations"><ssv:Integer value="{BURNER_ITERATIONS}"/></ssv:Parameter><ssv:Parameter name="seed"><ssv:Real value="0.{}"/></ssv:Parameter></ssv:Parameters></ssv:ParameterSet></ssd:ParameterValues></ssd:ParameterBinding></ssd:ParameterBindings></ssd:Component>"#,
+            i + 2
+        )
+    };
+    let elements: String = (0..4).map(component).collect();
+    let connections: String = (0..4)
+        .map(|i| {
+            format!(
+                r#"<ssd:Connection startElement="b{i}" startConnector="y" endElement="b{}" endConnector="u"/>"#,
+                (i + 1) % 4
+            )
+        })
+        .collect();
+    let ssd = format!(
+        r#"<?xml version="1.0" encoding="UTF-8"?>
+<ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" version="1.0" name="Burners">
+  <ssd:System name="Burners"><ssd:Elements>{elements}</ssd:Elements><ssd:Connections>{connections}</ssd:Connections></ssd:System>
+</ssd:SystemStructureDescription>"#
+    );
+    let ssp = folder.join("Burners.ssp");
+    crate::package::write_zip(
+        &ssp,
+        &[
+            ("SystemStructure.ssd".to_string(), ssd.into_bytes()),
+            (
+                "resources/burner.fmu".to_string(),
+                fs::read(&fmu).map_err(|e| e.to_string())?,
+            ),
+        ],
+    )?;
+    Ok(ssp)
+}
+
+/// The four burners, 2 s at 1 ms, on one thread and on the default (`auto`), in `rounds` pairs
+/// (which goes first alternating): the best time of each and the median of one thread's time
+/// over the default's within each pair.
+fn parallel_stepping(rounds: usize) -> Result<(f64, f64, f64), String> {
+    let ssp = burner_system(&root().join("target/bench-build/parallel"))?;
+    let ssp = ssp.to_string_lossy().to_string();
+    let once =
+        |threads: &str| whole_process_of(&ssp, 1, &["--stop", "2", "--step", "0.001", "--threads", threads]);
+    let (mut one, mut auto, mut ratios) = (f64::INFINITY, f64::INFINITY, Vec::new());
+    for round in 0..rounds {
+        let (o, a) = if round % 2 == 0 {
+            let o = once("1")?;
+            (o, once("auto")?)
+        } else {
+            let a = once("auto")?;
+            (once("1")?, a)
+        };
+        (one, auto) = (one.min(o), auto.min(a));
+        ratios.push(o / a);
+    }
+    ratios.sort_by(f64::total_cmp);
+    Ok((one, auto, ratios[ratios.len() / 2]))
+}
+
 /// The set-up of large systems, each the best of 3 `cosim run`s of one step, in seconds:
 /// 8 000 chained delays, and 10 delays reading one 1 000 000-row trace.
 fn set_up() -> Result<(f64, f64), String> {
@@ -247,6 +334,8 @@ pub fn bench() -> Result<(), String> {
     run(&mut cargo_bench("teleoperation"))?;
     let pairs = paired()?;
     let whole = whole_process(5, &[])?;
+    let whole_one_thread = whole_process(5, &["--threads", "1"])?;
+    let (burners_one, burners_auto, burners_ratio) = parallel_stepping(3)?;
     let one_isolated = whole_process(3, &["--isolate", "slave_arm"])?;
     let all_isolated = whole_process(1, &["--isolate", "all"])?;
     // Both channels in packet mode: a packet every step, each with its own exponential jitter.
@@ -304,6 +393,7 @@ pub fn bench() -> Result<(), String> {
          isolation mode (whole process): `--isolate slave_arm` {one_isolated:.2} s (+{:.0} us per step \
          for the one isolated FMU), `--isolate all` {all_isolated:.2} s (+{:.0} us per step, \
          {:.0} us per FMU-step).\n\n\
+         parallel stepping (whole process, four fixture FMUs of about 100 us a step each, 2 s at 1 ms):          {burners_one:.2} s on one thread, {burners_auto:.2} s with the default `--threads auto`          ({burners_ratio:.2}x, the median of 3 pairs); the paper case with the default          {whole:.3} s against {whole_one_thread:.3} s with `--threads 1` ({:.2}x).\n\n\
          the packet channel (whole process, both directions a packet every 1 ms with 0.05 s of \
          jitter): {packets:.3} s, {:.2}x the constant delay's run.\n\n\
          the same system of FMI 3.0 FMUs (`Teleoperation3.ssp`, Event Mode at every communication \
@@ -336,6 +426,7 @@ pub fn bench() -> Result<(), String> {
         per_step(one_isolated - whole),
         per_step(all_isolated - whole),
         per_step(all_isolated - whole) / 7.0,
+        whole / whole_one_thread,
         packets / whole,
         fmi3 / whole,
         fmpy / from_python,
@@ -375,6 +466,19 @@ pub fn bench() -> Result<(), String> {
             &format!(
                 "the packet channel within 1.3x of the constant delay (whole process): {:.2}x",
                 packets / whole
+            ),
+        ),
+        target(
+            burners_ratio >= 1.8,
+            &format!(
+                "four 100 us FMUs stepped in parallel on {cores} cores at least 1.8x one thread: {burners_ratio:.2}x"
+            ),
+        ),
+        target(
+            whole <= whole_one_thread * 1.05,
+            &format!(
+                "the paper case with the default threads no slower than on one (5% for noise): {:.2}x",
+                whole / whole_one_thread
             ),
         ),
         target(

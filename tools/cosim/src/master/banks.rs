@@ -179,6 +179,8 @@ pub(super) struct Port<T> {
     /// The inputs whose connection transforms the value: (input, transform).
     pub(super) transforms: Vec<(usize, Transform)>,
     pub(super) inputs: Vec<T>,
+    /// The outputs read by a step on another thread, until they are written into the bank.
+    pub(super) staged: Vec<T>,
 }
 
 impl<T: FmiType> Port<T> {
@@ -215,6 +217,7 @@ impl<T: FmiType> Port<T> {
             transforms,
             first_index: (!stepping.passes_initial_values()).then(|| vec![2 * slots; input_vrs.len()]),
             inputs: vec![T::default(); input_vrs.len()],
+            staged: vec![T::default(); plan.outputs.get(kind).len()],
             input_vrs,
             input_index,
         }
@@ -283,6 +286,22 @@ impl<T: FmiType> Port<T> {
             &self.output_vrs,
             &mut bank.values[first..first + self.output_vrs.len()],
         )
+    }
+}
+
+impl<T: FmiType> Port<T> {
+    /// Reads the outputs into `staged`.
+    pub(super) fn stage_outputs(&mut self, instance: &mut Slave) -> fmi_import::Result<()> {
+        if self.output_vrs.is_empty() {
+            return Ok(());
+        }
+        T::get(instance, &self.output_vrs, &mut self.staged)
+    }
+
+    /// Writes the staged outputs into the bank's current slots.
+    pub(super) fn commit(&self, bank: &mut Bank<T>) {
+        let first = bank.start_of(true) + self.first_slot;
+        bank.values[first..first + self.staged.len()].clone_from_slice(&self.staged);
     }
 }
 

@@ -24,8 +24,11 @@ use crate::isolate::Isolation;
 use crate::slave::Slave;
 
 mod banks;
+mod parallel;
 
 use banks::{Bank, Banks, Port, all_finite};
+use parallel::{Pool, Trial};
+pub use parallel::{TRIAL_STEPS, Threads, WORTH_A_THREAD};
 
 use crate::error::{Error, Result};
 use crate::grid::Grid;
@@ -46,6 +49,34 @@ struct Member {
     other_inputs: bool,
     other_outputs: bool,
     inputs: crate::plan::PerKind<Vec<crate::plan::Input>>,
+    /// How its last step on another thread went.
+    stepped: Stepped,
+}
+
+/// How a member's step on another thread went.
+#[derive(Default)]
+enum Stepped {
+    #[default]
+    Done,
+    /// It asked to end the simulation (its outputs are staged).
+    Terminated,
+    Failed(fmi_import::Error),
+}
+
+/// One member's share of a step: its inputs, `fmi2DoStep`, its outputs into the bank; `true`
+/// if it asked to terminate.
+#[inline(always)]
+fn step_member(member: &mut Member, banks: &mut Banks, t: f64, h: f64, first: bool) -> Result<bool> {
+    member.set_inputs(banks, first)?;
+    if let Err(e) = member.instance.do_step(t, h) {
+        if member.requests_termination(&e) {
+            member.get_outputs(banks, true)?;
+            return Ok(true);
+        }
+        return Err(e.into());
+    }
+    member.get_outputs(banks, true)?;
+    Ok(false)
 }
 
 impl Member {
@@ -85,6 +116,43 @@ impl Member {
             .set_initial_inputs(i, &self.inputs.boolean, &banks.boolean)?;
         self.string
             .set_initial_inputs(i, &self.inputs.string, &banks.string)
+    }
+
+    /// [`step_member`] with the outputs staged instead of written, for a step on another
+    /// thread: the bank is only read.
+    fn step_staged(&mut self, banks: &Banks, t: f64, h: f64, first: bool) {
+        self.stepped = match self.try_step_staged(banks, t, h, first) {
+            Ok(true) => Stepped::Terminated,
+            Ok(false) => Stepped::Done,
+            Err(e) => Stepped::Failed(e),
+        };
+    }
+
+    fn try_step_staged(&mut self, banks: &Banks, t: f64, h: f64, first: bool) -> fmi_import::Result<bool> {
+        self.set_inputs(banks, first)?;
+        let terminated = match self.instance.do_step(t, h) {
+            Ok(()) => false,
+            Err(e) if self.requests_termination(&e) => true,
+            Err(e) => return Err(e),
+        };
+        let i = &mut self.instance;
+        self.real.stage_outputs(i)?;
+        if self.other_outputs {
+            self.integer.stage_outputs(i)?;
+            self.boolean.stage_outputs(i)?;
+            self.string.stage_outputs(i)?;
+        }
+        Ok(terminated)
+    }
+
+    /// Writes the outputs [`Member::step_staged`] read into the banks.
+    fn commit(&self, banks: &mut Banks) {
+        self.real.commit(&mut banks.real);
+        if self.other_outputs {
+            self.integer.commit(&mut banks.integer);
+            self.boolean.commit(&mut banks.boolean);
+            self.string.commit(&mut banks.string);
+        }
     }
 
     /// Whether a Discard from `fmi2DoStep` is the FMU asking to end the simulation.
@@ -132,6 +200,9 @@ pub struct Outcome {
     pub rows: u64,
     /// Why it ended.
     pub end: End,
+    /// The threads it stepped on at the end (more than one only where components stepped at
+    /// once).
+    pub threads: usize,
 }
 
 /// A system instantiated and initialized, ready to step.
@@ -143,6 +214,10 @@ pub struct Master {
     stepping: Stepping,
     grid: Grid,
     allow_non_finite: bool,
+    /// How many threads step the members.
+    threads: Threads,
+    /// Runs of consecutive members that may step at once (see [`parallel`]).
+    segments: Vec<std::ops::Range<usize>>,
     /// The run's interrupt flag during set-up (the run itself is watched by its `Watch`).
     interrupt: Option<&'static std::sync::atomic::AtomicUsize>,
 }
@@ -160,13 +235,15 @@ fn apply(instance: &mut Slave, setting: &crate::plan::Setting) -> fmi_import::Re
 
 impl Master {
     /// Instantiates every component of `plan`, applies its settings and initializes, to step
-    /// on `grid` with `stepping`. Non-finite Real outputs stop the run unless allowed.
+    /// on `grid` with `stepping`, on `threads`. Non-finite Real outputs stop the run unless
+    /// allowed.
     pub fn new(
         plan: &Plan,
         grid: Grid,
         stepping: Stepping,
         allow_non_finite: bool,
         isolation: &Isolation,
+        threads: Threads,
     ) -> Result<Master> {
         let order = stepping.order(plan)?;
         if stepping == Stepping::Ordered && grid.has_partial_step() {
@@ -215,6 +292,7 @@ impl Master {
                 boolean,
                 string,
                 inputs: component.inputs.clone(),
+                stepped: Stepped::Done,
             });
         }
         let mut real_names = vec![String::new(); slots.real];
@@ -232,6 +310,7 @@ impl Master {
             .iter()
             .map(|i| position[i])
             .collect();
+        let segments = parallel::segments(&fresh_sources(&members, stepping));
         let mut master = Master {
             members,
             banks: Banks {
@@ -245,6 +324,8 @@ impl Master {
             stepping,
             grid,
             allow_non_finite,
+            threads,
+            segments,
             interrupt: isolation.interrupt,
         };
         master.initialize(&init_order)?;
@@ -329,20 +410,80 @@ impl Master {
     /// component asked to terminate (its outputs are read: they are valid up to its last
     /// successful time).
     fn step(&mut self, t: f64, h: f64, first: bool) -> Result<Option<usize>> {
-        let mut terminated = None;
         for (i, member) in self.members.iter_mut().enumerate() {
-            member.set_inputs(&self.banks, first)?;
-            if let Err(e) = member.instance.do_step(t, h) {
-                if member.requests_termination(&e) {
-                    member.get_outputs(&mut self.banks, true)?;
-                    terminated = Some(i);
-                    break;
-                }
-                return Err(e.into());
+            if step_member(member, &mut self.banks, t, h, first)? {
+                return Ok(Some(i));
             }
-            member.get_outputs(&mut self.banks, true)?;
         }
-        Ok(terminated)
+        Ok(None)
+    }
+
+    /// [`Master::step`], timing each member for `trial`.
+    fn step_timed(&mut self, t: f64, h: f64, first: bool, trial: &mut Trial) -> Result<Option<usize>> {
+        for (i, member) in self.members.iter_mut().enumerate() {
+            if trial.time(i, || step_member(member, &mut self.banks, t, h, first))? {
+                return Ok(Some(i));
+            }
+        }
+        trial.count();
+        Ok(None)
+    }
+
+    /// [`Master::step`] with each segment's members stepped at once on `pool`; their outputs
+    /// are written in step order up to the first that failed or asked to terminate, which
+    /// leaves the banks as one thread would have.
+    fn step_segments(&mut self, t: f64, h: f64, first: bool, pool: &Pool) -> Result<Option<usize>> {
+        for segment in &self.segments {
+            let members = &mut self.members[segment.clone()];
+            if let [member] = members {
+                if step_member(member, &mut self.banks, t, h, first)? {
+                    return Ok(Some(segment.start));
+                }
+                continue;
+            }
+            let banks = &self.banks;
+            pool.each(members, |m| m.step_staged(banks, t, h, first));
+            for (i, member) in members.iter_mut().enumerate() {
+                match std::mem::take(&mut member.stepped) {
+                    Stepped::Done => member.commit(&mut self.banks),
+                    Stepped::Terminated => {
+                        member.commit(&mut self.banks);
+                        return Ok(Some(segment.start + i));
+                    }
+                    Stepped::Failed(e) => return Err(e.into()),
+                }
+            }
+        }
+        Ok(None)
+    }
+
+    /// How the run starts stepping: on the threads asked for, or timing its first steps.
+    fn first_pace(&self) -> Pace {
+        let largest = self.segments.iter().map(|s| s.len()).max().unwrap_or(0);
+        match self.threads {
+            Threads::Fixed(n) => Pool::new(n.get().min(largest)).map_or(Pace::One, Pace::Pool),
+            Threads::Auto if largest >= 2 && cores() >= 2 => Pace::Trial(Trial::new(self.members.len())),
+            Threads::Auto => Pace::One,
+        }
+    }
+
+    /// One step from `t` by `h` at the run's pace, which a finished trial settles.
+    #[inline(always)]
+    fn step_at(&mut self, pace: &mut Pace, t: f64, h: f64, first: bool) -> Result<Option<usize>> {
+        match pace {
+            Pace::One => self.step(t, h, first),
+            // The first step, with its start-up, would skew the trial.
+            Pace::Trial(_) if first => self.step(t, h, first),
+            Pace::Trial(trial) => {
+                let stepped = self.step_timed(t, h, first, trial);
+                if trial.done() {
+                    let threads = trial.threads(&self.segments, cores());
+                    *pace = Pool::new(threads).map_or(Pace::One, Pace::Pool);
+                }
+                stepped
+            }
+            Pace::Pool(pool) => self.step_segments(t, h, first, pool),
+        }
     }
 
     #[inline(always)]
@@ -385,20 +526,31 @@ impl Master {
     /// request or an interrupt ends the run with the rows so far in the sink.
     pub fn run(&mut self, sink: &mut dyn Sink, watch: &mut Watch<'_>) -> Outcome {
         let mut rows = 0;
+        let mut pace = self.first_pace();
         let end = match sink.start(&self.columns) {
-            Ok(()) => self.run_steps(sink, watch, &mut rows),
+            Ok(()) => self.run_steps(sink, watch, &mut rows, &mut pace),
             Err(e) => End::Failed(e),
         };
         let end = match (sink.finish(), end) {
             (Err(e), End::Completed | End::Terminated { .. } | End::Interrupted { .. }) => End::Failed(e),
             (_, end) => end,
         };
-        Outcome { rows, end }
+        let threads = match &pace {
+            Pace::Pool(pool) => pool.threads(),
+            Pace::One | Pace::Trial(_) => 1,
+        };
+        Outcome { rows, end, threads }
     }
 
     /// The loop: a step from each point, then the row of that point; at the stop time, the
     /// row every output is left in by the last step.
-    fn run_steps(&mut self, sink: &mut dyn Sink, watch: &mut Watch<'_>, rows: &mut u64) -> End {
+    fn run_steps(
+        &mut self,
+        sink: &mut dyn Sink,
+        watch: &mut Watch<'_>,
+        rows: &mut u64,
+        pace: &mut Pace,
+    ) -> End {
         let grid = self.grid.clone();
         let mut clock = Clock::new(&grid, self.stepping);
         let total = clock.total();
@@ -416,7 +568,7 @@ impl Master {
             if k > 0 {
                 self.banks.advance();
             }
-            let stepped = self.step(t, h, k == 0).and_then(|terminated| {
+            let stepped = self.step_at(pace, t, h, k == 0).and_then(|terminated| {
                 self.check_finite(Some(at))?;
                 Ok(terminated)
             });
@@ -483,6 +635,51 @@ impl Master {
             Err(e) => End::Failed(e),
         }
     }
+}
+
+/// How a run steps its members: on its own thread, timing them to decide, or on a pool.
+enum Pace {
+    One,
+    Trial(Trial),
+    Pool(Pool),
+}
+
+/// The cores this process may use.
+fn cores() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
+}
+
+/// For each member, the members whose output of the same step it reads.
+fn fresh_sources(members: &[Member], stepping: Stepping) -> Vec<Vec<usize>> {
+    let owner = |kind: Kind, slot: usize| {
+        members.iter().position(|m| {
+            let (first, count) = match kind {
+                Kind::Real => (m.real.first_slot, m.real.output_vrs.len()),
+                Kind::Integer => (m.integer.first_slot, m.integer.output_vrs.len()),
+                Kind::Boolean => (m.boolean.first_slot, m.boolean.output_vrs.len()),
+                Kind::String => (m.string.first_slot, m.string.output_vrs.len()),
+            };
+            (first..first + count).contains(&slot)
+        })
+    };
+    members
+        .iter()
+        .map(|m| {
+            let mut sources: Vec<usize> = [Kind::Real, Kind::Integer, Kind::Boolean, Kind::String]
+                .into_iter()
+                .flat_map(|kind| {
+                    m.inputs
+                        .get(kind)
+                        .iter()
+                        .filter(|input| stepping.reads_current(input))
+                        .filter_map(move |input| owner(kind, input.slot))
+                })
+                .collect();
+            sources.sort_unstable();
+            sources.dedup();
+            sources
+        })
+        .collect()
 }
 
 /// The communication points of a run, one after the other.

@@ -1,0 +1,189 @@
+//! Stepping independent components on several threads. The step order is cut into segments:
+//! runs of consecutive components none of which reads another's output of the same step. The
+//! members of a segment step at once, each reading only values that are already final (the
+//! previous step's, or this step's from an earlier segment), and each staging its outputs; the
+//! staged outputs are then written in step order, up to the first member that failed or asked
+//! to terminate. Every FMU therefore sees the same calls with the same values as on one
+//! thread, and the rows are bit-identical for any number of threads.
+//!
+//! Each instance is called from one thread at a time, never concurrently, which is all the FMI
+//! standard lets a master assume of an FMU.
+
+use std::num::NonZeroUsize;
+use std::ops::Range;
+use std::time::{Duration, Instant};
+
+/// How many threads step a run's independent components.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Threads {
+    /// One thread per core, if the first [`TRIAL_STEPS`] steps show at least two components of
+    /// one segment each taking longer than [`WORTH_A_THREAD`] a step; otherwise one thread.
+    #[default]
+    Auto,
+    /// Exactly this many (capped at the largest segment; 1 steps everything on the run's thread).
+    Fixed(NonZeroUsize),
+}
+
+impl Threads {
+    /// One thread: what a sweep's cases take, since the sweep already fills the cores.
+    pub const ONE: Threads = Threads::Fixed(NonZeroUsize::MIN);
+
+    /// `Auto` becomes one thread; a fixed count stays (a sweep's cases run on the cores already).
+    pub fn within_a_sweep(self) -> Threads {
+        match self {
+            Threads::Auto => Threads::ONE,
+            fixed => fixed,
+        }
+    }
+}
+
+/// The steps `Threads::Auto` times before it decides (the first one, with its start-up, is not
+/// counted).
+pub const TRIAL_STEPS: u64 = 50;
+
+/// The mean step time above which a component is worth a thread: several times what handing a
+/// segment to the pool and waiting for it costs (a few microseconds on Linux).
+pub const WORTH_A_THREAD: Duration = Duration::from_micros(40);
+
+/// The segments of a step order: `fresh_sources[p]` holds the positions of the members whose
+/// output of the same step member `p` reads.
+pub(super) fn segments(fresh_sources: &[Vec<usize>]) -> Vec<Range<usize>> {
+    let mut segments: Vec<Range<usize>> = Vec::new();
+    for (p, sources) in fresh_sources.iter().enumerate() {
+        match segments.last_mut() {
+            Some(segment) if !sources.iter().any(|s| segment.contains(s)) => segment.end = p + 1,
+            _ => segments.push(p..p + 1),
+        }
+    }
+    segments
+}
+
+/// The threads a segment's members step on: the run's own thread and `threads - 1` others.
+pub(super) struct Pool {
+    pool: rayon::ThreadPool,
+    threads: usize,
+}
+
+impl Pool {
+    /// A pool of `threads` in all (the caller's included); `None` when one is enough.
+    pub(super) fn new(threads: usize) -> Option<Pool> {
+        if threads < 2 {
+            return None;
+        }
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads - 1)
+            .thread_name(|i| format!("cosim-step-{i}"))
+            .build()
+            .ok()?;
+        Some(Pool { pool, threads })
+    }
+
+    /// The threads in all.
+    pub(super) fn threads(&self) -> usize {
+        self.threads
+    }
+
+    /// Runs `work` on every item, the items split into one contiguous share per thread, the
+    /// first share on this thread; returns when all are done.
+    pub(super) fn each<T: Send>(&self, items: &mut [T], work: impl Fn(&mut T) + Sync) {
+        let share = items.len().div_ceil(self.threads).max(1);
+        let mut shares = items.chunks_mut(share);
+        let mine = shares.next();
+        let work = &work;
+        self.pool.in_place_scope(|scope| {
+            for others in shares {
+                scope.spawn(move |_| others.iter_mut().for_each(work));
+            }
+            if let Some(mine) = mine {
+                mine.iter_mut().for_each(work);
+            }
+        });
+    }
+}
+
+/// What `Threads::Auto` measures during its trial: each member's time stepping.
+pub(super) struct Trial {
+    spent: Vec<Duration>,
+    steps: u64,
+}
+
+impl Trial {
+    pub(super) fn new(members: usize) -> Trial {
+        Trial {
+            spent: vec![Duration::ZERO; members],
+            steps: 0,
+        }
+    }
+
+    /// Times `work` as member `m`'s share of a step.
+    #[inline]
+    pub(super) fn time<R>(&mut self, m: usize, work: impl FnOnce() -> R) -> R {
+        let start = Instant::now();
+        let result = work();
+        self.spent[m] += start.elapsed();
+        result
+    }
+
+    /// A step was timed.
+    pub(super) fn count(&mut self) {
+        self.steps += 1;
+    }
+
+    /// Whether the trial has seen enough steps.
+    pub(super) fn done(&self) -> bool {
+        self.steps >= TRIAL_STEPS
+    }
+
+    /// The threads worth having: the cores, capped at the most members of one segment worth a
+    /// thread, if that is at least two.
+    pub(super) fn threads(&self, segments: &[Range<usize>], cores: usize) -> usize {
+        let steps = self.steps.max(1) as u32;
+        let worth = segments
+            .iter()
+            .map(|s| {
+                self.spent[s.clone()]
+                    .iter()
+                    .filter(|&&d| d / steps > WORTH_A_THREAD)
+                    .count()
+            })
+            .max()
+            .unwrap_or(0);
+        if worth >= 2 { cores.min(worth) } else { 1 }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_segment_ends_where_a_member_reads_one_of_its_own() {
+        // 0 and 1 independent; 2 reads 1; 3 reads 0 (an earlier segment); 4 reads 3.
+        let sources = [vec![], vec![], vec![1], vec![0], vec![3]];
+        assert_eq!(segments(&sources), [0..2, 2..4, 4..5]);
+        let whole = std::iter::once(0..3).collect::<Vec<_>>();
+        assert_eq!(segments(&[vec![], vec![], vec![]]), whole);
+        assert!(segments(&[]).is_empty());
+    }
+
+    #[test]
+    fn the_trial_asks_for_threads_only_for_two_costly_members_of_one_segment() {
+        let mut trial = Trial::new(4);
+        trial.spent = [100, 100, 1, 100].map(Duration::from_micros).to_vec();
+        trial.steps = 1;
+        assert_eq!(trial.threads(&[0..2, 2..4], 8), 2);
+        assert_eq!(trial.threads(&[0..1, 1..3, 3..4], 8), 1);
+        let one_segment = std::iter::once(0..4).collect::<Vec<_>>();
+        assert_eq!(trial.threads(&one_segment, 2), 2);
+        assert_eq!(trial.threads(&one_segment, 8), 3);
+    }
+
+    #[test]
+    fn the_pool_visits_every_item_once() {
+        let pool = Pool::new(3).expect("a pool");
+        let mut items = vec![0u32; 10];
+        pool.each(&mut items, |x| *x += 1);
+        assert!(items.iter().all(|&x| x == 1));
+        assert!(Pool::new(1).is_none());
+    }
+}
