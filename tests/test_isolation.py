@@ -151,3 +151,54 @@ def test_workers_die_with_their_master(fixtures, tmp_path, sandbox):
     while not no_workers_left() and time.monotonic() < deadline:
         time.sleep(0.05)
     assert no_workers_left()
+
+
+def shared_memory():
+    return set(os.listdir("/dev/shm"))
+
+
+def worker_pids():
+    listed = subprocess.run(["pgrep", "-f", f"{COSIM} worker"], capture_output=True, text=True).stdout
+    return [int(pid) for pid in listed.split()]
+
+
+def test_a_worker_killed_between_steps_is_one_line_and_leaves_nothing(tmp_path, sandbox):
+    """The values cross in shared memory (a memfd, which has no name in /dev/shm); a worker
+    killed from outside ends the run with one line naming it, the rows so far kept."""
+    tmp, env = sandbox
+    before = shared_memory()
+    process = subprocess.Popen([COSIM, "run", SSP, "--stop", "100000", "--isolate", "slave_arm", "-q",
+                                "--out", tmp_path / "out"], env=env, stderr=subprocess.PIPE, text=True,
+                               start_new_session=True)
+    deadline = time.monotonic() + 20
+    while not worker_pids() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    time.sleep(0.5)
+    [worker] = worker_pids()
+    os.kill(worker, signal.SIGKILL)
+    _, stderr = process.communicate(timeout=60)
+    assert process.returncode == 1, stderr
+    [line] = [line for line in stderr.splitlines() if line.startswith("error:")]
+    assert "slave_arm crashed (SIGKILL) in fmi2" in line, line
+    rows = read_rows(tmp_path / "out" / "Teleoperation.csv")[1]
+    assert len(rows) > 100 and f"the {len(rows)} rows up to then are in" in line, line
+    assert no_workers_left() and shared_memory() <= before and list(tmp.iterdir()) == []
+
+
+def test_a_master_killed_mid_run_leaves_no_worker_and_no_shared_memory(tmp_path, sandbox):
+    tmp, env = sandbox
+    before = shared_memory()
+    process = subprocess.Popen([COSIM, "run", SSP, "--stop", "100000", "--isolate", "all", "-q",
+                                "--out", tmp_path / "out"], env=env, start_new_session=True)
+    deadline = time.monotonic() + 20
+    while len(worker_pids()) < 7 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    time.sleep(0.5)
+    assert len(worker_pids()) == 7
+    process.kill()
+    process.wait(timeout=10)
+    deadline = time.monotonic() + 10
+    while not no_workers_left() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert no_workers_left()
+    assert shared_memory() <= before

@@ -378,7 +378,14 @@ impl Printer {
             let (lane, recycle, stopped) = (lane.clone(), recycle.clone(), stopped.clone());
             let thread = std::thread::Builder::new()
                 .name(format!("csv printer {index}"))
-                .spawn(move || lane.run(recycle, stopped))
+                .spawn(move || {
+                    // Printing takes only a core nobody steps on: a busy core (a worker process
+                    // spinning for its master, a parallel step) keeps it, and the stepping
+                    // thread prints the batches that find no printer free. Linux gives every
+                    // thread its own nice value.
+                    let _ = rustix::process::setpriority_process(None, 19);
+                    lane.run(recycle, stopped)
+                })
                 .map_err(|e| Error::io("start a thread to write", &path, e))?;
             threads.push(thread);
         }

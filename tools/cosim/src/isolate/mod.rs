@@ -1,12 +1,15 @@
-//! Isolation mode: a component's FMU runs in a `cosim worker` child process and every FMI call
-//! is one request and one reply over a Unix socket pair. A crash, an `exit` or a hang of the
-//! FMU ends only the worker; the master reports it in one line and keeps its rows.
+//! Isolation mode: a component's FMU runs in a `cosim worker` child process. Its FMI calls cross
+//! as batches of requests and replies through a region of shared memory ([`shm_link`]): the
+//! setters the master posts travel with the next call that needs an answer, and a step carries
+//! the reads that followed the previous one, so a step is one round trip. A Unix socket beside
+//! the region carries the region itself at start-up and any batch too large for it. A crash, an
+//! `exit` or a hang of the FMU ends only the worker; the master reports it in one line and
+//! keeps its rows.
 
 mod protocol;
 pub mod worker;
 
 use std::borrow::Cow;
-use std::io::BufReader;
 use std::os::fd::OwnedFd;
 use std::os::unix::net::UnixStream;
 use std::os::unix::process::ExitStatusExt;
@@ -17,6 +20,7 @@ use std::time::{Duration, Instant};
 use fmi_import::{Error, ErrorKind, Fmu, PythonPreload, Result, Status};
 
 use protocol::{Read, Reply, Request, receive, send};
+use shm_link::{Link, Waited};
 
 /// Which components run isolated, and how long one of their calls may take.
 #[derive(Clone, Default)]
@@ -43,8 +47,8 @@ impl Isolation {
     }
 }
 
-/// How often a wait for a worker looks at the interrupt flag.
-const POLL: Duration = Duration::from_millis(50);
+/// How often a wait for a worker looks at the interrupt flag and whether the worker is alive.
+const POLL: Duration = Duration::from_millis(10);
 
 /// The environment variable that tells a worker its master's process id.
 pub const MASTER_PID: &str = "COSIM_MASTER_PID";
@@ -56,9 +60,12 @@ const FREE_GRACE: Duration = Duration::from_secs(5);
 pub struct Proxy {
     name: String,
     child: Child,
-    stream: UnixStream,
-    /// The same socket, read through a buffer (a reply in one read, not two).
-    replies: BufReader<UnixStream>,
+    link: Link,
+    /// The requests not yet published, as frames.
+    batch: Vec<u8>,
+    /// The last batch of replies, and where its next frame starts.
+    replies: Vec<u8>,
+    next_reply: usize,
     sent: Vec<u8>,
     received: Vec<u8>,
     /// How long a call may take.
@@ -143,18 +150,27 @@ impl Proxy {
         if let Some(atol) = solver.atol {
             command.arg("--atol").arg(atol.to_string());
         }
-        let child = command.spawn().map_err(|e| failed(e.to_string()))?;
+        let mut child = command.spawn().map_err(|e| failed(e.to_string()))?;
         // The command holds the worker's end of the socket: without dropping it, a worker that
         // dies would never be seen to close it.
         drop(command);
         ours.set_read_timeout(isolation.call_timeout)
             .map_err(|e| failed(e.to_string()))?;
-        let replies = BufReader::new(ours.try_clone().map_err(|e| failed(e.to_string()))?);
+        let link = match Link::create(ours) {
+            Ok(link) => link,
+            Err(e) => {
+                let _ = child.kill();
+                let _ = child.wait();
+                return Err(failed(format!("cannot share memory with it ({e})")));
+            }
+        };
         let mut proxy = Proxy {
             name: name.to_string(),
             child,
-            replies,
-            stream: ours,
+            link,
+            batch: Vec::new(),
+            replies: Vec::new(),
+            next_reply: 0,
             sent: Vec::new(),
             received: Vec::new(),
             timeout: isolation.call_timeout,
@@ -184,11 +200,23 @@ impl Proxy {
         self.check_alive()?;
         self.recording = false;
         self.prefetched.clear();
-        if send(&mut self.stream, request, &mut self.sent).is_err() {
-            return Err(self.lost(request.function(), None));
-        }
+        self.queue(request)?;
         self.posted.push(request.function());
         Ok(())
+    }
+
+    /// Adds `request` to the batch to publish.
+    fn queue(&mut self, request: &Request<'_>) -> Result<()> {
+        send(&mut self.batch, request, &mut self.sent).map_err(|e| {
+            Error::new(
+                ErrorKind::Usage,
+                format!(
+                    "{}: {} cannot be sent to its worker ({e})",
+                    self.name,
+                    request.function()
+                ),
+            )
+        })
     }
 
     /// One request and its reply, after the replies to what was posted; a failed call comes
@@ -197,9 +225,13 @@ impl Proxy {
         self.check_alive()?;
         self.recording = false;
         self.prefetched.clear();
-        if send(&mut self.stream, request, &mut self.sent).is_err() {
+        self.queue(request)?;
+        let published = self.link.publish(&self.batch);
+        self.batch.clear();
+        if published.is_err() {
             return Err(self.lost(request.function(), None));
         }
+        self.wait_for_replies(request.function())?;
         let mut first_failure = None;
         for function in std::mem::take(&mut self.posted) {
             if let Reply::Failed(e) = self.reply(function)?
@@ -215,26 +247,17 @@ impl Proxy {
         }
     }
 
-    /// Waits until a reply can be read: `Err` when the call outlived `--call-timeout` or the
-    /// run was interrupted (the worker is then stopped).
-    fn wait_for_reply(&mut self, function: &'static str) -> Result<()> {
+    /// Waits for the batch of replies to the last one published: `Err` when the call outlived
+    /// `--call-timeout`, the worker died, or the run was interrupted (the worker is then stopped).
+    fn wait_for_replies(&mut self, function: &'static str) -> Result<()> {
         let started = Instant::now();
-        while self.replies.buffer().is_empty() {
+        loop {
             let slice = self
                 .timeout
                 .map_or(POLL, |t| t.saturating_sub(started.elapsed()).min(POLL));
-            let timespec = rustix::time::Timespec {
-                tv_sec: slice.as_secs() as _,
-                tv_nsec: slice.subsec_nanos() as _,
-            };
-            let mut fds = [rustix::event::PollFd::new(
-                &self.stream,
-                rustix::event::PollFlags::IN,
-            )];
-            match rustix::event::poll(&mut fds, Some(&timespec)) {
-                // Readable, or closed: the read says which.
-                Ok(n) if n > 0 => return Ok(()),
-                Ok(_) | Err(rustix::io::Errno::INTR) => {}
+            match self.link.wait(slice) {
+                Ok(Waited::Arrived) => break,
+                Ok(Waited::TimedOut) => {}
                 Err(_) => return Err(self.lost(function, None)),
             }
             if let Some(signal) = self
@@ -251,20 +274,16 @@ impl Proxy {
                 self.gone = Some(why.clone());
                 return Err(Error::new(ErrorKind::Call(Status::Fatal), why));
             }
+            if !matches!(self.child.try_wait(), Ok(None)) {
+                return Err(self.lost(function, None));
+            }
             if self.timeout.is_some_and(|t| started.elapsed() >= t) {
                 return Err(self.lost(function, Some(started.elapsed())));
             }
         }
-        Ok(())
-    }
-
-    /// The next reply, which answers `function`.
-    fn reply(&mut self, function: &'static str) -> Result<Reply> {
-        self.wait_for_reply(function)?;
-        let started = Instant::now();
-        match receive::<Reply>(&mut self.replies, &mut self.received) {
-            Ok(Some(reply)) => Ok(reply),
-            Ok(None) => Err(self.lost(function, None)),
+        self.next_reply = 0;
+        match self.link.take(&mut self.replies) {
+            Ok(()) => Ok(()),
             Err(e)
                 if matches!(
                     e.kind(),
@@ -273,8 +292,33 @@ impl Proxy {
             {
                 Err(self.lost(function, Some(started.elapsed())))
             }
-            Err(_) => Err(self.lost(function, None)),
+            Err(_) => Err(self.garbled(function)),
         }
+    }
+
+    /// The next reply of the batch, which answers `function`.
+    fn reply(&mut self, function: &'static str) -> Result<Reply> {
+        let mut rest = &self.replies[self.next_reply.min(self.replies.len())..];
+        let before = rest.len();
+        match receive::<Reply>(&mut rest, &mut self.received) {
+            Ok(Some(reply)) => {
+                self.next_reply += before - rest.len();
+                Ok(reply)
+            }
+            Ok(None) | Err(_) => Err(self.garbled(function)),
+        }
+    }
+
+    /// The worker answered with something that is not the replies asked for: it is stopped.
+    fn garbled(&mut self, function: &str) -> Error {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+        let why = format!(
+            "{}: its worker answered {function} with a malformed reply; it was stopped",
+            self.name
+        );
+        self.gone = Some(why.clone());
+        Error::new(ErrorKind::Call(Status::Fatal), why)
     }
 
     /// The worker is gone (or silent for `waited`): stop it and say why.
@@ -290,16 +334,31 @@ impl Proxy {
                 )
             }
             None => {
-                let status = self
-                    .child
-                    .wait()
-                    .map(describe)
-                    .unwrap_or_else(|e| format!("was lost ({e})"));
+                let status = self.exit_status();
                 format!("{} {status} in {function}", self.name)
             }
         };
         self.gone = Some(why.clone());
         Error::new(ErrorKind::Call(Status::Fatal), why)
+    }
+
+    /// How the worker ended, given a second to end if it has not yet (then it is killed).
+    fn exit_status(&mut self) -> String {
+        let deadline = Instant::now() + Duration::from_secs(1);
+        loop {
+            match self.child.try_wait() {
+                Ok(Some(status)) => return describe(status),
+                Ok(None) if Instant::now() < deadline => std::thread::sleep(Duration::from_millis(1)),
+                Ok(None) => {
+                    let _ = self.child.kill();
+                    return match self.child.wait() {
+                        Ok(_) => "stopped answering and was stopped".into(),
+                        Err(e) => format!("was lost ({e})"),
+                    };
+                }
+                Err(e) => return format!("was lost ({e})"),
+            }
+        }
     }
 
     fn done(&mut self, request: &Request<'_>) -> Result<()> {
@@ -463,7 +522,8 @@ impl Drop for Proxy {
     /// The worker frees its instance and exits; one that does not within the grace time is killed.
     fn drop(&mut self) {
         if self.gone.is_none() {
-            let _ = self.stream.set_read_timeout(Some(FREE_GRACE));
+            let _ = self.link.socket().set_read_timeout(Some(FREE_GRACE));
+            self.timeout = Some(FREE_GRACE);
             let _ = self.call(&Request::Free);
         }
         let deadline = Instant::now() + FREE_GRACE;

@@ -34,32 +34,66 @@ pub fn serve(root: &Path, shown: &str, options: fmi_import::Options) -> Result<(
         .as_fd()
         .try_clone_to_owned()
         .map_err(|e| Error::Invalid(format!("cosim worker: no socket on standard input ({e})")))?;
-    let mut stream = UnixStream::from(socket);
+    let stream = UnixStream::from(socket);
+    let mut link = shm_link::Link::accept(stream)
+        .map_err(|e| Error::Invalid(format!("cosim worker: no shared region from the master ({e})")))?;
     let mut worker = Worker {
         root,
         shown,
         options,
         instance: None,
     };
-    let mut requests = std::io::BufReader::new(
-        stream
-            .try_clone()
-            .map_err(|e| Error::Invalid(format!("cosim worker: {e}")))?,
-    );
-    let (mut input, mut output) = (Vec::new(), Vec::new());
+    let (mut batch, mut frame, mut replies, mut reply) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let lost = |e: std::io::Error| Error::Invalid(format!("cosim worker: the master is gone ({e})"));
     loop {
-        let Some(request) = receive::<Request>(&mut requests, &mut input).map_err(lost)? else {
-            return Ok(());
-        };
-        let free = matches!(request, Request::Free);
-        let reply = worker
-            .answer(request)
-            .unwrap_or_else(|e| Reply::Failed((&e).into()));
-        send(&mut stream, &reply, &mut output).map_err(lost)?;
+        if link.wait(MASTER_CHECK).map_err(lost)? == shm_link::Waited::TimedOut {
+            if master_gone(&link) {
+                return Ok(());
+            }
+            continue;
+        }
+        link.take(&mut batch).map_err(lost)?;
+        let mut rest = batch.as_slice();
+        let mut free = false;
+        replies.clear();
+        while !rest.is_empty() {
+            let Some(request) = receive::<Request>(&mut rest, &mut frame).map_err(lost)? else {
+                break;
+            };
+            free |= matches!(request, Request::Free);
+            let answer = worker
+                .answer(request)
+                .unwrap_or_else(|e| Reply::Failed((&e).into()));
+            send(&mut replies, &answer, &mut reply).map_err(lost)?;
+        }
+        link.publish(&replies).map_err(lost)?;
         if free {
             return Ok(());
         }
+    }
+}
+
+/// How often an idle worker checks that its master still holds the other end.
+const MASTER_CHECK: std::time::Duration = std::time::Duration::from_secs(1);
+
+/// Whether the master closed its end of the socket (it dropped the instance without freeing it).
+fn master_gone(link: &shm_link::Link) -> bool {
+    let mut fds = [rustix::event::PollFd::new(
+        link.socket(),
+        rustix::event::PollFlags::IN,
+    )];
+    match rustix::event::poll(
+        &mut fds,
+        Some(&rustix::time::Timespec {
+            tv_sec: 0,
+            tv_nsec: 0,
+        }),
+    ) {
+        Ok(0) => false,
+        Ok(_) => fds[0]
+            .revents()
+            .intersects(rustix::event::PollFlags::HUP | rustix::event::PollFlags::ERR),
+        Err(_) => true,
     }
 }
 
