@@ -202,3 +202,77 @@ def test_a_master_killed_mid_run_leaves_no_worker_and_no_shared_memory(tmp_path,
         time.sleep(0.05)
     assert no_workers_left()
     assert shared_memory() <= before
+
+
+def crasher_pair(tmp_path, fixtures):
+    """Two crasher FMUs, `a` and `b`, unconnected (their default step is 0.1 s)."""
+    import zipfile
+    components = "".join(
+        f'<ssd:Component name="{n}" type="application/x-fmu-sharedlibrary" source="resources/crasher.fmu"/>'
+        for n in "ab")
+    ssd = f"""<?xml version="1.0" encoding="UTF-8"?>
+<ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" version="1.0" name="Pair">
+  <ssd:System name="Pair"><ssd:Elements>{components}</ssd:Elements></ssd:System>
+</ssd:SystemStructureDescription>"""
+    path = tmp_path / "pair.ssp"
+    with zipfile.ZipFile(path, "w") as z:
+        z.writestr("SystemStructure.ssd", ssd)
+        z.write(fixtures["crasher"], "resources/crasher.fmu")
+    return path
+
+
+@pytest.mark.parametrize("group", [["--isolate-group", "all"], ["--isolate-group", "slave_arm,slave_ctrl,fwd_delay"]])
+def test_a_group_in_one_worker_equals_the_in_process_run_bit_for_bit(group, tmp_path):
+    cosim("run", SSP, "--stop", "2", "--out", tmp_path / "here")
+    cosim("run", SSP, "--stop", "2", *group, "--out", tmp_path / "there")
+    assert (tmp_path / "here" / "Teleoperation.csv").read_bytes() == \
+        (tmp_path / "there" / "Teleoperation.csv").read_bytes()
+
+
+def test_a_group_is_one_worker_process(tmp_path, sandbox):
+    tmp, env = sandbox
+    process = subprocess.Popen([COSIM, "run", SSP, "--stop", "100000", "--isolate-group", "all", "-q",
+                                "--out", tmp_path / "out"], env=env, stderr=subprocess.PIPE, text=True,
+                               start_new_session=True)
+    deadline = time.monotonic() + 20
+    while not worker_pids() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    time.sleep(0.5)
+    assert len(worker_pids()) == 1
+    os.killpg(process.pid, signal.SIGINT)
+    _, stderr = process.communicate(timeout=60)
+    assert process.returncode == 130, stderr
+    assert list(tmp.iterdir()) == [] and no_workers_left()
+
+
+@pytest.mark.parametrize("mode,words", [(1, "b crashed (SIGSEGV) in fmi2DoStep"), (3, "b exited with status 3 in fmi2DoStep")])
+def test_a_crash_in_a_group_ends_the_run_in_one_line_naming_the_component(mode, words, fixtures, tmp_path, sandbox):
+    tmp, env = sandbox
+    ssp = crasher_pair(tmp_path, fixtures)
+    done = cosim("run", ssp, "--step", "0.1", "--stop", "1", "--param", f"b.mode={mode}", "--isolate-group", "a,b",
+                 "--out", tmp_path / "out", env=env, check=False)
+    message = one_error(done)
+    assert f"at t = 0.5: {words}; the 5 rows up to then are in" in message, message
+    assert [r[0] for r in read_rows(tmp_path / "out" / "Pair.csv")[1]] == ["0", "0.1", "0.2", "0.3", "0.4"]
+    assert list(tmp.iterdir()) == [] and no_workers_left()
+
+
+def test_a_hang_in_a_group_hits_the_call_timeout(fixtures, tmp_path, sandbox):
+    tmp, env = sandbox
+    ssp = crasher_pair(tmp_path, fixtures)
+    done = cosim("run", ssp, "--step", "0.1", "--stop", "1", "--param", "a.mode=4", "--isolate-group", "all",
+                 "--call-timeout", "0.5",
+                 "--out", tmp_path / "out", env=env, check=False)
+    assert "a did not return from fmi2DoStep within 0.5 s (--call-timeout)" in one_error(done)
+    assert len(read_rows(tmp_path / "out" / "Pair.csv")[1]) == 5
+    assert list(tmp.iterdir()) == [] and no_workers_left()
+
+
+@pytest.mark.parametrize("args,words", [
+    (["--isolate-group", "slave_arm,nobody"], "--isolate-group slave_arm,nobody: no component `nobody`"),
+    (["--isolate-group", "slave_arm,slave_ctrl", "--isolate-group", "slave_arm"],
+     "--isolate-group slave_arm: `slave_arm` is in another group already"),
+    (["--isolate-group", "slave_arm,slave_arm"], "`slave_arm` is in another group already"),
+])
+def test_groups_are_checked(args, words, tmp_path):
+    assert words in one_error(cosim("run", SSP, *args, "--out", tmp_path, check=False))

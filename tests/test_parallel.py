@@ -83,7 +83,9 @@ def test_any_thread_count_and_isolation_writes_the_same_csv(stepping, fmus, tmp_
     # The chaotic map makes any difference in a value or in the order of calls show.
     assert len({line.split(b",")[1] for line in one.splitlines()[2:]}) > 150
     runs = {"two": ["--threads", "2"], "three": ["--threads", "3"], "auto": [],
-            "isolated": ["--threads", "2", "--isolate", "all"], "one-isolated": ["--threads", "2", "--isolate", "b0"]}
+            "isolated": ["--threads", "2", "--isolate", "all"], "one-isolated": ["--threads", "2", "--isolate", "b0"],
+            "grouped": ["--threads", "2", "--isolate-group", "all"],
+            "mixed": ["--threads", "3", "--isolate-group", "b0,b1,integrator", "--isolate", "b3"]}
     for name, args in runs.items():
         done = run(ssp, tmp_path / name, *stepping, *args)
         assert (tmp_path / name / "Parallel.csv").read_bytes() == one, name

@@ -132,21 +132,12 @@ pub enum Command {
     /// The process an isolated component runs in (started by `cosim run --isolate`).
     #[command(hide = true)]
     Worker {
-        /// The unpacked FMU.
-        #[arg(long)]
-        root: PathBuf,
-        /// How messages name the FMU.
-        #[arg(long)]
-        shown: String,
         /// How to treat libpython.
         #[arg(long, value_enum, default_value = "auto")]
         python: Python,
         /// Print every message the FMU logs.
         #[arg(long)]
         verbose: bool,
-        /// The interface it runs through.
-        #[arg(long, default_value = "cs")]
-        interface: String,
         /// The Model Exchange solver.
         #[command(flatten)]
         solver: SolverArgs,
@@ -258,6 +249,11 @@ pub struct RunArgs {
     /// with a message and the rows so far (`all` for every component); may be repeated.
     #[arg(long = "isolate", value_name = "COMPONENT")]
     pub isolate: Vec<String>,
+    /// Run the components A,B,... together in one child process (`all` for every component):
+    /// a crash of one ends the run as with --isolate, and a step costs one process round trip
+    /// less per component; may be repeated.
+    #[arg(long = "isolate-group", value_name = "A,B,...|all")]
+    pub isolate_groups: Vec<String>,
     /// Run FMUs that have both interfaces as Model Exchange (`me`, integrated here with CVODE)
     /// or Co-Simulation (`cs`, the default); `COMPONENT=me|cs` for one component; may be
     /// repeated.
@@ -323,6 +319,7 @@ impl RunArgs {
                 standard_outputs: self.standard_outputs.clone(),
             },
             isolate: self.isolate.clone(),
+            isolate_groups: self.isolate_groups.clone(),
             integration: cosim::setup::Integration {
                 interfaces: self.interfaces.clone(),
                 solver: self.solver.solver(),

@@ -82,22 +82,15 @@ fn dispatch(command: &Command) -> cosim::error::Result<Finish> {
             Ok(Finish::Done)
         }
         Command::Worker {
-            root,
-            shown,
             python,
             verbose,
-            interface,
             solver,
         } => {
             let options = fmi_import::Options {
-                interface: match interface.as_str() {
-                    "me" => fmi_import::Interface::ModelExchange,
-                    _ => fmi_import::Interface::CoSimulation,
-                },
                 solver: solver.solver(),
                 ..cosim::options::import_options((*python).into(), *verbose)
             };
-            isolate::worker::serve(root, shown, options).map(|()| Finish::Done)
+            isolate::worker::serve(options).map(|()| Finish::Done)
         }
     }
 }

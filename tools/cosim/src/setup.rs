@@ -389,6 +389,8 @@ pub struct RunConfig {
     pub overrides: Overrides,
     /// Components run in worker processes (`all` for every one).
     pub isolate: Vec<String>,
+    /// Groups of components (`a,b,c`, or `all`), each run in one worker process.
+    pub isolate_groups: Vec<String>,
     /// Which interface the FMUs run through, and how Model Exchange FMUs are integrated.
     pub integration: Integration,
     /// How long an isolated component's call may take, s.
@@ -421,6 +423,7 @@ impl RunConfig {
             python: PythonPreload::Automatic,
             overrides: Overrides::default(),
             isolate: Vec::new(),
+            isolate_groups: Vec::new(),
             integration: Integration::default(),
             call_timeout: None,
             threads: Threads::Auto,
@@ -446,21 +449,52 @@ const MAX_CALL_TIMEOUT: f64 = 1e6;
 
 /// `--isolate` and `--call-timeout`, checked against the system's components.
 fn isolation(args: &RunConfig, system: &System) -> Result<Isolation> {
+    let known = || {
+        let names: Vec<&str> = system.components.iter().map(|c| c.name.as_str()).collect();
+        names.join(", ")
+    };
     for name in &args.isolate {
         if name != "all" && !system.components.iter().any(|c| &c.name == name) {
-            let known: Vec<&str> = system.components.iter().map(|c| c.name.as_str()).collect();
             return Err(Error::Invalid(format!(
                 "--isolate {}: no such component (the system has {}, or say `all`)",
                 cap(name),
-                known.join(", ")
+                known()
             )));
         }
     }
+    let mut groups: Vec<Vec<String>> = Vec::new();
+    for group in &args.isolate_groups {
+        let names: Vec<String> = group.split(',').map(|n| n.trim().to_string()).collect();
+        for name in &names {
+            if name == "all" && names.len() == 1 {
+                continue;
+            }
+            if !system.components.iter().any(|c| &c.name == name) {
+                return Err(Error::Invalid(format!(
+                    "--isolate-group {}: no component `{}` (the system has {}; name them with commas, or say `all`)",
+                    cap(group),
+                    cap(name),
+                    known()
+                )));
+            }
+            if groups.iter().flatten().any(|n| n == name || n == "all")
+                || names.iter().filter(|n| *n == name).count() > 1
+            {
+                return Err(Error::Invalid(format!(
+                    "--isolate-group {}: `{}` is in another group already (a component runs in one worker)",
+                    cap(group),
+                    cap(name)
+                )));
+            }
+        }
+        groups.push(names);
+    }
     let call_timeout = match args.call_timeout {
         None => None,
-        Some(_) if args.isolate.is_empty() => {
+        Some(_) if args.isolate.is_empty() && groups.is_empty() => {
             return Err(Error::Invalid(
-                "--call-timeout needs --isolate: only a call in a worker process can be stopped".into(),
+                "--call-timeout needs --isolate or --isolate-group: only a call in a worker process can be stopped"
+                    .into(),
             ));
         }
         Some(s) if !(MIN_CALL_TIMEOUT..=MAX_CALL_TIMEOUT).contains(&s) => {
@@ -473,6 +507,7 @@ fn isolation(args: &RunConfig, system: &System) -> Result<Isolation> {
     };
     Ok(Isolation {
         components: args.isolate.clone(),
+        groups,
         call_timeout,
         python: args.python,
         verbose: args.verbose,

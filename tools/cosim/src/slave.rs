@@ -6,7 +6,7 @@ use std::sync::Arc;
 
 use fmi_import::{Error, ErrorKind, Fmu, Instance, Result, Status};
 
-use crate::isolate::{Isolation, Proxy};
+use crate::isolate::{Isolation, Proxy, Workers};
 
 /// A component implemented in Rust instead of by its FMU's binary (a test double, or a model
 /// run without packaging it): the FMI 2.0 calls the master makes, with their FMI meaning. Its
@@ -103,20 +103,30 @@ macro_rules! forward {
 }
 
 impl Slave {
-    /// `fmi2Instantiate` of `fmu` as `name`, isolated if `isolation` says so, or the custom
-    /// slave `custom` makes.
+    /// `fmi2Instantiate` of `fmu` as `name`, isolated if `isolation` says so (in the worker of
+    /// its group among `workers`, if it has one), or the custom slave `custom` makes.
     pub fn instantiate(
         fmu: &Fmu,
         name: &str,
         isolation: &Isolation,
+        workers: &mut Workers,
         custom: Option<&CustomFactory>,
     ) -> Result<Slave> {
         if let Some(make) = custom {
             Ok(Slave::Custom(make(name)))
         } else if isolation.applies_to(name) {
-            Proxy::spawn(fmu, name, isolation).map(|p| Slave::Isolated(Box::new(p)))
+            Proxy::spawn(fmu, name, isolation, workers).map(|p| Slave::Isolated(Box::new(p)))
         } else {
             fmu.instantiate(name, false).map(Slave::Local)
+        }
+    }
+
+    /// The worker process it runs in, as an identity shared by the members of one group
+    /// (`None` in this process).
+    pub fn worker(&self) -> Option<usize> {
+        match self {
+            Slave::Isolated(p) => Some(p.worker_id()),
+            Slave::Local(_) | Slave::Custom(_) => None,
         }
     }
 

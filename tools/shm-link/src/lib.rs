@@ -273,9 +273,10 @@ impl Link {
             }
         };
         header.lanes[direction].sleeping.store(0, Ordering::SeqCst);
-        // Spin next time only if this answer came about as fast as spinning covers.
+        // Spin next time only if this answer came about as fast as spinning covers (waking up
+        // from the futex adds tens of microseconds on a virtual machine).
         let waited = start.elapsed();
-        self.spin = if waited <= 2 * self.end.max_spin() {
+        self.spin = if waited <= 4 * self.end.max_spin() {
             self.end.max_spin()
         } else {
             Duration::ZERO

@@ -1,32 +1,32 @@
-//! Isolation mode: a component's FMU runs in a `cosim worker` child process. Its FMI calls cross
-//! as batches of requests and replies through a region of shared memory ([`shm_link`]): the
-//! setters the master posts travel with the next call that needs an answer, and a step carries
-//! the reads that followed the previous one, so a step is one round trip. A Unix socket beside
-//! the region carries the region itself at start-up and any batch too large for it. A crash, an
-//! `exit` or a hang of the FMU ends only the worker; the master reports it in one line and
-//! keeps its rows.
+//! Isolation mode: a component's FMU runs in a `cosim worker` child process, alone or with the
+//! other components of its group. Its FMI calls cross as batches of requests and replies
+//! through a region of shared memory ([`shm_link`]): the setters the master posts travel with
+//! the next call that needs an answer, and a step carries the reads that followed the previous
+//! one, so a step is one round trip. A Unix socket beside the region carries the region itself
+//! at start-up and any batch too large for it. A crash, an `exit` or a hang of an FMU ends only
+//! its worker (and so its group's run); the master reports it in one line and keeps its rows.
 
+mod connection;
 mod protocol;
 pub mod worker;
 
 use std::borrow::Cow;
-use std::os::fd::OwnedFd;
-use std::os::unix::net::UnixStream;
-use std::os::unix::process::ExitStatusExt;
-use std::process::{Child, Command, ExitStatus, Stdio};
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::time::{Duration, Instant};
+use std::sync::atomic::AtomicUsize;
+use std::sync::{Arc, Mutex, MutexGuard};
+use std::time::Duration;
 
-use fmi_import::{Error, ErrorKind, Fmu, PythonPreload, Result, Status};
+use fmi_import::{Error, ErrorKind, Fmu, PythonPreload, Result};
 
+use connection::{Connection, FREE_GRACE};
 use protocol::{Read, Reply, Request, receive, send};
-use shm_link::{Link, Waited};
 
 /// Which components run isolated, and how long one of their calls may take.
 #[derive(Clone, Default)]
 pub struct Isolation {
-    /// Component names, or `all`.
+    /// Component names, or `all`: each in a worker of its own.
     pub components: Vec<String>,
+    /// Groups of component names (or `all`), each group in one worker.
+    pub groups: Vec<Vec<String>>,
     /// A call that takes longer stops the worker and the run.
     pub call_timeout: Option<Duration>,
     /// How the worker treats libpython.
@@ -43,39 +43,54 @@ pub struct Isolation {
 impl Isolation {
     /// Whether component `name` runs in a worker.
     pub fn applies_to(&self, name: &str) -> bool {
-        self.components.iter().any(|c| c == "all" || c == name)
+        self.group_of(name).is_some() || self.components.iter().any(|c| c == "all" || c == name)
+    }
+
+    /// The group component `name` belongs to (the first that names it).
+    fn group_of(&self, name: &str) -> Option<usize> {
+        self.groups
+            .iter()
+            .position(|g| g.iter().any(|c| c == "all" || c == name))
     }
 }
-
-/// How often a wait for a worker looks at the interrupt flag and whether the worker is alive.
-const POLL: Duration = Duration::from_millis(10);
 
 /// The environment variable that tells a worker its master's process id.
 pub const MASTER_PID: &str = "COSIM_MASTER_PID";
 
-/// How long a worker gets to free its instance and exit before it is killed.
-const FREE_GRACE: Duration = Duration::from_secs(5);
+/// The workers of one run's groups, started by their first member.
+#[derive(Default)]
+pub struct Workers {
+    groups: Vec<(usize, Arc<Mutex<Connection>>)>,
+}
+
+impl Workers {
+    /// The worker component `name` runs in: its group's, or a new one of its own.
+    fn for_component(&mut self, name: &str, isolation: &Isolation) -> Result<Arc<Mutex<Connection>>> {
+        let Some(group) = isolation.group_of(name) else {
+            return Ok(Arc::new(Mutex::new(Connection::spawn(name, isolation)?)));
+        };
+        if let Some((_, worker)) = self.groups.iter().find(|(g, _)| *g == group) {
+            return Ok(worker.clone());
+        }
+        let worker = Arc::new(Mutex::new(Connection::spawn(name, isolation)?));
+        self.groups.push((group, worker.clone()));
+        Ok(worker)
+    }
+}
 
 /// The master's end of one isolated instance.
 pub struct Proxy {
     name: String,
-    child: Child,
-    link: Link,
+    /// Its index among its worker's instances.
+    index: u32,
+    worker: Arc<Mutex<Connection>>,
     /// The requests not yet published, as frames.
     batch: Vec<u8>,
-    /// The last batch of replies, and where its next frame starts.
-    replies: Vec<u8>,
-    next_reply: usize,
     sent: Vec<u8>,
-    received: Vec<u8>,
-    /// How long a call may take.
-    timeout: Option<Duration>,
-    /// The run's interrupt flag.
-    interrupt: Option<&'static AtomicUsize>,
+    /// Where the next reply of the worker's last batch starts.
+    next_reply: usize,
     /// The functions whose replies are still to be read, oldest first.
     posted: Vec<&'static str>,
-    /// Why the worker is gone, once it is.
-    gone: Option<String>,
     /// The reads made since the last step: sent with the next step, so that a step with its
     /// reads is one round trip.
     reads_after_step: Vec<Read>,
@@ -85,119 +100,45 @@ pub struct Proxy {
     prefetched: std::collections::VecDeque<(Read, Reply)>,
 }
 
-fn signal_name(signal: i32) -> String {
-    let name = match signal {
-        4 => "SIGILL",
-        6 => "SIGABRT",
-        7 => "SIGBUS",
-        8 => "SIGFPE",
-        9 => "SIGKILL",
-        11 => "SIGSEGV",
-        13 => "SIGPIPE",
-        15 => "SIGTERM",
-        _ => return format!("signal {signal}"),
-    };
-    name.to_string()
-}
-
-fn describe(status: ExitStatus) -> String {
-    match (status.signal(), status.code()) {
-        (Some(signal), _) => format!("crashed ({})", signal_name(signal)),
-        (None, Some(code)) => format!("exited with status {code}"),
-        (None, None) => "ended".to_string(),
-    }
-}
-
 impl Proxy {
-    /// Starts a worker for `fmu` and instantiates it there as `name`.
-    pub fn spawn(fmu: &Fmu, name: &str, isolation: &Isolation) -> Result<Proxy> {
-        let failed = |why: String| {
-            Error::new(
-                ErrorKind::Library,
-                format!("{name}: cannot start its worker process: {why}"),
-            )
-        };
-        let (ours, theirs) = UnixStream::pair().map_err(|e| failed(e.to_string()))?;
-        let exe = std::env::current_exe().map_err(|e| failed(e.to_string()))?;
-        let python = match isolation.python {
-            PythonPreload::Automatic => "auto",
-            PythonPreload::Always => "always",
-            PythonPreload::Never => "never",
-        };
-        let mut command = Command::new(exe);
-        command
-            .arg("worker")
-            .arg("--root")
-            .arg(fmu.root())
-            .arg("--shown")
-            .arg(fmu.shown())
-            .arg("--python")
-            .arg(python)
-            .env(MASTER_PID, std::process::id().to_string())
-            .stdin(Stdio::from(OwnedFd::from(theirs)));
-        if isolation.verbose {
-            command.arg("--verbose");
-        }
-        let solver = &isolation.solver;
-        command
-            .arg("--interface")
-            .arg(fmu.interface().name())
-            .arg("--solver")
-            .arg(solver.method.name());
-        if let Some(rtol) = solver.rtol {
-            command.arg("--rtol").arg(rtol.to_string());
-        }
-        if let Some(atol) = solver.atol {
-            command.arg("--atol").arg(atol.to_string());
-        }
-        let mut child = command.spawn().map_err(|e| failed(e.to_string()))?;
-        // The command holds the worker's end of the socket: without dropping it, a worker that
-        // dies would never be seen to close it.
-        drop(command);
-        ours.set_read_timeout(isolation.call_timeout)
-            .map_err(|e| failed(e.to_string()))?;
-        let link = match Link::create(ours) {
-            Ok(link) => link,
-            Err(e) => {
-                let _ = child.kill();
-                let _ = child.wait();
-                return Err(failed(format!("cannot share memory with it ({e})")));
-            }
+    /// Instantiates `fmu` as `name` in its worker (started here unless its group's is running).
+    pub fn spawn(fmu: &Fmu, name: &str, isolation: &Isolation, workers: &mut Workers) -> Result<Proxy> {
+        let worker = workers.for_component(name, isolation)?;
+        let index = {
+            let mut connection = lock(&worker);
+            connection.instances += 1;
+            connection.instances - 1
         };
         let mut proxy = Proxy {
             name: name.to_string(),
-            child,
-            link,
+            index,
+            worker,
             batch: Vec::new(),
-            replies: Vec::new(),
-            next_reply: 0,
             sent: Vec::new(),
-            received: Vec::new(),
-            timeout: isolation.call_timeout,
-            interrupt: isolation.interrupt,
+            next_reply: 0,
             posted: Vec::new(),
-            gone: None,
             reads_after_step: Vec::new(),
             recording: false,
             prefetched: Default::default(),
         };
         proxy.call(&Request::Instantiate {
             name: Cow::Borrowed(name),
+            root: Cow::Borrowed(std::os::unix::ffi::OsStrExt::as_bytes(fmu.root().as_os_str())),
+            shown: Cow::Borrowed(fmu.shown()),
+            model_exchange: fmu.interface() == fmi_import::Interface::ModelExchange,
         })?;
         Ok(proxy)
     }
 
-    fn check_alive(&self) -> Result<()> {
-        match &self.gone {
-            Some(why) => Err(Error::new(ErrorKind::Call(Status::Fatal), why.clone())),
-            None => Ok(()),
-        }
+    /// Which worker it runs in (the same number for the members of one group).
+    pub fn worker_id(&self) -> usize {
+        Arc::as_ptr(&self.worker) as usize
     }
 
     /// Sends a request whose reply is only a status without waiting for it: a setter's error
     /// comes back with the next call (one round trip per step instead of three).
     fn post(&mut self, request: &Request<'_>) -> Result<()> {
-        self.check_alive()?;
+        lock(&self.worker).check_alive()?;
         self.recording = false;
         self.prefetched.clear();
         self.queue(request)?;
@@ -207,7 +148,7 @@ impl Proxy {
 
     /// Adds `request` to the batch to publish.
     fn queue(&mut self, request: &Request<'_>) -> Result<()> {
-        send(&mut self.batch, request, &mut self.sent).map_err(|e| {
+        send(&mut self.batch, &(self.index, request), &mut self.sent).map_err(|e| {
             Error::new(
                 ErrorKind::Usage,
                 format!(
@@ -222,142 +163,41 @@ impl Proxy {
     /// One request and its reply, after the replies to what was posted; a failed call comes
     /// back as the FMU's error, a dead or silent worker as a Fatal error saying what happened.
     fn call(&mut self, request: &Request<'_>) -> Result<Reply> {
-        self.check_alive()?;
         self.recording = false;
         self.prefetched.clear();
         self.queue(request)?;
-        let published = self.link.publish(&self.batch);
+        let worker = self.worker.clone();
+        let mut connection = lock(&worker);
+        let exchanged = connection.exchange(&self.batch, &self.name, request.function());
         self.batch.clear();
-        if published.is_err() {
-            return Err(self.lost(request.function(), None));
-        }
-        self.wait_for_replies(request.function())?;
+        self.next_reply = 0;
+        exchanged?;
         let mut first_failure = None;
         for function in std::mem::take(&mut self.posted) {
-            if let Reply::Failed(e) = self.reply(function)?
+            if let Reply::Failed(e) = self.reply(&mut connection, function)?
                 && first_failure.is_none()
             {
                 first_failure = Some(e);
             }
         }
-        let reply = self.reply(request.function())?;
+        let reply = self.reply(&mut connection, request.function())?;
         match (first_failure, reply) {
             (Some(e), _) | (None, Reply::Failed(e)) => Err(e.into()),
             (None, reply) => Ok(reply),
         }
     }
 
-    /// Waits for the batch of replies to the last one published: `Err` when the call outlived
-    /// `--call-timeout`, the worker died, or the run was interrupted (the worker is then stopped).
-    fn wait_for_replies(&mut self, function: &'static str) -> Result<()> {
-        let started = Instant::now();
-        loop {
-            let slice = self
-                .timeout
-                .map_or(POLL, |t| t.saturating_sub(started.elapsed()).min(POLL));
-            match self.link.wait(slice) {
-                Ok(Waited::Arrived) => break,
-                Ok(Waited::TimedOut) => {}
-                Err(_) => return Err(self.lost(function, None)),
-            }
-            if let Some(signal) = self
-                .interrupt
-                .map(|f| f.load(Ordering::Relaxed))
-                .filter(|&s| s != 0)
-            {
-                let _ = self.child.kill();
-                let _ = self.child.wait();
-                let why = format!(
-                    "interrupted (signal {signal}) while {} was in {function}; its worker was stopped",
-                    self.name
-                );
-                self.gone = Some(why.clone());
-                return Err(Error::new(ErrorKind::Call(Status::Fatal), why));
-            }
-            if !matches!(self.child.try_wait(), Ok(None)) {
-                return Err(self.lost(function, None));
-            }
-            if self.timeout.is_some_and(|t| started.elapsed() >= t) {
-                return Err(self.lost(function, Some(started.elapsed())));
-            }
-        }
-        self.next_reply = 0;
-        match self.link.take(&mut self.replies) {
-            Ok(()) => Ok(()),
-            Err(e)
-                if matches!(
-                    e.kind(),
-                    std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
-                ) =>
-            {
-                Err(self.lost(function, Some(started.elapsed())))
-            }
-            Err(_) => Err(self.garbled(function)),
-        }
-    }
-
-    /// The next reply of the batch, which answers `function`.
-    fn reply(&mut self, function: &'static str) -> Result<Reply> {
-        let mut rest = &self.replies[self.next_reply.min(self.replies.len())..];
+    /// The next reply of the worker's batch, which answers `function`.
+    fn reply(&mut self, connection: &mut Connection, function: &'static str) -> Result<Reply> {
+        let (replies, frame) = connection.frame();
+        let mut rest = &replies[self.next_reply.min(replies.len())..];
         let before = rest.len();
-        match receive::<Reply>(&mut rest, &mut self.received) {
+        match receive::<Reply>(&mut rest, frame) {
             Ok(Some(reply)) => {
                 self.next_reply += before - rest.len();
                 Ok(reply)
             }
-            Ok(None) | Err(_) => Err(self.garbled(function)),
-        }
-    }
-
-    /// The worker answered with something that is not the replies asked for: it is stopped.
-    fn garbled(&mut self, function: &str) -> Error {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-        let why = format!(
-            "{}: its worker answered {function} with a malformed reply; it was stopped",
-            self.name
-        );
-        self.gone = Some(why.clone());
-        Error::new(ErrorKind::Call(Status::Fatal), why)
-    }
-
-    /// The worker is gone (or silent for `waited`): stop it and say why.
-    fn lost(&mut self, function: &str, waited: Option<Duration>) -> Error {
-        let why = match waited {
-            Some(waited) => {
-                let _ = self.child.kill();
-                let _ = self.child.wait();
-                format!(
-                    "{} did not return from {function} within {} s (--call-timeout); its worker was stopped",
-                    self.name,
-                    self.timeout.unwrap_or(waited).as_secs_f64()
-                )
-            }
-            None => {
-                let status = self.exit_status();
-                format!("{} {status} in {function}", self.name)
-            }
-        };
-        self.gone = Some(why.clone());
-        Error::new(ErrorKind::Call(Status::Fatal), why)
-    }
-
-    /// How the worker ended, given a second to end if it has not yet (then it is killed).
-    fn exit_status(&mut self) -> String {
-        let deadline = Instant::now() + Duration::from_secs(1);
-        loop {
-            match self.child.try_wait() {
-                Ok(Some(status)) => return describe(status),
-                Ok(None) if Instant::now() < deadline => std::thread::sleep(Duration::from_millis(1)),
-                Ok(None) => {
-                    let _ = self.child.kill();
-                    return match self.child.wait() {
-                        Ok(_) => "stopped answering and was stopped".into(),
-                        Err(e) => format!("was lost ({e})"),
-                    };
-                }
-                Err(e) => return format!("was lost ({e})"),
-            }
+            Ok(None) | Err(_) => Err(connection.garbled(&self.name, function)),
         }
     }
 
@@ -519,24 +359,22 @@ impl Proxy {
 }
 
 impl Drop for Proxy {
-    /// The worker frees its instance and exits; one that does not within the grace time is killed.
+    /// The worker frees the instance (the worker itself exits when its last instance's proxy,
+    /// and so its connection, is dropped).
     fn drop(&mut self) {
-        if self.gone.is_none() {
-            let _ = self.link.socket().set_read_timeout(Some(FREE_GRACE));
-            self.timeout = Some(FREE_GRACE);
+        let alive = {
+            let mut connection = lock(&self.worker);
+            connection.timeout = Some(FREE_GRACE);
+            !connection.is_gone()
+        };
+        if alive {
             let _ = self.call(&Request::Free);
         }
-        let deadline = Instant::now() + FREE_GRACE;
-        loop {
-            match self.child.try_wait() {
-                Ok(Some(_)) | Err(_) => return,
-                Ok(None) if Instant::now() >= deadline => {
-                    let _ = self.child.kill();
-                    let _ = self.child.wait();
-                    return;
-                }
-                Ok(None) => std::thread::sleep(Duration::from_millis(1)),
-            }
-        }
     }
+}
+
+/// The connection, even if a thread panicked while holding it (it holds no invariant a panic
+/// could break half-way: a broken exchange marks the worker gone).
+fn lock(worker: &Mutex<Connection>) -> MutexGuard<'_, Connection> {
+    worker.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
 }

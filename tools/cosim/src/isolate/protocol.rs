@@ -1,5 +1,6 @@
-//! What the master and an isolated FMU's worker say to each other over their socket: one
-//! request, one reply, each a length-prefixed postcard message. Values keep their bits, so an
+//! What the master and an isolated FMU's worker say to each other: batches of length-prefixed
+//! postcard frames, each request tagged with the index of the instance it is for (a worker may
+//! hold a group's), one reply per request, in order. Values keep their bits, so an
 //! isolated run equals the in-process one exactly.
 
 use std::borrow::Cow;
@@ -14,8 +15,13 @@ const MAX_MESSAGE: u32 = 256 << 20;
 /// A call for the worker to make; borrowed when sent, owned when received.
 #[derive(Debug, Serialize, Deserialize)]
 pub enum Request<'a> {
+    /// Opens the FMU unpacked at `root` (named `shown` in messages) through Model Exchange
+    /// or Co-Simulation, and instantiates it as `name` at the next index.
     Instantiate {
         name: Cow<'a, str>,
+        root: Cow<'a, [u8]>,
+        shown: Cow<'a, str>,
+        model_exchange: bool,
     },
     SetupExperiment {
         start: f64,
@@ -40,8 +46,10 @@ pub enum Request<'a> {
     },
     GetRealStatus(i32),
     GetBooleanStatus(i32),
-    /// fmi2FreeInstance (unless the FMU returned Fatal), then the worker exits.
+    /// fmi2FreeInstance (unless the FMU returned Fatal).
     Free,
+    /// The worker exits (after freeing what is left).
+    Exit,
 }
 
 impl Request<'_> {
@@ -64,6 +72,7 @@ impl Request<'_> {
             Request::GetRealStatus(_) => "fmi2GetRealStatus",
             Request::GetBooleanStatus(_) => "fmi2GetBooleanStatus",
             Request::Free => "fmi2FreeInstance",
+            Request::Exit => "exit",
         }
     }
 }

@@ -26,9 +26,9 @@ fn die_with_master() -> Result<()> {
     Ok(())
 }
 
-/// Serves the FMU unpacked at `root` (named `shown` in messages), opened with `options`, until
-/// freed.
-pub fn serve(root: &Path, shown: &str, options: fmi_import::Options) -> Result<()> {
+/// Serves the instances the master asks for, opening their FMUs with `options`, until told to
+/// exit or the master is gone.
+pub fn serve(options: fmi_import::Options) -> Result<()> {
     die_with_master()?;
     let socket = std::io::stdin()
         .as_fd()
@@ -38,10 +38,9 @@ pub fn serve(root: &Path, shown: &str, options: fmi_import::Options) -> Result<(
     let mut link = shm_link::Link::accept(stream)
         .map_err(|e| Error::Invalid(format!("cosim worker: no shared region from the master ({e})")))?;
     let mut worker = Worker {
-        root,
-        shown,
         options,
-        instance: None,
+        fmus: Vec::new(),
+        instances: Vec::new(),
     };
     let (mut batch, mut frame, mut replies, mut reply) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let lost = |e: std::io::Error| Error::Invalid(format!("cosim worker: the master is gone ({e})"));
@@ -54,20 +53,21 @@ pub fn serve(root: &Path, shown: &str, options: fmi_import::Options) -> Result<(
         }
         link.take(&mut batch).map_err(lost)?;
         let mut rest = batch.as_slice();
-        let mut free = false;
+        let mut exit = false;
         replies.clear();
         while !rest.is_empty() {
-            let Some(request) = receive::<Request>(&mut rest, &mut frame).map_err(lost)? else {
+            let Some((index, request)) = receive::<(u32, Request)>(&mut rest, &mut frame).map_err(lost)?
+            else {
                 break;
             };
-            free |= matches!(request, Request::Free);
+            exit |= matches!(request, Request::Exit);
             let answer = worker
-                .answer(request)
+                .answer(index as usize, request)
                 .unwrap_or_else(|e| Reply::Failed((&e).into()));
             send(&mut replies, &answer, &mut reply).map_err(lost)?;
         }
         link.publish(&replies).map_err(lost)?;
-        if free {
+        if exit {
             return Ok(());
         }
     }
@@ -97,58 +97,109 @@ fn master_gone(link: &shm_link::Link) -> bool {
     }
 }
 
-struct Worker<'a> {
-    root: &'a Path,
-    shown: &'a str,
+/// The worker's FMUs (each opened once, by root and interface) and instances (by index).
+struct Worker {
     options: fmi_import::Options,
-    instance: Option<Instance>,
+    // Instances before FMUs: they are freed first.
+    instances: Vec<Option<Instance>>,
+    fmus: Vec<((Vec<u8>, bool), Fmu)>,
 }
 
-impl Worker<'_> {
-    fn instance(&mut self) -> fmi_import::Result<&mut Instance> {
-        self.instance.as_mut().ok_or_else(|| {
-            fmi_import::Error::new(fmi_import::ErrorKind::Usage, "the worker has no instance yet")
-        })
+impl Worker {
+    fn instance(&mut self, index: usize) -> fmi_import::Result<&mut Instance> {
+        self.instances
+            .get_mut(index)
+            .and_then(Option::as_mut)
+            .ok_or_else(|| {
+                fmi_import::Error::new(
+                    fmi_import::ErrorKind::Usage,
+                    format!("the worker has no instance {index}"),
+                )
+            })
     }
 
-    fn answer(&mut self, request: Request<'_>) -> fmi_import::Result<Reply> {
+    /// Opens (once) the FMU at `root` and instantiates it as `name` at the next index.
+    fn instantiate(
+        &mut self,
+        name: &str,
+        root: &[u8],
+        shown: &str,
+        model_exchange: bool,
+    ) -> fmi_import::Result<()> {
+        use std::os::unix::ffi::OsStrExt;
+        let key = (root.to_vec(), model_exchange);
+        let fmu = match self.fmus.iter().position(|(k, _)| *k == key) {
+            Some(i) => &self.fmus[i].1,
+            None => {
+                let options = fmi_import::Options {
+                    interface: if model_exchange {
+                        fmi_import::Interface::ModelExchange
+                    } else {
+                        fmi_import::Interface::CoSimulation
+                    },
+                    ..self.options.clone()
+                };
+                let fmu = Fmu::open_as(Path::new(std::ffi::OsStr::from_bytes(root)), shown, &options)?;
+                self.fmus.push((key, fmu));
+                &self.fmus[self.fmus.len() - 1].1
+            }
+        };
+        let instance = fmu.instantiate(name, false)?;
+        self.instances.push(Some(instance));
+        Ok(())
+    }
+
+    fn answer(&mut self, index: usize, request: Request<'_>) -> fmi_import::Result<Reply> {
         let done = |_| Reply::Done;
         Ok(match request {
-            Request::Instantiate { name } => {
-                let fmu = Fmu::open_as(self.root, self.shown, &self.options)?;
-                self.instance = Some(fmu.instantiate(&name, false)?);
+            Request::Instantiate {
+                name,
+                root,
+                shown,
+                model_exchange,
+            } => {
+                if index != self.instances.len() {
+                    return Err(fmi_import::Error::new(
+                        fmi_import::ErrorKind::Usage,
+                        format!("instance {index} asked for out of order"),
+                    ));
+                }
+                self.instantiate(&name, &root, &shown, model_exchange)?;
                 Reply::Done
             }
-            Request::SetupExperiment { start, stop } => {
-                self.instance()?.setup_experiment(None, start, stop).map(done)?
+            Request::SetupExperiment { start, stop } => self
+                .instance(index)?
+                .setup_experiment(None, start, stop)
+                .map(done)?,
+            Request::EnterInitializationMode => {
+                self.instance(index)?.enter_initialization_mode().map(done)?
             }
-            Request::EnterInitializationMode => self.instance()?.enter_initialization_mode().map(done)?,
-            Request::ExitInitializationMode => self.instance()?.exit_initialization_mode().map(done)?,
+            Request::ExitInitializationMode => self.instance(index)?.exit_initialization_mode().map(done)?,
             Request::GetReal(vrs) => {
                 let mut out = vec![0.0; vrs.len()];
-                self.instance()?.get_real(&vrs, &mut out)?;
+                self.instance(index)?.get_real(&vrs, &mut out)?;
                 Reply::Reals(out)
             }
             Request::GetInteger(vrs) => {
                 let mut out = vec![0; vrs.len()];
-                self.instance()?.get_integer(&vrs, &mut out)?;
+                self.instance(index)?.get_integer(&vrs, &mut out)?;
                 Reply::Integers(out)
             }
             Request::GetBoolean(vrs) => {
                 let mut out = vec![false; vrs.len()];
-                self.instance()?.get_boolean(&vrs, &mut out)?;
+                self.instance(index)?.get_boolean(&vrs, &mut out)?;
                 Reply::Booleans(out)
             }
-            Request::GetString(vrs) => Reply::Strings(self.instance()?.get_string(&vrs)?),
-            Request::SetReal(vrs, values) => self.instance()?.set_real(&vrs, &values).map(done)?,
-            Request::SetInteger(vrs, values) => self.instance()?.set_integer(&vrs, &values).map(done)?,
-            Request::SetBoolean(vrs, values) => self.instance()?.set_boolean(&vrs, &values).map(done)?,
+            Request::GetString(vrs) => Reply::Strings(self.instance(index)?.get_string(&vrs)?),
+            Request::SetReal(vrs, values) => self.instance(index)?.set_real(&vrs, &values).map(done)?,
+            Request::SetInteger(vrs, values) => self.instance(index)?.set_integer(&vrs, &values).map(done)?,
+            Request::SetBoolean(vrs, values) => self.instance(index)?.set_boolean(&vrs, &values).map(done)?,
             Request::SetString(vrs, values) => {
                 let texts: Vec<&str> = values.iter().map(Cow::as_ref).collect();
-                self.instance()?.set_string(&vrs, &texts).map(done)?
+                self.instance(index)?.set_string(&vrs, &texts).map(done)?
             }
             Request::DoStep { t, h, then } => {
-                self.instance()?.do_step(t, h, false)?;
+                self.instance(index)?.do_step(t, h, false)?;
                 let reads = then.iter().map(|read| {
                     let request = match read.clone() {
                         Read::Real(vrs) => Request::GetReal(Cow::Owned(vrs)),
@@ -156,15 +207,23 @@ impl Worker<'_> {
                         Read::Boolean(vrs) => Request::GetBoolean(Cow::Owned(vrs)),
                         Read::String(vrs) => Request::GetString(Cow::Owned(vrs)),
                     };
-                    self.answer(request)
+                    self.answer(index, request)
                         .unwrap_or_else(|e| Reply::Failed((&e).into()))
                 });
                 Reply::Stepped(reads.collect())
             }
-            Request::GetRealStatus(kind) => Reply::Real(self.instance()?.get_real_status(kind)?),
-            Request::GetBooleanStatus(kind) => Reply::Boolean(self.instance()?.get_boolean_status(kind)?),
+            Request::GetRealStatus(kind) => Reply::Real(self.instance(index)?.get_real_status(kind)?),
+            Request::GetBooleanStatus(kind) => {
+                Reply::Boolean(self.instance(index)?.get_boolean_status(kind)?)
+            }
             Request::Free => {
-                self.instance = None;
+                if let Some(slot) = self.instances.get_mut(index) {
+                    *slot = None;
+                }
+                Reply::Done
+            }
+            Request::Exit => {
+                self.instances.clear();
                 Reply::Done
             }
         })

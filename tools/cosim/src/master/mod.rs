@@ -260,6 +260,7 @@ impl Master {
         }
         let slots = &plan.slots;
         let mut members = Vec::with_capacity(order.len());
+        let mut workers = crate::isolate::Workers::default();
         for &i in &order {
             Error::check_interrupt(isolation.interrupt)?;
             let component = &plan.components[i];
@@ -267,6 +268,7 @@ impl Master {
                 &component.fmu,
                 &component.name,
                 isolation,
+                &mut workers,
                 component.custom.as_ref(),
             )?;
             let stop = stepping.tells_stop_time().then_some(grid.stop);
@@ -477,7 +479,9 @@ impl Master {
             Pace::Trial(trial) => {
                 let stepped = self.step_timed(t, h, first, trial);
                 if trial.done() {
-                    let threads = trial.threads(&self.segments, cores());
+                    let workers: Vec<Option<usize>> =
+                        self.members.iter().map(|m| m.instance.worker()).collect();
+                    let threads = trial.threads(&self.segments, &workers, cores());
                     *pace = Pool::new(threads).map_or(Pace::One, Pace::Pool);
                 }
                 stepped

@@ -17,7 +17,8 @@ use std::time::{Duration, Instant};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Threads {
     /// One thread per core, if the first [`TRIAL_STEPS`] steps show at least two components of
-    /// one segment each taking longer than [`WORTH_A_THREAD`] a step; otherwise one thread.
+    /// one segment, in different processes, each taking longer than [`WORTH_A_THREAD`] a step;
+    /// otherwise one thread.
     #[default]
     Auto,
     /// Exactly this many (capped at the largest segment; 1 steps everything on the run's thread).
@@ -135,15 +136,29 @@ impl Trial {
     }
 
     /// The threads worth having: the cores, capped at the most members of one segment worth a
-    /// thread, if that is at least two.
-    pub(super) fn threads(&self, segments: &[Range<usize>], cores: usize) -> usize {
+    /// thread, if that is at least two. Members that share a worker process (`workers[m]`,
+    /// `None` in this process) count once: their calls take turns in it anyway.
+    pub(super) fn threads(
+        &self,
+        segments: &[Range<usize>],
+        workers: &[Option<usize>],
+        cores: usize,
+    ) -> usize {
         let steps = self.steps.max(1) as u32;
         let worth = segments
             .iter()
             .map(|s| {
-                self.spent[s.clone()]
-                    .iter()
-                    .filter(|&&d| d / steps > WORTH_A_THREAD)
+                let mut seen = Vec::new();
+                s.clone()
+                    .filter(|&m| self.spent[m] / steps > WORTH_A_THREAD)
+                    .filter(|&m| match workers.get(m).copied().flatten() {
+                        None => true,
+                        Some(w) if seen.contains(&w) => false,
+                        Some(w) => {
+                            seen.push(w);
+                            true
+                        }
+                    })
                     .count()
             })
             .max()
@@ -171,11 +186,16 @@ mod tests {
         let mut trial = Trial::new(4);
         trial.spent = [100, 100, 1, 100].map(Duration::from_micros).to_vec();
         trial.steps = 1;
-        assert_eq!(trial.threads(&[0..2, 2..4], 8), 2);
-        assert_eq!(trial.threads(&[0..1, 1..3, 3..4], 8), 1);
+        let here = [None; 4];
+        assert_eq!(trial.threads(&[0..2, 2..4], &here, 8), 2);
+        assert_eq!(trial.threads(&[0..1, 1..3, 3..4], &here, 8), 1);
         let one_segment = std::iter::once(0..4).collect::<Vec<_>>();
-        assert_eq!(trial.threads(&one_segment, 2), 2);
-        assert_eq!(trial.threads(&one_segment, 8), 3);
+        assert_eq!(trial.threads(&one_segment, &here, 2), 2);
+        assert_eq!(trial.threads(&one_segment, &here, 8), 3);
+        // 0 and 1 in one worker, 3 in another: two threads, not three.
+        let workers = [Some(7), Some(7), None, Some(9)];
+        assert_eq!(trial.threads(&one_segment, &workers, 8), 2);
+        assert_eq!(trial.threads(&[0..2, 2..4], &workers, 8), 1);
     }
 
     #[test]
