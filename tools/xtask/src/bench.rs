@@ -337,7 +337,8 @@ pub fn bench() -> Result<(), String> {
     let whole_one_thread = whole_process(5, &["--threads", "1"])?;
     let (burners_one, burners_auto, burners_ratio) = parallel_stepping(3)?;
     let one_isolated = whole_process(3, &["--isolate", "slave_arm"])?;
-    let all_isolated = whole_process(1, &["--isolate", "all"])?;
+    let all_isolated = whole_process(3, &["--isolate", "all"])?;
+    let grouped = whole_process(3, &["--isolate-group", "all"])?;
     // Both channels in packet mode: a packet every step, each with its own exponential jitter.
     let packets = whole_process(
         5,
@@ -390,9 +391,10 @@ pub fn bench() -> Result<(), String> {
          over the rounds of the ratio within each): our master {:.2}x the monolithic loop and the \
          floor {:.2}x it ({:.0} rounds), a whole `cosim run` {:.3} s, {:.2}x the master's stepping \
          ({:.0} rounds).\n\n\
-         isolation mode (whole process): `--isolate slave_arm` {one_isolated:.2} s (+{:.0} us per step \
-         for the one isolated FMU), `--isolate all` {all_isolated:.2} s (+{:.0} us per step, \
-         {:.0} us per FMU-step).\n\n\
+         isolation mode (whole process, best of 3; calls cross in shared memory): `--isolate slave_arm` \
+         {one_isolated:.2} s (+{:.1} us per step for the one isolated FMU), `--isolate all` \
+         {all_isolated:.2} s (+{:.0} us per step, {:.1} us per FMU-step, seven worker processes), \
+         `--isolate-group all` {grouped:.2} s (+{:.1} us per step, the seven FMUs in one worker).\n\n\
          parallel stepping (whole process, four fixture FMUs of about 100 us a step each, 2 s at 1 ms):          {burners_one:.2} s on one thread, {burners_auto:.2} s with the default `--threads auto`          ({burners_ratio:.2}x, the median of 3 pairs); the paper case with the default          {whole:.3} s against {whole_one_thread:.3} s with `--threads 1` ({:.2}x).\n\n\
          the packet channel (whole process, both directions a packet every 1 ms with 0.05 s of \
          jitter): {packets:.3} s, {:.2}x the constant delay's run.\n\n\
@@ -426,6 +428,7 @@ pub fn bench() -> Result<(), String> {
         per_step(one_isolated - whole),
         per_step(all_isolated - whole),
         per_step(all_isolated - whole) / 7.0,
+        per_step(grouped - whole),
         whole / whole_one_thread,
         packets / whole,
         fmi3 / whole,
@@ -466,6 +469,27 @@ pub fn bench() -> Result<(), String> {
             &format!(
                 "the packet channel within 1.3x of the constant delay (whole process): {:.2}x",
                 packets / whole
+            ),
+        ),
+        target(
+            per_step(one_isolated - whole) <= 5.0,
+            &format!(
+                "`--isolate slave_arm` at most +5 us a step: +{:.1} us",
+                per_step(one_isolated - whole)
+            ),
+        ),
+        target(
+            per_step(all_isolated - whole) / 7.0 <= 8.0,
+            &format!(
+                "`--isolate all` at most 8 us per FMU-step: {:.1} us",
+                per_step(all_isolated - whole) / 7.0
+            ),
+        ),
+        target(
+            per_step(grouped - whole) <= 10.0,
+            &format!(
+                "`--isolate-group all` at most 10 us a step: {:.1} us",
+                per_step(grouped - whole)
             ),
         ),
         target(
