@@ -18,7 +18,7 @@ use std::time::Duration;
 use fmi_import::{Error, ErrorKind, Fmu, PythonPreload, Result};
 
 use connection::{Connection, FREE_GRACE};
-use protocol::{Read, Reply, Request, receive, send};
+use protocol::{Read, ReadKind, Reply, Request, receive, send};
 
 /// Which components run isolated, and how long one of their calls may take.
 #[derive(Clone, Default)]
@@ -91,13 +91,23 @@ pub struct Proxy {
     next_reply: usize,
     /// The functions whose replies are still to be read, oldest first.
     posted: Vec<&'static str>,
-    /// The reads made since the last step: sent with the next step, so that a step with its
-    /// reads is one round trip.
-    reads_after_step: Vec<Read>,
+    /// The reads that follow a step, so that a step with its reads is one round trip.
+    foreseen: Foreseen,
+}
+
+/// The reads the master makes after a step, learned from the steps before: sent with a step
+/// (only when they change: the worker keeps them), answered with it, and taken in order.
+#[derive(Default)]
+struct Foreseen {
+    /// The reads sent with the last step, and their replies.
+    reads: Vec<Read>,
+    replies: Vec<Reply>,
+    /// How many of them were asked for since, in order.
+    matched: usize,
+    /// The reads made since the step once they left `reads` (otherwise `reads[..matched]`).
+    diverged: Option<Vec<Read>>,
     /// Whether reads are still being recorded (until another call follows the step).
     recording: bool,
-    /// Replies to the reads sent with the last step, not yet asked for.
-    prefetched: std::collections::VecDeque<(Read, Reply)>,
 }
 
 impl Proxy {
@@ -117,9 +127,7 @@ impl Proxy {
             sent: Vec::new(),
             next_reply: 0,
             posted: Vec::new(),
-            reads_after_step: Vec::new(),
-            recording: false,
-            prefetched: Default::default(),
+            foreseen: Foreseen::default(),
         };
         proxy.call(&Request::Instantiate {
             name: Cow::Borrowed(name),
@@ -139,8 +147,7 @@ impl Proxy {
     /// comes back with the next call (one round trip per step instead of three).
     fn post(&mut self, request: &Request<'_>) -> Result<()> {
         lock(&self.worker).check_alive()?;
-        self.recording = false;
-        self.prefetched.clear();
+        self.foreseen.recording = false;
         self.queue(request)?;
         self.posted.push(request.function());
         Ok(())
@@ -163,8 +170,7 @@ impl Proxy {
     /// One request and its reply, after the replies to what was posted; a failed call comes
     /// back as the FMU's error, a dead or silent worker as a Fatal error saying what happened.
     fn call(&mut self, request: &Request<'_>) -> Result<Reply> {
-        self.recording = false;
-        self.prefetched.clear();
+        self.foreseen.recording = false;
         self.queue(request)?;
         let worker = self.worker.clone();
         let mut connection = lock(&worker);
@@ -230,11 +236,12 @@ impl Proxy {
     /// A read whose reply `values` picks, copied into `out` if it has the right length.
     fn read_into<T: Copy>(
         &mut self,
-        read: Read,
+        kind: ReadKind,
+        vrs: &[u32],
         out: &mut [T],
         values: fn(&Reply) -> Option<&[T]>,
     ) -> Result<()> {
-        let reply = self.read(read)?;
+        let reply = self.read(kind, vrs)?;
         match values(&reply) {
             Some(values) if values.len() == out.len() => {
                 out.copy_from_slice(values);
@@ -246,7 +253,7 @@ impl Proxy {
 
     /// `fmi2GetReal` in the worker.
     pub fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> Result<()> {
-        self.read_into(Read::Real(vrs.to_vec()), out, |r| match r {
+        self.read_into(ReadKind::Real, vrs, out, |r| match r {
             Reply::Reals(v) => Some(v),
             _ => None,
         })
@@ -254,7 +261,7 @@ impl Proxy {
 
     /// `fmi2GetInteger` in the worker.
     pub fn get_integer(&mut self, vrs: &[u32], out: &mut [i32]) -> Result<()> {
-        self.read_into(Read::Integer(vrs.to_vec()), out, |r| match r {
+        self.read_into(ReadKind::Integer, vrs, out, |r| match r {
             Reply::Integers(v) => Some(v),
             _ => None,
         })
@@ -262,7 +269,7 @@ impl Proxy {
 
     /// `fmi2GetBoolean` in the worker.
     pub fn get_boolean(&mut self, vrs: &[u32], out: &mut [bool]) -> Result<()> {
-        self.read_into(Read::Boolean(vrs.to_vec()), out, |r| match r {
+        self.read_into(ReadKind::Boolean, vrs, out, |r| match r {
             Reply::Booleans(v) => Some(v),
             _ => None,
         })
@@ -270,7 +277,7 @@ impl Proxy {
 
     /// `fmi2GetString` in the worker.
     pub fn get_string(&mut self, vrs: &[u32]) -> Result<Vec<String>> {
-        match self.read(Read::String(vrs.to_vec()))? {
+        match self.read(ReadKind::String, vrs)? {
             Reply::Strings(values) if values.len() == vrs.len() => Ok(values),
             other => Err(self.unexpected(other)),
         }
@@ -299,44 +306,63 @@ impl Proxy {
 
     /// `fmi2DoStep` in the worker, with the reads the master made after the previous step.
     pub fn do_step(&mut self, t: f64, h: f64) -> Result<()> {
-        let reads = std::mem::take(&mut self.reads_after_step);
+        let foreseen = &mut self.foreseen;
+        let changed = match foreseen.diverged.take() {
+            Some(reads) => {
+                foreseen.reads = reads;
+                true
+            }
+            None => {
+                let changed = foreseen.matched != foreseen.reads.len();
+                foreseen.reads.truncate(foreseen.matched);
+                changed
+            }
+        };
+        let reads = std::mem::take(&mut foreseen.reads);
         let reply = self.call(&Request::DoStep {
             t,
             h,
-            then: Cow::Borrowed(&reads),
-        })?;
-        let Reply::Stepped(replies) = reply else {
-            return Err(self.unexpected(reply));
+            then: changed.then_some(Cow::Borrowed(&reads)),
+        });
+        self.foreseen = Foreseen {
+            reads,
+            ..Foreseen::default()
         };
-        self.prefetched = reads.into_iter().zip(replies).collect();
-        self.recording = true;
-        Ok(())
+        match reply? {
+            Reply::Stepped(replies) => {
+                self.foreseen.replies = replies;
+                self.foreseen.recording = true;
+                Ok(())
+            }
+            other => Err(self.unexpected(other)),
+        }
     }
 
     /// A read after a step: from the replies that came with the step if it was foreseen,
     /// otherwise one round trip (and remembered for the next step).
-    fn read(&mut self, read: Read) -> Result<Reply> {
-        let reply = match self.prefetched.front() {
-            Some((foreseen, _)) if *foreseen == read => self.prefetched.pop_front().map(|(_, reply)| reply),
-            _ => None,
-        };
-        let recording = self.recording;
-        let reply = match reply {
-            Some(Reply::Failed(e)) => return Err(e.into()),
-            Some(reply) => reply,
-            None => {
-                let request = match &read {
-                    Read::Real(vrs) => Request::GetReal(Cow::Borrowed(vrs)),
-                    Read::Integer(vrs) => Request::GetInteger(Cow::Borrowed(vrs)),
-                    Read::Boolean(vrs) => Request::GetBoolean(Cow::Borrowed(vrs)),
-                    Read::String(vrs) => Request::GetString(Cow::Borrowed(vrs)),
-                };
-                self.call(&request)?
-            }
-        };
+    fn read(&mut self, kind: ReadKind, vrs: &[u32]) -> Result<Reply> {
+        let foreseen = &mut self.foreseen;
+        let next = foreseen.matched;
+        if foreseen.recording
+            && foreseen.diverged.is_none()
+            && next < foreseen.reads.len().min(foreseen.replies.len())
+            && foreseen.reads[next].is(kind, vrs)
+        {
+            foreseen.matched += 1;
+            return match std::mem::replace(&mut foreseen.replies[next], Reply::Done) {
+                Reply::Failed(e) => Err(e.into()),
+                reply => Ok(reply),
+            };
+        }
+        let recording = foreseen.recording;
+        if recording && foreseen.diverged.is_none() {
+            foreseen.diverged = Some(foreseen.reads[..next.min(foreseen.reads.len())].to_vec());
+        }
+        let read = Read::new(kind, vrs);
+        let reply = self.call(&read.request())?;
         if recording {
-            self.recording = true;
-            self.reads_after_step.push(read);
+            self.foreseen.recording = true;
+            self.foreseen.diverged.get_or_insert_with(Vec::new).push(read);
         }
         Ok(reply)
     }

@@ -37,12 +37,13 @@ pub enum Request<'a> {
     SetInteger(Cow<'a, [u32]>, Cow<'a, [i32]>),
     SetBoolean(Cow<'a, [u32]>, Cow<'a, [bool]>),
     SetString(Cow<'a, [u32]>, Vec<Cow<'a, str>>),
-    /// `fmi2DoStep`, then, if it succeeds, the reads in `then` (the ones the master made
-    /// after the previous step), answered in one [`Reply::Stepped`].
+    /// `fmi2DoStep`, then, if it succeeds, the reads the master made after the previous step,
+    /// answered in one [`Reply::Stepped`]: `then` when they changed, else those of the last
+    /// step (the worker keeps them).
     DoStep {
         t: f64,
         h: f64,
-        then: Cow<'a, [Read]>,
+        then: Option<Cow<'a, [Read]>>,
     },
     GetRealStatus(i32),
     GetBooleanStatus(i32),
@@ -84,6 +85,49 @@ pub enum Read {
     Integer(Vec<u32>),
     Boolean(Vec<u32>),
     String(Vec<u32>),
+}
+
+/// The type a [`Read`] reads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ReadKind {
+    Real,
+    Integer,
+    Boolean,
+    String,
+}
+
+impl Read {
+    /// The read of `vrs` of type `kind`.
+    pub fn new(kind: ReadKind, vrs: &[u32]) -> Read {
+        let vrs = vrs.to_vec();
+        match kind {
+            ReadKind::Real => Read::Real(vrs),
+            ReadKind::Integer => Read::Integer(vrs),
+            ReadKind::Boolean => Read::Boolean(vrs),
+            ReadKind::String => Read::String(vrs),
+        }
+    }
+
+    /// Whether it reads `vrs` of type `kind`.
+    pub fn is(&self, kind: ReadKind, vrs: &[u32]) -> bool {
+        let (own, mine) = match self {
+            Read::Real(v) => (ReadKind::Real, v),
+            Read::Integer(v) => (ReadKind::Integer, v),
+            Read::Boolean(v) => (ReadKind::Boolean, v),
+            Read::String(v) => (ReadKind::String, v),
+        };
+        own == kind && mine == vrs
+    }
+
+    /// The request that makes it alone.
+    pub fn request(&self) -> Request<'_> {
+        match self {
+            Read::Real(vrs) => Request::GetReal(Cow::Borrowed(vrs)),
+            Read::Integer(vrs) => Request::GetInteger(Cow::Borrowed(vrs)),
+            Read::Boolean(vrs) => Request::GetBoolean(Cow::Borrowed(vrs)),
+            Read::String(vrs) => Request::GetString(Cow::Borrowed(vrs)),
+        }
+    }
 }
 
 /// What the call gave back.

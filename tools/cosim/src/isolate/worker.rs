@@ -41,6 +41,7 @@ pub fn serve(options: fmi_import::Options) -> Result<()> {
         options,
         fmus: Vec::new(),
         instances: Vec::new(),
+        reads: Vec::new(),
     };
     let (mut batch, mut frame, mut replies, mut reply) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let lost = |e: std::io::Error| Error::Invalid(format!("cosim worker: the master is gone ({e})"));
@@ -102,6 +103,8 @@ struct Worker {
     options: fmi_import::Options,
     // Instances before FMUs: they are freed first.
     instances: Vec<Option<Instance>>,
+    /// Per instance, the reads its master makes after each step.
+    reads: Vec<Vec<Read>>,
     fmus: Vec<((Vec<u8>, bool), Fmu)>,
 }
 
@@ -146,7 +149,31 @@ impl Worker {
         };
         let instance = fmu.instantiate(name, false)?;
         self.instances.push(Some(instance));
+        self.reads.push(Vec::new());
         Ok(())
+    }
+
+    /// The values `read` asks for.
+    fn read(&mut self, index: usize, read: &Read) -> fmi_import::Result<Reply> {
+        let instance = self.instance(index)?;
+        Ok(match read {
+            Read::Real(vrs) => {
+                let mut out = vec![0.0; vrs.len()];
+                instance.get_real(vrs, &mut out)?;
+                Reply::Reals(out)
+            }
+            Read::Integer(vrs) => {
+                let mut out = vec![0; vrs.len()];
+                instance.get_integer(vrs, &mut out)?;
+                Reply::Integers(out)
+            }
+            Read::Boolean(vrs) => {
+                let mut out = vec![false; vrs.len()];
+                instance.get_boolean(vrs, &mut out)?;
+                Reply::Booleans(out)
+            }
+            Read::String(vrs) => Reply::Strings(instance.get_string(vrs)?),
+        })
     }
 
     fn answer(&mut self, index: usize, request: Request<'_>) -> fmi_import::Result<Reply> {
@@ -175,22 +202,10 @@ impl Worker {
                 self.instance(index)?.enter_initialization_mode().map(done)?
             }
             Request::ExitInitializationMode => self.instance(index)?.exit_initialization_mode().map(done)?,
-            Request::GetReal(vrs) => {
-                let mut out = vec![0.0; vrs.len()];
-                self.instance(index)?.get_real(&vrs, &mut out)?;
-                Reply::Reals(out)
-            }
-            Request::GetInteger(vrs) => {
-                let mut out = vec![0; vrs.len()];
-                self.instance(index)?.get_integer(&vrs, &mut out)?;
-                Reply::Integers(out)
-            }
-            Request::GetBoolean(vrs) => {
-                let mut out = vec![false; vrs.len()];
-                self.instance(index)?.get_boolean(&vrs, &mut out)?;
-                Reply::Booleans(out)
-            }
-            Request::GetString(vrs) => Reply::Strings(self.instance(index)?.get_string(&vrs)?),
+            Request::GetReal(vrs) => self.read(index, &Read::Real(vrs.into_owned()))?,
+            Request::GetInteger(vrs) => self.read(index, &Read::Integer(vrs.into_owned()))?,
+            Request::GetBoolean(vrs) => self.read(index, &Read::Boolean(vrs.into_owned()))?,
+            Request::GetString(vrs) => self.read(index, &Read::String(vrs.into_owned()))?,
             Request::SetReal(vrs, values) => self.instance(index)?.set_real(&vrs, &values).map(done)?,
             Request::SetInteger(vrs, values) => self.instance(index)?.set_integer(&vrs, &values).map(done)?,
             Request::SetBoolean(vrs, values) => self.instance(index)?.set_boolean(&vrs, &values).map(done)?,
@@ -199,18 +214,22 @@ impl Worker {
                 self.instance(index)?.set_string(&vrs, &texts).map(done)?
             }
             Request::DoStep { t, h, then } => {
+                // The instance exists, so its reads do too.
+                self.instance(index)?;
+                if let Some(then) = then {
+                    self.reads[index] = then.into_owned();
+                }
                 self.instance(index)?.do_step(t, h, false)?;
-                let reads = then.iter().map(|read| {
-                    let request = match read.clone() {
-                        Read::Real(vrs) => Request::GetReal(Cow::Owned(vrs)),
-                        Read::Integer(vrs) => Request::GetInteger(Cow::Owned(vrs)),
-                        Read::Boolean(vrs) => Request::GetBoolean(Cow::Owned(vrs)),
-                        Read::String(vrs) => Request::GetString(Cow::Owned(vrs)),
-                    };
-                    self.answer(index, request)
-                        .unwrap_or_else(|e| Reply::Failed((&e).into()))
-                });
-                Reply::Stepped(reads.collect())
+                let reads = std::mem::take(&mut self.reads[index]);
+                let replies = reads
+                    .iter()
+                    .map(|read| {
+                        self.read(index, read)
+                            .unwrap_or_else(|e| Reply::Failed((&e).into()))
+                    })
+                    .collect();
+                self.reads[index] = reads;
+                Reply::Stepped(replies)
             }
             Request::GetRealStatus(kind) => Reply::Real(self.instance(index)?.get_real_status(kind)?),
             Request::GetBooleanStatus(kind) => {
