@@ -173,7 +173,7 @@ fn parallel_stepping(rounds: usize) -> Result<(f64, f64, f64), String> {
     let ssp = burner_system(&root().join("target/bench-build/parallel"))?;
     let ssp = ssp.to_string_lossy().to_string();
     let once =
-        |threads: &str| whole_process_of(&ssp, 1, &["--stop", "2", "--step", "0.001", "--threads", threads]);
+        |threads: &str| whole_process_of(&ssp, 1, &["--stop", "5", "--step", "0.001", "--threads", threads]);
     let (mut one, mut auto, mut ratios) = (f64::INFINITY, f64::INFINITY, Vec::new());
     for round in 0..rounds {
         let (o, a) = if round % 2 == 0 {
@@ -395,7 +395,10 @@ pub fn bench() -> Result<(), String> {
          {one_isolated:.2} s (+{:.1} us per step for the one isolated FMU), `--isolate all` \
          {all_isolated:.2} s (+{:.0} us per step, {:.1} us per FMU-step, seven worker processes), \
          `--isolate-group all` {grouped:.2} s (+{:.1} us per step, the seven FMUs in one worker).\n\n\
-         parallel stepping (whole process, four fixture FMUs of about 100 us a step each, 5 s at 1 ms):          {burners_one:.2} s on one thread, {burners_auto:.2} s with the default `--threads auto`          ({burners_ratio:.2}x, the median of 3 pairs); the paper case with the default          {whole:.3} s against {whole_one_thread:.3} s with `--threads 1` ({:.2}x).\n\n\
+         parallel stepping (whole process, four fixture FMUs of about 100 us a step each, 5 s at \
+         1 ms): {burners_one:.2} s on one thread, {burners_auto:.2} s with the default `--threads \
+         auto` ({burners_ratio:.2}x, the median of 3 pairs); the paper case with the default \
+         {whole:.3} s against {whole_one_thread:.3} s with `--threads 1` ({:.2}x).\n\n\
          the packet channel (whole process, both directions a packet every 1 ms with 0.05 s of \
          jitter): {packets:.3} s, {:.2}x the constant delay's run.\n\n\
          the same system of FMI 3.0 FMUs (`Teleoperation3.ssp`, Event Mode at every communication \
