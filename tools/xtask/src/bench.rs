@@ -190,6 +190,26 @@ fn parallel_stepping(rounds: usize) -> Result<(f64, f64, f64), String> {
     Ok((one, auto, ratios[ratios.len() / 2]))
 }
 
+/// The paper case's whole process with the default threads and with `--threads 1`, in
+/// `rounds` pairs (which goes first alternating): the best time of each, and the median of the
+/// default's time over one thread's within each pair.
+fn default_threads(rounds: usize) -> Result<(f64, f64, f64), String> {
+    let (mut default, mut one, mut ratios) = (f64::INFINITY, f64::INFINITY, Vec::new());
+    for round in 0..rounds {
+        let (d, o) = if round % 2 == 0 {
+            let d = whole_process(1, &[])?;
+            (d, whole_process(1, &["--threads", "1"])?)
+        } else {
+            let o = whole_process(1, &["--threads", "1"])?;
+            (whole_process(1, &[])?, o)
+        };
+        (default, one) = (default.min(d), one.min(o));
+        ratios.push(d / o);
+    }
+    ratios.sort_by(f64::total_cmp);
+    Ok((default, one, ratios[ratios.len() / 2]))
+}
+
 /// The set-up of large systems, each the best of 3 `cosim run`s of one step, in seconds:
 /// 8 000 chained delays, and 10 delays reading one 1 000 000-row trace.
 fn set_up() -> Result<(f64, f64), String> {
@@ -334,7 +354,7 @@ pub fn bench() -> Result<(), String> {
     run(&mut cargo_bench("teleoperation"))?;
     let pairs = paired()?;
     let whole = whole_process(5, &[])?;
-    let whole_one_thread = whole_process(5, &["--threads", "1"])?;
+    let (whole_default, whole_one_thread, default_over_one) = default_threads(7)?;
     let (burners_one, burners_auto, burners_ratio) = parallel_stepping(3)?;
     let one_isolated = whole_process(3, &["--isolate", "slave_arm"])?;
     let all_isolated = whole_process(3, &["--isolate", "all"])?;
@@ -398,7 +418,8 @@ pub fn bench() -> Result<(), String> {
          parallel stepping (whole process, four fixture FMUs of about 100 us a step each, 5 s at \
          1 ms): {burners_one:.2} s on one thread, {burners_auto:.2} s with the default `--threads \
          auto` ({burners_ratio:.2}x, the median of 3 pairs); the paper case with the default \
-         {whole:.3} s against {whole_one_thread:.3} s with `--threads 1` ({:.2}x).\n\n\
+         {whole_default:.3} s against {whole_one_thread:.3} s with `--threads 1` (best of 7 each; \
+         {default_over_one:.2}x, the median of the 7 pairs).\n\n\
          the packet channel (whole process, both directions a packet every 1 ms with 0.05 s of \
          jitter): {packets:.3} s, {:.2}x the constant delay's run.\n\n\
          the same system of FMI 3.0 FMUs (`Teleoperation3.ssp`, Event Mode at every communication \
@@ -432,7 +453,6 @@ pub fn bench() -> Result<(), String> {
         per_step(all_isolated - whole),
         per_step(all_isolated - whole) / 7.0,
         per_step(grouped - whole),
-        whole / whole_one_thread,
         packets / whole,
         fmi3 / whole,
         fmpy / from_python,
@@ -502,10 +522,9 @@ pub fn bench() -> Result<(), String> {
             ),
         ),
         target(
-            whole <= whole_one_thread * 1.05,
+            default_over_one <= 1.05,
             &format!(
-                "the paper case with the default threads no slower than on one (5% for noise): {:.2}x",
-                whole / whole_one_thread
+                "the paper case with the default threads no slower than on one (5% for noise): {default_over_one:.2}x"
             ),
         ),
         target(
