@@ -17,8 +17,8 @@ use std::time::{Duration, Instant};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Threads {
     /// One thread per core, if the first [`TRIAL_STEPS`] steps show at least two components of
-    /// one segment, in different processes, each taking longer than [`WORTH_A_THREAD`] a step;
-    /// otherwise one thread.
+    /// one segment, in different processes, each taking longer than [`WORTH_A_THREAD`] a step
+    /// (their median step); otherwise one thread.
     #[default]
     Auto,
     /// Exactly this many (capped at the largest segment; 1 steps everything on the run's thread).
@@ -102,16 +102,16 @@ impl Pool {
     }
 }
 
-/// What `Threads::Auto` measures during its trial: each member's time stepping.
+/// What `Threads::Auto` measures during its trial: each member's time stepping, step by step.
 pub(super) struct Trial {
-    spent: Vec<Duration>,
+    spent: Vec<Vec<Duration>>,
     steps: u64,
 }
 
 impl Trial {
     pub(super) fn new(members: usize) -> Trial {
         Trial {
-            spent: vec![Duration::ZERO; members],
+            spent: vec![Vec::with_capacity(TRIAL_STEPS as usize); members],
             steps: 0,
         }
     }
@@ -121,13 +121,21 @@ impl Trial {
     pub(super) fn time<R>(&mut self, m: usize, work: impl FnOnce() -> R) -> R {
         let start = Instant::now();
         let result = work();
-        self.spent[m] += start.elapsed();
+        self.spent[m].push(start.elapsed());
         result
     }
 
     /// A step was timed.
     pub(super) fn count(&mut self) {
         self.steps += 1;
+    }
+
+    /// Member `m`'s median step: a step the machine preempted does not make a cheap component
+    /// look costly.
+    fn typical(&self, m: usize) -> Duration {
+        let mut samples = self.spent[m].clone();
+        samples.sort_unstable();
+        samples.get(samples.len() / 2).copied().unwrap_or_default()
     }
 
     /// Whether the trial has seen enough steps.
@@ -144,13 +152,12 @@ impl Trial {
         workers: &[Option<usize>],
         cores: usize,
     ) -> usize {
-        let steps = self.steps.max(1) as u32;
         let worth = segments
             .iter()
             .map(|s| {
                 let mut seen = Vec::new();
                 s.clone()
-                    .filter(|&m| self.spent[m] / steps > WORTH_A_THREAD)
+                    .filter(|&m| self.typical(m) > WORTH_A_THREAD)
                     .filter(|&m| match workers.get(m).copied().flatten() {
                         None => true,
                         Some(w) if seen.contains(&w) => false,
@@ -184,8 +191,11 @@ mod tests {
     #[test]
     fn the_trial_asks_for_threads_only_for_two_costly_members_of_one_segment() {
         let mut trial = Trial::new(4);
-        trial.spent = [100, 100, 1, 100].map(Duration::from_micros).to_vec();
-        trial.steps = 1;
+        // Member 2 is cheap but for one preempted step.
+        trial.spent = [[100, 90, 100], [100, 100, 100], [1, 5000, 1], [100, 100, 120]]
+            .map(|m| m.map(Duration::from_micros).to_vec())
+            .to_vec();
+        trial.steps = 3;
         let here = [None; 4];
         assert_eq!(trial.threads(&[0..2, 2..4], &here, 8), 2);
         assert_eq!(trial.threads(&[0..1, 1..3, 3..4], &here, 8), 1);
