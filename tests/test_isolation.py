@@ -221,10 +221,13 @@ def crasher_pair(tmp_path, fixtures):
     return path
 
 
-@pytest.mark.parametrize("group", [["--isolate-group", "all"], ["--isolate-group", "slave_arm,slave_ctrl,fwd_delay"]])
-def test_a_group_in_one_worker_equals_the_in_process_run_bit_for_bit(group, tmp_path):
-    cosim("run", SSP, "--stop", "2", "--out", tmp_path / "here")
-    cosim("run", SSP, "--stop", "2", *group, "--out", tmp_path / "there")
+@pytest.mark.parametrize("stepping", [[], ["--jacobi"]], ids=["ordered", "jacobi"])
+@pytest.mark.parametrize("group", [["--isolate-group", "all"], ["--isolate-group", "slave_arm,slave_ctrl,fwd_delay"],
+                                   ["--isolate-group", "all", "--threads", "2"]])
+def test_a_group_in_one_worker_equals_the_in_process_run_bit_for_bit(group, stepping, tmp_path):
+    """Under Jacobi every component is in one segment: the group's steps cross in one round trip."""
+    cosim("run", SSP, "--stop", "2", *stepping, "--out", tmp_path / "here")
+    cosim("run", SSP, "--stop", "2", *stepping, *group, "--out", tmp_path / "there")
     assert (tmp_path / "here" / "Teleoperation.csv").read_bytes() == \
         (tmp_path / "there" / "Teleoperation.csv").read_bytes()
 

@@ -206,6 +206,26 @@ impl Slave {
         }
     }
 
+    /// Starts `fmi2DoStep` of an isolated instance, to cross with its group's other steps
+    /// (see [`Proxy::start_step`]); `false` for an instance in this process, which steps with
+    /// [`Slave::do_step`].
+    pub fn start_step(&mut self, t: f64, h: f64) -> Result<bool> {
+        match self {
+            Slave::Isolated(p) => p.start_step(t, h).map(|()| true),
+            Slave::Local(_) | Slave::Custom(_) => Ok(false),
+        }
+    }
+
+    /// The outcome of the step [`Slave::start_step`] started.
+    pub fn finish_step(&mut self) -> Result<()> {
+        match self {
+            Slave::Isolated(p) => p.finish_step(),
+            Slave::Local(_) | Slave::Custom(_) => {
+                Err(Error::new(ErrorKind::Usage, "finish_step without a started step"))
+            }
+        }
+    }
+
     /// `fmi2GetRealStatus`.
     pub fn get_real_status(&mut self, kind: i32) -> Result<f64> {
         match self {

@@ -55,8 +55,15 @@ struct Lane {
 #[repr(C)]
 struct Header {
     lanes: [Lane; 2],
+    /// What the worker is doing, as it last noted (see [`Link::note`]).
+    note: Note,
     magic: AtomicU32,
 }
+
+/// A word the worker writes and the master reads only after something went wrong, in a cache
+/// line of its own so that writing it costs the worker nothing.
+#[repr(C, align(128))]
+struct Note(AtomicU32);
 
 /// Which end of the link this process holds.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -282,6 +289,17 @@ impl Link {
             Duration::ZERO
         };
         result
+    }
+
+    /// Notes what this end (the worker) is about to do, for the other end to read with
+    /// [`Link::noted`] if it never comes back (a crash, a hang).
+    pub fn note(&self, what: u32) {
+        self.header().note.0.store(what, Ordering::Relaxed);
+    }
+
+    /// What the other end last noted (untrusted: whatever it wrote).
+    pub fn noted(&self) -> u32 {
+        self.header().note.0.load(Ordering::Relaxed)
     }
 
     /// Takes the batch that [`Link::wait`] saw arrive, into `out`.

@@ -33,9 +33,15 @@ pub(super) struct Connection {
     interrupt: Option<&'static std::sync::atomic::AtomicUsize>,
     /// Why the worker is gone, once it is: every later call of every instance gets it.
     gone: Option<String>,
-    /// The last batch of replies.
-    pub(super) replies: Vec<u8>,
+    /// The last batch of replies, and where its next frame starts.
+    replies: Vec<u8>,
+    next_reply: usize,
     frame: Vec<u8>,
+    /// The requests of several instances' steps, to publish as one batch (see
+    /// `Proxy::start_step`).
+    pub(super) pending: Vec<u8>,
+    /// The components of its instances, by index.
+    pub(super) names: Vec<String>,
 }
 
 fn signal_name(signal: i32) -> String {
@@ -118,7 +124,10 @@ impl Connection {
             interrupt: isolation.interrupt,
             gone: None,
             replies: Vec::new(),
+            next_reply: 0,
             frame: Vec::new(),
+            pending: Vec::new(),
+            names: Vec::new(),
         })
     }
 
@@ -167,6 +176,7 @@ impl Connection {
                 return Err(self.lost(name, function, Some(started.elapsed())));
             }
         }
+        self.next_reply = 0;
         match self.link.take(&mut self.replies) {
             Ok(()) => Ok(()),
             Err(e)
@@ -181,8 +191,15 @@ impl Connection {
         }
     }
 
-    /// The worker is gone (or silent for `waited`) during `name`'s `function`: stop it and say why.
+    /// The worker is gone (or silent for `waited`) during `name`'s `function`: stop it and say
+    /// why, naming the instance and the call the worker noted it was in, if it noted one.
     pub(super) fn lost(&mut self, name: &str, function: &str, waited: Option<Duration>) -> Error {
+        let (index, noted) = super::protocol::noted(self.link.noted());
+        let (name, function) = match (self.names.get(index), noted) {
+            (Some(noted_name), Some(noted_function)) => (noted_name.clone(), noted_function),
+            _ => (name.to_string(), function),
+        };
+        let (name, function) = (name.as_str(), function);
         let why = match waited {
             Some(waited) => {
                 let _ = self.child.kill();
@@ -235,9 +252,17 @@ impl Connection {
         self.gone.is_some()
     }
 
-    /// Where the worker's replies are decoded.
-    pub(super) fn frame(&mut self) -> (&[u8], &mut Vec<u8>) {
-        (&self.replies, &mut self.frame)
+    /// The next reply of the last batch, which answers `name`'s `function`.
+    pub(super) fn reply(&mut self, name: &str, function: &'static str) -> Result<super::Reply> {
+        let mut rest = &self.replies[self.next_reply.min(self.replies.len())..];
+        let before = rest.len();
+        match super::protocol::receive::<super::Reply>(&mut rest, &mut self.frame) {
+            Ok(Some(reply)) => {
+                self.next_reply += before - rest.len();
+                Ok(reply)
+            }
+            Ok(None) | Err(_) => Err(self.garbled(name, function)),
+        }
     }
 }
 

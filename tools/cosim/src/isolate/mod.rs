@@ -18,7 +18,7 @@ use std::time::Duration;
 use fmi_import::{Error, ErrorKind, Fmu, PythonPreload, Result};
 
 use connection::{Connection, FREE_GRACE};
-use protocol::{Read, ReadKind, Reply, Request, receive, send};
+use protocol::{Read, ReadKind, Reply, Request, send};
 
 /// Which components run isolated, and how long one of their calls may take.
 #[derive(Clone, Default)]
@@ -87,8 +87,6 @@ pub struct Proxy {
     /// The requests not yet published, as frames.
     batch: Vec<u8>,
     sent: Vec<u8>,
-    /// Where the next reply of the worker's last batch starts.
-    next_reply: usize,
     /// The functions whose replies are still to be read, oldest first.
     posted: Vec<&'static str>,
     /// The reads that follow a step, so that a step with its reads is one round trip.
@@ -117,6 +115,7 @@ impl Proxy {
         let index = {
             let mut connection = lock(&worker);
             connection.instances += 1;
+            connection.names.push(name.to_string());
             connection.instances - 1
         };
         let mut proxy = Proxy {
@@ -125,7 +124,6 @@ impl Proxy {
             worker,
             batch: Vec::new(),
             sent: Vec::new(),
-            next_reply: 0,
             posted: Vec::new(),
             foreseen: Foreseen::default(),
         };
@@ -172,38 +170,41 @@ impl Proxy {
     fn call(&mut self, request: &Request<'_>) -> Result<Reply> {
         self.foreseen.recording = false;
         self.queue(request)?;
+        self.flush(request.function())
+    }
+
+    /// Publishes the batch, the last request of which is `function`, and reads the replies.
+    fn flush(&mut self, function: &'static str) -> Result<Reply> {
         let worker = self.worker.clone();
         let mut connection = lock(&worker);
-        let exchanged = connection.exchange(&self.batch, &self.name, request.function());
+        if !connection.pending.is_empty() {
+            self.batch.clear();
+            return Err(Error::new(
+                ErrorKind::Usage,
+                format!("{}: {function} while a step of its worker is pending", self.name),
+            ));
+        }
+        let exchanged = connection.exchange(&self.batch, &self.name, function);
         self.batch.clear();
-        self.next_reply = 0;
         exchanged?;
+        self.replies(&mut connection, function)
+    }
+
+    /// This instance's replies in the connection's batch: those to what was posted, then the
+    /// one to `function`.
+    fn replies(&mut self, connection: &mut Connection, function: &'static str) -> Result<Reply> {
         let mut first_failure = None;
-        for function in std::mem::take(&mut self.posted) {
-            if let Reply::Failed(e) = self.reply(&mut connection, function)?
+        for posted in std::mem::take(&mut self.posted) {
+            if let Reply::Failed(e) = connection.reply(&self.name, posted)?
                 && first_failure.is_none()
             {
                 first_failure = Some(e);
             }
         }
-        let reply = self.reply(&mut connection, request.function())?;
+        let reply = connection.reply(&self.name, function)?;
         match (first_failure, reply) {
             (Some(e), _) | (None, Reply::Failed(e)) => Err(e.into()),
             (None, reply) => Ok(reply),
-        }
-    }
-
-    /// The next reply of the worker's batch, which answers `function`.
-    fn reply(&mut self, connection: &mut Connection, function: &'static str) -> Result<Reply> {
-        let (replies, frame) = connection.frame();
-        let mut rest = &replies[self.next_reply.min(replies.len())..];
-        let before = rest.len();
-        match receive::<Reply>(&mut rest, frame) {
-            Ok(Some(reply)) => {
-                self.next_reply += before - rest.len();
-                Ok(reply)
-            }
-            Ok(None) | Err(_) => Err(connection.garbled(&self.name, function)),
         }
     }
 
@@ -306,6 +307,43 @@ impl Proxy {
 
     /// `fmi2DoStep` in the worker, with the reads the master made after the previous step.
     pub fn do_step(&mut self, t: f64, h: f64) -> Result<()> {
+        self.queue_step(t, h)?;
+        let reply = self.flush("fmi2DoStep");
+        self.stepped(reply)
+    }
+
+    /// Starts `fmi2DoStep`: it and the setters before it join the worker's pending batch, to
+    /// cross with the steps of the other instances of its group in one round trip. Every
+    /// started step is finished with [`Proxy::finish_step`], in the order they were started,
+    /// before any other call to the worker.
+    pub fn start_step(&mut self, t: f64, h: f64) -> Result<()> {
+        lock(&self.worker).check_alive()?;
+        self.queue_step(t, h)?;
+        let worker = self.worker.clone();
+        let mut connection = lock(&worker);
+        connection.pending.extend_from_slice(&self.batch);
+        self.batch.clear();
+        Ok(())
+    }
+
+    /// The outcome of the step [`Proxy::start_step`] started (the first instance to finish
+    /// publishes the pending batch and waits for its replies).
+    pub fn finish_step(&mut self) -> Result<()> {
+        let worker = self.worker.clone();
+        let reply = {
+            let mut connection = lock(&worker);
+            let pending = std::mem::take(&mut connection.pending);
+            let exchanged = match pending.is_empty() {
+                true => connection.check_alive(),
+                false => connection.exchange(&pending, &self.name, "fmi2DoStep"),
+            };
+            exchanged.and_then(|()| self.replies(&mut connection, "fmi2DoStep"))
+        };
+        self.stepped(reply)
+    }
+
+    /// Queues `fmi2DoStep` with the reads learned from the steps before, sent if they changed.
+    fn queue_step(&mut self, t: f64, h: f64) -> Result<()> {
         let foreseen = &mut self.foreseen;
         let changed = match foreseen.diverged.take() {
             Some(reads) => {
@@ -319,7 +357,7 @@ impl Proxy {
             }
         };
         let reads = std::mem::take(&mut foreseen.reads);
-        let reply = self.call(&Request::DoStep {
+        let queued = self.queue(&Request::DoStep {
             t,
             h,
             then: changed.then_some(Cow::Borrowed(&reads)),
@@ -328,6 +366,11 @@ impl Proxy {
             reads,
             ..Foreseen::default()
         };
+        queued
+    }
+
+    /// Takes the replies to the reads that came with a step.
+    fn stepped(&mut self, reply: Result<Reply>) -> Result<()> {
         match reply? {
             Reply::Stepped(replies) => {
                 self.foreseen.replies = replies;

@@ -56,26 +56,65 @@ pub enum Request<'a> {
 impl Request<'_> {
     /// The FMI function it stands for, to name in messages.
     pub fn function(&self) -> &'static str {
+        FUNCTIONS[self.code() as usize]
+    }
+
+    /// Its number in [`FUNCTIONS`].
+    pub fn code(&self) -> u8 {
         match self {
-            Request::Instantiate { .. } => "fmi2Instantiate",
-            Request::SetupExperiment { .. } => "fmi2SetupExperiment",
-            Request::EnterInitializationMode => "fmi2EnterInitializationMode",
-            Request::ExitInitializationMode => "fmi2ExitInitializationMode",
-            Request::GetReal(_) => "fmi2GetReal",
-            Request::GetInteger(_) => "fmi2GetInteger",
-            Request::GetBoolean(_) => "fmi2GetBoolean",
-            Request::GetString(_) => "fmi2GetString",
-            Request::SetReal(..) => "fmi2SetReal",
-            Request::SetInteger(..) => "fmi2SetInteger",
-            Request::SetBoolean(..) => "fmi2SetBoolean",
-            Request::SetString(..) => "fmi2SetString",
-            Request::DoStep { .. } => "fmi2DoStep",
-            Request::GetRealStatus(_) => "fmi2GetRealStatus",
-            Request::GetBooleanStatus(_) => "fmi2GetBooleanStatus",
-            Request::Free => "fmi2FreeInstance",
-            Request::Exit => "exit",
+            Request::Instantiate { .. } => 0,
+            Request::SetupExperiment { .. } => 1,
+            Request::EnterInitializationMode => 2,
+            Request::ExitInitializationMode => 3,
+            Request::GetReal(_) => 4,
+            Request::GetInteger(_) => 5,
+            Request::GetBoolean(_) => 6,
+            Request::GetString(_) => 7,
+            Request::SetReal(..) => 8,
+            Request::SetInteger(..) => 9,
+            Request::SetBoolean(..) => 10,
+            Request::SetString(..) => 11,
+            Request::DoStep { .. } => 12,
+            Request::GetRealStatus(_) => 13,
+            Request::GetBooleanStatus(_) => 14,
+            Request::Free => 15,
+            Request::Exit => 16,
         }
     }
+}
+
+/// The FMI functions requests stand for, by [`Request::code`].
+pub const FUNCTIONS: [&str; 17] = [
+    "fmi2Instantiate",
+    "fmi2SetupExperiment",
+    "fmi2EnterInitializationMode",
+    "fmi2ExitInitializationMode",
+    "fmi2GetReal",
+    "fmi2GetInteger",
+    "fmi2GetBoolean",
+    "fmi2GetString",
+    "fmi2SetReal",
+    "fmi2SetInteger",
+    "fmi2SetBoolean",
+    "fmi2SetString",
+    "fmi2DoStep",
+    "fmi2GetRealStatus",
+    "fmi2GetBooleanStatus",
+    "fmi2FreeInstance",
+    "exit",
+];
+
+/// What a worker notes before it answers a request: the instance and the function.
+pub fn note(index: u32, request: &Request<'_>) -> u32 {
+    (index << 8) | u32::from(request.code())
+}
+
+/// The instance and the function a [`note`] names, if it is one.
+pub fn noted(note: u32) -> (usize, Option<&'static str>) {
+    (
+        (note >> 8) as usize,
+        FUNCTIONS.get((note & 0xff) as usize).copied(),
+    )
 }
 
 /// A read of outputs, as the master asks it after a step.

@@ -62,6 +62,7 @@ pub fn serve(options: fmi_import::Options) -> Result<()> {
                 break;
             };
             exit |= matches!(request, Request::Exit);
+            link.note(crate::isolate::protocol::note(index, &request));
             let answer = worker
                 .answer(index as usize, request)
                 .unwrap_or_else(|e| Reply::Failed((&e).into()));

@@ -61,6 +61,10 @@ enum Stepped {
     /// It asked to end the simulation (its outputs are staged).
     Terminated,
     Failed(fmi_import::Error),
+    /// Its isolated step was started, to cross with its group's (see `Master::step_batched`).
+    Started,
+    /// Its started step came back so (its outputs are still to read).
+    Finished(fmi_import::Result<()>),
 }
 
 /// One member's share of a step: its inputs, `fmi2DoStep`, its outputs into the bank; `true`
@@ -130,7 +134,46 @@ impl Member {
 
     fn try_step_staged(&mut self, banks: &Banks, t: f64, h: f64, first: bool) -> fmi_import::Result<bool> {
         self.set_inputs(banks, first)?;
-        let terminated = match self.instance.do_step(t, h) {
+        let stepped = self.instance.do_step(t, h);
+        self.stage_after(stepped)
+    }
+
+    /// [`Member::step_staged`] for a member of a group: its inputs and its step are posted to
+    /// its worker, to cross with the others' (a member in this process steps at once).
+    fn start_staged(&mut self, banks: &Banks, t: f64, h: f64, first: bool) {
+        if self.instance.worker().is_none() {
+            return self.step_staged(banks, t, h, first);
+        }
+        self.stepped = match self
+            .set_inputs(banks, first)
+            .and_then(|()| self.instance.start_step(t, h))
+        {
+            Ok(_) => Stepped::Started,
+            Err(e) => Stepped::Failed(e),
+        };
+    }
+
+    /// Takes the outcome of a started step (no other call to the worker comes between).
+    fn finish_started(&mut self) {
+        if matches!(self.stepped, Stepped::Started) {
+            self.stepped = Stepped::Finished(self.instance.finish_step());
+        }
+    }
+
+    /// Reads the outputs of a finished step (now that every reply of the group's batch is in).
+    fn stage_finished(&mut self) {
+        if let Stepped::Finished(stepped) = std::mem::take(&mut self.stepped) {
+            self.stepped = match self.stage_after(stepped) {
+                Ok(true) => Stepped::Terminated,
+                Ok(false) => Stepped::Done,
+                Err(e) => Stepped::Failed(e),
+            };
+        }
+    }
+
+    /// After `fmi2DoStep` returned `stepped`: whether it asked to terminate, its outputs staged.
+    fn stage_after(&mut self, stepped: fmi_import::Result<()>) -> fmi_import::Result<bool> {
+        let terminated = match stepped {
             Ok(()) => false,
             Err(e) if self.requests_termination(&e) => true,
             Err(e) => return Err(e),
@@ -218,6 +261,9 @@ pub struct Master {
     threads: Threads,
     /// Runs of consecutive members that may step at once (see [`parallel`]).
     segments: Vec<std::ops::Range<usize>>,
+    /// Per segment, whether two of its members share a worker process: their steps then cross
+    /// in one round trip.
+    batched: Vec<bool>,
     /// The run's interrupt flag during set-up (the run itself is watched by its `Watch`).
     interrupt: Option<&'static std::sync::atomic::AtomicUsize>,
 }
@@ -313,6 +359,16 @@ impl Master {
             .map(|i| position[i])
             .collect();
         let segments = parallel::segments(&fresh_sources(&members, stepping));
+        let batched = segments
+            .iter()
+            .map(|s| {
+                let workers: Vec<usize> = members[s.clone()]
+                    .iter()
+                    .filter_map(|m| m.instance.worker())
+                    .collect();
+                workers.iter().enumerate().any(|(i, w)| workers[..i].contains(w))
+            })
+            .collect();
         let mut master = Master {
             members,
             banks: Banks {
@@ -328,6 +384,7 @@ impl Master {
             allow_non_finite,
             threads,
             segments,
+            batched,
             interrupt: isolation.interrupt,
         };
         master.initialize(&init_order)?;
@@ -445,15 +502,35 @@ impl Master {
             }
             let banks = &self.banks;
             pool.each(members, |m| m.step_staged(banks, t, h, first));
-            for (i, member) in members.iter_mut().enumerate() {
-                match std::mem::take(&mut member.stepped) {
-                    Stepped::Done => member.commit(&mut self.banks),
-                    Stepped::Terminated => {
-                        member.commit(&mut self.banks);
-                        return Ok(Some(segment.start + i));
+            if let Some(ended) = commit_in_order(members, &mut self.banks, segment.start)? {
+                return Ok(Some(ended));
+            }
+        }
+        Ok(None)
+    }
+
+    /// [`Master::step`] with the steps of the members of a segment that share a worker crossing
+    /// in one round trip: every member of such a segment starts its step, then all finish,
+    /// then their outputs are read and written in step order up to the first that failed or
+    /// asked to terminate, which leaves the banks as [`Master::step`] would.
+    fn step_batched(&mut self, t: f64, h: f64, first: bool) -> Result<Option<usize>> {
+        for (segment, &batched) in self.segments.iter().zip(&self.batched) {
+            if !batched {
+                for m in segment.clone() {
+                    if step_member(&mut self.members[m], &mut self.banks, t, h, first)? {
+                        return Ok(Some(m));
                     }
-                    Stepped::Failed(e) => return Err(e.into()),
                 }
+                continue;
+            }
+            let members = &mut self.members[segment.clone()];
+            for member in members.iter_mut() {
+                member.start_staged(&self.banks, t, h, first);
+            }
+            members.iter_mut().for_each(Member::finish_started);
+            members.iter_mut().for_each(Member::stage_finished);
+            if let Some(ended) = commit_in_order(members, &mut self.banks, segment.start)? {
+                return Ok(Some(ended));
             }
         }
         Ok(None)
@@ -463,9 +540,21 @@ impl Master {
     fn first_pace(&self) -> Pace {
         let largest = self.segments.iter().map(|s| s.len()).max().unwrap_or(0);
         match self.threads {
-            Threads::Fixed(n) => Pool::new(n.get().min(largest)).map_or(Pace::One, Pace::Pool),
+            Threads::Fixed(n) => {
+                Pool::new(n.get().min(largest)).map_or_else(|| self.one_thread(), Pace::Pool)
+            }
             Threads::Auto if largest >= 2 && cores() >= 2 => Pace::Trial(Trial::new(self.members.len())),
-            Threads::Auto => Pace::One,
+            Threads::Auto => self.one_thread(),
+        }
+    }
+
+    /// Stepping on one thread: with the steps of a group's members crossing together, if
+    /// some segment has two members sharing a worker.
+    fn one_thread(&self) -> Pace {
+        if self.batched.iter().any(|&b| b) {
+            Pace::Batched
+        } else {
+            Pace::One
         }
     }
 
@@ -474,6 +563,7 @@ impl Master {
     fn step_at(&mut self, pace: &mut Pace, t: f64, h: f64, first: bool) -> Result<Option<usize>> {
         match pace {
             Pace::One => self.step(t, h, first),
+            Pace::Batched => self.step_batched(t, h, first),
             // The first step, with its start-up, would skew the trial.
             Pace::Trial(_) if first => self.step(t, h, first),
             Pace::Trial(trial) => {
@@ -482,7 +572,7 @@ impl Master {
                     let workers: Vec<Option<usize>> =
                         self.members.iter().map(|m| m.instance.worker()).collect();
                     let threads = trial.threads(&self.segments, &workers, cores());
-                    *pace = Pool::new(threads).map_or(Pace::One, Pace::Pool);
+                    *pace = Pool::new(threads).map_or_else(|| self.one_thread(), Pace::Pool);
                 }
                 stepped
             }
@@ -541,7 +631,7 @@ impl Master {
         };
         let threads = match &pace {
             Pace::Pool(pool) => pool.threads(),
-            Pace::One | Pace::Trial(_) => 1,
+            Pace::One | Pace::Batched | Pace::Trial(_) => 1,
         };
         Outcome { rows, end, threads }
     }
@@ -641,9 +731,32 @@ impl Master {
     }
 }
 
+/// Writes the staged outputs of a segment's members into the banks in step order, up to the
+/// first that failed or asked to terminate (its index counted from `start`).
+fn commit_in_order(members: &mut [Member], banks: &mut Banks, start: usize) -> Result<Option<usize>> {
+    for (i, member) in members.iter_mut().enumerate() {
+        match std::mem::take(&mut member.stepped) {
+            Stepped::Done => member.commit(banks),
+            Stepped::Terminated => {
+                member.commit(banks);
+                return Ok(Some(start + i));
+            }
+            Stepped::Failed(e) => return Err(e.into()),
+            Stepped::Started | Stepped::Finished(_) => {
+                return Err(Error::Invalid(format!(
+                    "{}: a step was left unfinished",
+                    member.name
+                )));
+            }
+        }
+    }
+    Ok(None)
+}
+
 /// How a run steps its members: on its own thread, timing them to decide, or on a pool.
 enum Pace {
     One,
+    Batched,
     Trial(Trial),
     Pool(Pool),
 }
