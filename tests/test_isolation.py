@@ -162,18 +162,25 @@ def worker_pids():
     return [int(pid) for pid in listed.split()]
 
 
+def long_run(args, out, env, workers):
+    """A paper case that would run for hours with `args`, once its `workers` workers have started
+    and it has stepped a while."""
+    process = subprocess.Popen([COSIM, "run", SSP, "--stop", "100000", *args, "-q", "--out", out], env=env,
+                               stderr=subprocess.PIPE, text=True, start_new_session=True)
+    deadline = time.monotonic() + 20
+    while len(worker_pids()) < workers and time.monotonic() < deadline:
+        time.sleep(0.05)
+    time.sleep(0.5)
+    assert len(worker_pids()) == workers
+    return process
+
+
 def test_a_worker_killed_between_steps_is_one_line_and_leaves_nothing(tmp_path, sandbox):
     """The values cross in shared memory (a memfd, which has no name in /dev/shm); a worker
     killed from outside ends the run with one line naming it, the rows so far kept."""
     tmp, env = sandbox
     before = shared_memory()
-    process = subprocess.Popen([COSIM, "run", SSP, "--stop", "100000", "--isolate", "slave_arm", "-q",
-                                "--out", tmp_path / "out"], env=env, stderr=subprocess.PIPE, text=True,
-                               start_new_session=True)
-    deadline = time.monotonic() + 20
-    while not worker_pids() and time.monotonic() < deadline:
-        time.sleep(0.05)
-    time.sleep(0.5)
+    process = long_run(["--isolate", "slave_arm"], tmp_path / "out", env, 1)
     [worker] = worker_pids()
     os.kill(worker, signal.SIGKILL)
     _, stderr = process.communicate(timeout=60)
@@ -188,13 +195,7 @@ def test_a_worker_killed_between_steps_is_one_line_and_leaves_nothing(tmp_path, 
 def test_a_master_killed_mid_run_leaves_no_worker_and_no_shared_memory(tmp_path, sandbox):
     tmp, env = sandbox
     before = shared_memory()
-    process = subprocess.Popen([COSIM, "run", SSP, "--stop", "100000", "--isolate", "all", "-q",
-                                "--out", tmp_path / "out"], env=env, start_new_session=True)
-    deadline = time.monotonic() + 20
-    while len(worker_pids()) < 7 and time.monotonic() < deadline:
-        time.sleep(0.05)
-    time.sleep(0.5)
-    assert len(worker_pids()) == 7
+    process = long_run(["--isolate", "all"], tmp_path / "out", env, 7)
     process.kill()
     process.wait(timeout=10)
     deadline = time.monotonic() + 10
@@ -234,14 +235,7 @@ def test_a_group_in_one_worker_equals_the_in_process_run_bit_for_bit(group, step
 
 def test_a_group_is_one_worker_process(tmp_path, sandbox):
     tmp, env = sandbox
-    process = subprocess.Popen([COSIM, "run", SSP, "--stop", "100000", "--isolate-group", "all", "-q",
-                                "--out", tmp_path / "out"], env=env, stderr=subprocess.PIPE, text=True,
-                               start_new_session=True)
-    deadline = time.monotonic() + 20
-    while not worker_pids() and time.monotonic() < deadline:
-        time.sleep(0.05)
-    time.sleep(0.5)
-    assert len(worker_pids()) == 1
+    process = long_run(["--isolate-group", "all"], tmp_path / "out", env, 1)
     os.killpg(process.pid, signal.SIGINT)
     _, stderr = process.communicate(timeout=60)
     assert process.returncode == 130, stderr
