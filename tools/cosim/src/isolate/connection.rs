@@ -36,7 +36,6 @@ pub(super) struct Connection {
     /// The last batch of replies, and where its next frame starts.
     replies: Vec<u8>,
     next_reply: usize,
-    frame: Vec<u8>,
     /// The requests of several instances' steps, to publish as one batch (see
     /// `Proxy::start_step`).
     pub(super) pending: Vec<u8>,
@@ -125,7 +124,6 @@ impl Connection {
             gone: None,
             replies: Vec::new(),
             next_reply: 0,
-            frame: Vec::new(),
             pending: Vec::new(),
             names: Vec::new(),
         })
@@ -256,7 +254,7 @@ impl Connection {
     pub(super) fn reply(&mut self, name: &str, function: &'static str) -> Result<super::Reply> {
         let mut rest = &self.replies[self.next_reply.min(self.replies.len())..];
         let before = rest.len();
-        match super::protocol::receive::<super::Reply>(&mut rest, &mut self.frame) {
+        match super::protocol::receive::<super::Reply>(&mut rest) {
             Ok(Some(reply)) => {
                 self.next_reply += before - rest.len();
                 Ok(reply)
@@ -273,7 +271,7 @@ impl Drop for Connection {
             let _ = self.link.socket().set_read_timeout(Some(FREE_GRACE));
             self.timeout = Some(FREE_GRACE);
             let mut batch = Vec::new();
-            if send(&mut batch, &(u32::MAX, Request::Exit), &mut Vec::new()).is_ok() {
+            if send(&mut batch, &(u32::MAX, Request::Exit)).is_ok() {
                 let _ = self.exchange(&batch, "the worker", "exit");
             }
         }

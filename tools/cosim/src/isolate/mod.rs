@@ -86,7 +86,6 @@ pub struct Proxy {
     worker: Arc<Mutex<Connection>>,
     /// The requests not yet published, as frames.
     batch: Vec<u8>,
-    sent: Vec<u8>,
     /// The functions whose replies are still to be read, oldest first.
     posted: Vec<&'static str>,
     /// The reads that follow a step, so that a step with its reads is one round trip.
@@ -123,7 +122,6 @@ impl Proxy {
             index,
             worker,
             batch: Vec::new(),
-            sent: Vec::new(),
             posted: Vec::new(),
             foreseen: Foreseen::default(),
         };
@@ -153,7 +151,7 @@ impl Proxy {
 
     /// Adds `request` to the batch to publish.
     fn queue(&mut self, request: &Request<'_>) -> Result<()> {
-        send(&mut self.batch, &(self.index, request), &mut self.sent).map_err(|e| {
+        send(&mut self.batch, &(self.index, request)).map_err(|e| {
             Error::new(
                 ErrorKind::Usage,
                 format!(

@@ -4,7 +4,7 @@
 //! isolated run equals the in-process one exactly.
 
 use std::borrow::Cow;
-use std::io::{self, Write};
+use std::io;
 
 use fmi_import::{ErrorKind, Status};
 use serde::{Deserialize, Serialize};
@@ -231,42 +231,41 @@ impl From<WireError> for fmi_import::Error {
     }
 }
 
-/// Writes `message` as one frame, reusing `buffer`.
-pub fn send<T: Serialize>(out: &mut impl Write, message: &T, buffer: &mut Vec<u8>) -> io::Result<()> {
-    buffer.clear();
-    buffer.extend_from_slice(&[0; 4]);
-    let mut bytes = postcard::to_extend(message, std::mem::take(buffer))
-        .map_err(|e| io::Error::new(io::ErrorKind::InvalidData, e))?;
-    let length = (bytes.len() - 4) as u32;
-    bytes[..4].copy_from_slice(&length.to_le_bytes());
-    let written = out.write_all(&bytes).and_then(|()| out.flush());
-    *buffer = bytes;
-    written
+/// Appends `message` to `batch` as one frame (its length, then its postcard bytes).
+pub fn send<T: Serialize>(batch: &mut Vec<u8>, message: &T) -> io::Result<()> {
+    let start = batch.len();
+    batch.extend_from_slice(&[0; 4]);
+    let bytes = postcard::to_extend(message, std::mem::take(batch));
+    let bytes = match bytes {
+        Ok(bytes) => bytes,
+        Err(e) => return Err(io::Error::new(io::ErrorKind::InvalidData, e)),
+    };
+    *batch = bytes;
+    let length = (batch.len() - start - 4) as u32;
+    batch[start..start + 4].copy_from_slice(&length.to_le_bytes());
+    Ok(())
 }
 
-/// Reads one frame into `buffer`; `Ok(None)` at a clean end of the stream.
-pub fn receive<'b, T: Deserialize<'b>>(
-    input: &mut impl io::Read,
-    buffer: &'b mut Vec<u8>,
-) -> io::Result<Option<T>> {
-    let mut length = [0; 4];
-    match input.read_exact(&mut length) {
-        Ok(()) => {}
-        Err(e) if e.kind() == io::ErrorKind::UnexpectedEof => return Ok(None),
-        Err(e) => return Err(e),
+/// Decodes the frame at the start of `rest` and moves past it; `Ok(None)` at its end.
+pub fn receive<'b, T: Deserialize<'b>>(rest: &mut &'b [u8]) -> io::Result<Option<T>> {
+    if rest.is_empty() {
+        return Ok(None);
     }
-    let length = u32::from_le_bytes(length);
-    if length > MAX_MESSAGE {
-        return Err(io::Error::new(
-            io::ErrorKind::InvalidData,
-            format!("a message of {length} bytes is over the limit"),
-        ));
+    let garbled = |why: String| io::Error::new(io::ErrorKind::InvalidData, why);
+    let (length, after) = rest
+        .split_first_chunk::<4>()
+        .ok_or_else(|| garbled("a cut frame".into()))?;
+    let length = u32::from_le_bytes(*length);
+    if length > MAX_MESSAGE || length as usize > after.len() {
+        return Err(garbled(format!(
+            "a message of {length} bytes is over the limit or cut"
+        )));
     }
-    buffer.resize(length as usize, 0);
-    input.read_exact(buffer)?;
-    postcard::from_bytes(buffer)
+    let (frame, after) = after.split_at(length as usize);
+    *rest = after;
+    postcard::from_bytes(frame)
         .map(Some)
-        .map_err(|e| io::Error::new(io::ErrorKind::InvalidData, e))
+        .map_err(|e| garbled(e.to_string()))
 }
 
 #[cfg(test)]
@@ -277,14 +276,16 @@ mod tests {
     fn values_cross_with_their_bits() {
         let reals = [f64::MIN_POSITIVE, -0.0, 1.0 / 3.0, f64::NAN];
         let mut wire = Vec::new();
+        send(&mut wire, &Request::Free).unwrap();
         send(
             &mut wire,
             &Request::SetReal(Cow::Borrowed(&[1, 2, 3, 4]), Cow::Borrowed(&reals)),
-            &mut Vec::new(),
         )
         .unwrap();
-        let mut buffer = Vec::new();
-        let back: Request = receive(&mut wire.as_slice(), &mut buffer).unwrap().unwrap();
+        let mut rest = wire.as_slice();
+        assert!(matches!(receive(&mut rest).unwrap(), Some(Request::Free)));
+        let back: Request = receive(&mut rest).unwrap().unwrap();
+        assert!(receive::<Request>(&mut rest).unwrap().is_none());
         let Request::SetReal(vrs, values) = back else {
             panic!("{back:?}")
         };
@@ -301,13 +302,10 @@ mod tests {
 
     #[test]
     fn a_garbled_length_is_refused() {
-        let mut buffer = Vec::new();
         let wire = [0xff, 0xff, 0xff, 0x7f, 1, 2];
-        assert!(receive::<Reply>(&mut wire.as_slice(), &mut buffer).is_err());
-        assert!(
-            receive::<Reply>(&mut [].as_slice(), &mut buffer)
-                .unwrap()
-                .is_none()
-        );
+        assert!(receive::<Reply>(&mut wire.as_slice()).is_err());
+        assert!(receive::<Reply>(&mut [5, 0, 0, 0, 1].as_slice()).is_err());
+        assert!(receive::<Reply>(&mut [5, 0].as_slice()).is_err());
+        assert!(receive::<Reply>(&mut [].as_slice()).unwrap().is_none());
     }
 }

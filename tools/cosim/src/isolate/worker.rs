@@ -43,7 +43,7 @@ pub fn serve(options: fmi_import::Options) -> Result<()> {
         instances: Vec::new(),
         reads: Vec::new(),
     };
-    let (mut batch, mut frame, mut replies, mut reply) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let (mut batch, mut replies) = (Vec::new(), Vec::new());
     let lost = |e: std::io::Error| Error::Invalid(format!("cosim worker: the master is gone ({e})"));
     loop {
         if link.wait(MASTER_CHECK).map_err(lost)? == shm_link::Waited::TimedOut {
@@ -57,8 +57,7 @@ pub fn serve(options: fmi_import::Options) -> Result<()> {
         let mut exit = false;
         replies.clear();
         while !rest.is_empty() {
-            let Some((index, request)) = receive::<(u32, Request)>(&mut rest, &mut frame).map_err(lost)?
-            else {
+            let Some((index, request)) = receive::<(u32, Request)>(&mut rest).map_err(lost)? else {
                 break;
             };
             exit |= matches!(request, Request::Exit);
@@ -66,7 +65,7 @@ pub fn serve(options: fmi_import::Options) -> Result<()> {
             let answer = worker
                 .answer(index as usize, request)
                 .unwrap_or_else(|e| Reply::Failed((&e).into()));
-            send(&mut replies, &answer, &mut reply).map_err(lost)?;
+            send(&mut replies, &answer).map_err(lost)?;
         }
         link.publish(&replies).map_err(lost)?;
         if exit {
