@@ -31,6 +31,15 @@ def sandbox(tmp_path):
     return tmp, dict(os.environ, TMPDIR=str(tmp))
 
 
+def workers_end_within(seconds):
+    """Whether every worker is gone within `seconds` (the kernel kills them once their master
+    dies)."""
+    deadline = time.monotonic() + seconds
+    while not no_workers_left() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    return no_workers_left()
+
+
 def no_workers_left():
     listed = subprocess.run(["pgrep", "-f", f"{COSIM} worker"], capture_output=True, text=True).stdout
     return listed.strip() == ""
@@ -147,10 +156,7 @@ def test_workers_die_with_their_master(fixtures, tmp_path, sandbox):
     assert not no_workers_left()
     process.kill()
     process.wait(timeout=10)
-    deadline = time.monotonic() + 10
-    while not no_workers_left() and time.monotonic() < deadline:
-        time.sleep(0.05)
-    assert no_workers_left()
+    assert workers_end_within(10)
 
 
 def shared_memory():
@@ -198,10 +204,7 @@ def test_a_master_killed_mid_run_leaves_no_worker_and_no_shared_memory(tmp_path,
     process = long_run(["--isolate", "all"], tmp_path / "out", env, 7)
     process.kill()
     process.wait(timeout=10)
-    deadline = time.monotonic() + 10
-    while not no_workers_left() and time.monotonic() < deadline:
-        time.sleep(0.05)
-    assert no_workers_left()
+    assert workers_end_within(10)
     assert shared_memory() <= before
 
 

@@ -79,6 +79,14 @@ fn no_variables(function: &str, vrs: &[u32]) -> Result<()> {
     }
 }
 
+/// What a step started or finished in two halves answers for an instance that is not isolated.
+fn not_isolated(call: &str) -> Error {
+    Error::new(
+        ErrorKind::Usage,
+        format!("{call}: only an isolated instance steps in two halves; call do_step"),
+    )
+}
+
 /// Makes a [`CustomSlave`] for a component, given its name.
 pub type CustomFactory = Arc<dyn Fn(&str) -> Box<dyn CustomSlave> + Send + Sync>;
 
@@ -207,12 +215,11 @@ impl Slave {
     }
 
     /// Starts `fmi2DoStep` of an isolated instance, to cross with its group's other steps
-    /// (see [`Proxy::start_step`]); `false` for an instance in this process, which steps with
-    /// [`Slave::do_step`].
-    pub fn start_step(&mut self, t: f64, h: f64) -> Result<bool> {
+    /// (see [`Proxy::start_step`]); an instance in this process steps with [`Slave::do_step`].
+    pub fn start_step(&mut self, t: f64, h: f64) -> Result<()> {
         match self {
-            Slave::Isolated(p) => p.start_step(t, h).map(|()| true),
-            Slave::Local(_) | Slave::Custom(_) => Ok(false),
+            Slave::Isolated(p) => p.start_step(t, h),
+            Slave::Local(_) | Slave::Custom(_) => Err(not_isolated("start_step")),
         }
     }
 
@@ -220,9 +227,7 @@ impl Slave {
     pub fn finish_step(&mut self) -> Result<()> {
         match self {
             Slave::Isolated(p) => p.finish_step(),
-            Slave::Local(_) | Slave::Custom(_) => {
-                Err(Error::new(ErrorKind::Usage, "finish_step without a started step"))
-            }
+            Slave::Local(_) | Slave::Custom(_) => Err(not_isolated("finish_step")),
         }
     }
 

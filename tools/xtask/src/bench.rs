@@ -86,19 +86,30 @@ fn delay_system(path: &std::path::Path, delays: usize, parameters: &[(&str, &str
             )
         })
         .collect();
+    let fmu = crate::package::read(&root().join("target/fmu/TransportDelay.fmu"))?;
+    write_ssp(path, "Chain", &elements, &connections, ("TransportDelay", fmu))
+}
+
+/// An SSP at `path` of one system `name` of `elements` and `connections`, with the FMU
+/// `(name, bytes)` its components use as `resources/<name>.fmu`.
+fn write_ssp(
+    path: &std::path::Path,
+    name: &str,
+    elements: &str,
+    connections: &str,
+    (fmu, bytes): (&str, Vec<u8>),
+) -> Result<(), String> {
     let ssd = format!(
         r#"<?xml version="1.0" encoding="UTF-8"?>
-<ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" version="1.0" name="Chain">
-  <ssd:System name="Chain"><ssd:Elements>{elements}</ssd:Elements><ssd:Connections>{connections}</ssd:Connections></ssd:System>
+<ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" version="1.0" name="{name}">
+  <ssd:System name="{name}"><ssd:Elements>{elements}</ssd:Elements><ssd:Connections>{connections}</ssd:Connections></ssd:System>
 </ssd:SystemStructureDescription>"#
     );
-    let fmu = root().join("target/fmu/TransportDelay.fmu");
-    let fmu = fs::read(&fmu).map_err(|e| format!("cannot read {}: {e}", fmu.display()))?;
     crate::package::write_zip(
         path,
         &[
             ("SystemStructure.ssd".to_string(), ssd.into_bytes()),
-            ("resources/TransportDelay.fmu".to_string(), fmu),
+            (format!("resources/{fmu}.fmu"), bytes),
         ],
     )
 }
@@ -123,11 +134,11 @@ fn burner_system(folder: &std::path::Path) -> Result<std::path::PathBuf, String>
         &[
             (
                 "modelDescription.xml".to_string(),
-                fs::read(fixture.join("burner.xml")).map_err(|e| e.to_string())?,
+                crate::package::read(&fixture.join("burner.xml"))?,
             ),
             (
                 "binaries/linux64/burner.so".to_string(),
-                fs::read(&library).map_err(|e| e.to_string())?,
+                crate::package::read(&library)?,
             ),
         ],
     )?;
@@ -146,22 +157,13 @@ fn burner_system(folder: &std::path::Path) -> Result<std::path::PathBuf, String>
             )
         })
         .collect();
-    let ssd = format!(
-        r#"<?xml version="1.0" encoding="UTF-8"?>
-<ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" version="1.0" name="Burners">
-  <ssd:System name="Burners"><ssd:Elements>{elements}</ssd:Elements><ssd:Connections>{connections}</ssd:Connections></ssd:System>
-</ssd:SystemStructureDescription>"#
-    );
     let ssp = folder.join("Burners.ssp");
-    crate::package::write_zip(
+    write_ssp(
         &ssp,
-        &[
-            ("SystemStructure.ssd".to_string(), ssd.into_bytes()),
-            (
-                "resources/burner.fmu".to_string(),
-                fs::read(&fmu).map_err(|e| e.to_string())?,
-            ),
-        ],
+        "Burners",
+        &elements,
+        &connections,
+        ("burner", crate::package::read(&fmu)?),
     )?;
     Ok(ssp)
 }
@@ -174,40 +176,18 @@ fn parallel_stepping(rounds: usize) -> Result<(f64, f64, f64), String> {
     let ssp = ssp.to_string_lossy().to_string();
     let once =
         |threads: &str| whole_process_of(&ssp, 1, &["--stop", "5", "--step", "0.001", "--threads", threads]);
-    let (mut one, mut auto, mut ratios) = (f64::INFINITY, f64::INFINITY, Vec::new());
-    for round in 0..rounds {
-        let (o, a) = if round % 2 == 0 {
-            let o = once("1")?;
-            (o, once("auto")?)
-        } else {
-            let a = once("auto")?;
-            (once("1")?, a)
-        };
-        (one, auto) = (one.min(o), auto.min(a));
-        ratios.push(o / a);
-    }
-    ratios.sort_by(f64::total_cmp);
-    Ok((one, auto, ratios[ratios.len() / 2]))
+    alternated(rounds, || once("1"), || once("auto"))
 }
 
 /// The paper case's whole process with the default threads and with `--threads 1`, in
 /// `rounds` pairs (which goes first alternating): the best time of each, and the median of the
 /// default's time over one thread's within each pair.
 fn default_threads(rounds: usize) -> Result<(f64, f64, f64), String> {
-    let (mut default, mut one, mut ratios) = (f64::INFINITY, f64::INFINITY, Vec::new());
-    for round in 0..rounds {
-        let (d, o) = if round % 2 == 0 {
-            let d = whole_process(1, &[])?;
-            (d, whole_process(1, &["--threads", "1"])?)
-        } else {
-            let o = whole_process(1, &["--threads", "1"])?;
-            (whole_process(1, &[])?, o)
-        };
-        (default, one) = (default.min(d), one.min(o));
-        ratios.push(d / o);
-    }
-    ratios.sort_by(f64::total_cmp);
-    Ok((default, one, ratios[ratios.len() / 2]))
+    alternated(
+        rounds,
+        || whole_process(1, &[]),
+        || whole_process(1, &["--threads", "1"]),
+    )
 }
 
 /// The set-up of large systems, each the best of 3 `cosim run`s of one step, in seconds:
@@ -271,20 +251,30 @@ fn delay_sweep(threads: Option<usize>) -> Result<f64, String> {
 /// Sweeps on one core and on all, in `rounds` pairs (which goes first alternating): the best
 /// time of each, and the median over the pairs of one core's time over all cores'.
 fn delay_sweeps(rounds: usize) -> Result<(f64, f64, f64), String> {
-    let (mut one, mut all, mut ratios) = (f64::INFINITY, f64::INFINITY, Vec::new());
+    alternated(rounds, || delay_sweep(Some(1)), || delay_sweep(None))
+}
+
+/// `first` and `second` in `rounds` pairs, which goes first alternating: the best time of each,
+/// and the median over the pairs of the first's time over the second's.
+fn alternated(
+    rounds: usize,
+    mut first: impl FnMut() -> Result<f64, String>,
+    mut second: impl FnMut() -> Result<f64, String>,
+) -> Result<(f64, f64, f64), String> {
+    let (mut best_first, mut best_second, mut ratios) = (f64::INFINITY, f64::INFINITY, Vec::new());
     for round in 0..rounds {
-        let (o, a) = if round % 2 == 0 {
-            let o = delay_sweep(Some(1))?;
-            (o, delay_sweep(None)?)
+        let (f, s) = if round % 2 == 0 {
+            let f = first()?;
+            (f, second()?)
         } else {
-            let a = delay_sweep(None)?;
-            (delay_sweep(Some(1))?, a)
+            let s = second()?;
+            (first()?, s)
         };
-        (one, all) = (one.min(o), all.min(a));
-        ratios.push(o / a);
+        (best_first, best_second) = (best_first.min(f), best_second.min(s));
+        ratios.push(f / s);
     }
     ratios.sort_by(f64::total_cmp);
-    Ok((one, all, ratios[ratios.len() / 2]))
+    Ok((best_first, best_second, ratios[ratios.len() / 2]))
 }
 
 /// The paired rounds of `tools/bench/benches/paired.rs`: each round runs the master, the

@@ -174,7 +174,8 @@ fn write_ssp(out: &Path, fmus: &Path, system: &teleoperation::System, suffix: &s
     Ok(())
 }
 
-fn read(path: &Path) -> Result<Vec<u8>, String> {
+/// The bytes of `path`, or an error naming it.
+pub fn read(path: &Path) -> Result<Vec<u8>, String> {
     fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))
 }
 

@@ -26,8 +26,6 @@ pub(super) const FREE_GRACE: Duration = Duration::from_secs(5);
 pub(super) struct Connection {
     child: Child,
     link: Link,
-    /// The instances it was asked to make so far (the next one's index).
-    pub(super) instances: u32,
     /// How long a call may take.
     pub(super) timeout: Option<Duration>,
     interrupt: Option<&'static std::sync::atomic::AtomicUsize>,
@@ -39,7 +37,7 @@ pub(super) struct Connection {
     /// The requests of several instances' steps, to publish as one batch (see
     /// `Proxy::start_step`).
     pub(super) pending: Vec<u8>,
-    /// The components of its instances, by index.
+    /// The components of its instances, by index (the next one's index is its length).
     pub(super) names: Vec<String>,
 }
 
@@ -118,7 +116,6 @@ impl Connection {
         Ok(Connection {
             child,
             link,
-            instances: 0,
             timeout: isolation.call_timeout,
             interrupt: isolation.interrupt,
             gone: None,
@@ -197,7 +194,6 @@ impl Connection {
             (Some(noted_name), Some(noted_function)) => (noted_name.clone(), noted_function),
             _ => (name.to_string(), function),
         };
-        let (name, function) = (name.as_str(), function);
         let why = match waited {
             Some(waited) => {
                 let _ = self.child.kill();

@@ -113,9 +113,8 @@ impl Proxy {
         let worker = workers.for_component(name, isolation)?;
         let index = {
             let mut connection = lock(&worker);
-            connection.instances += 1;
             connection.names.push(name.to_string());
-            connection.instances - 1
+            (connection.names.len() - 1) as u32
         };
         let mut proxy = Proxy {
             name: name.to_string(),
@@ -315,13 +314,16 @@ impl Proxy {
     /// started step is finished with [`Proxy::finish_step`], in the order they were started,
     /// before any other call to the worker.
     pub fn start_step(&mut self, t: f64, h: f64) -> Result<()> {
-        lock(&self.worker).check_alive()?;
         self.queue_step(t, h)?;
         let worker = self.worker.clone();
         let mut connection = lock(&worker);
-        connection.pending.extend_from_slice(&self.batch);
+        let alive = connection.check_alive();
+        match alive {
+            Ok(()) => connection.pending.extend_from_slice(&self.batch),
+            Err(_) => self.posted.clear(),
+        }
         self.batch.clear();
-        Ok(())
+        alive
     }
 
     /// The outcome of the step [`Proxy::start_step`] started (the first instance to finish

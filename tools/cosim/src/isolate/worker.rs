@@ -1,6 +1,7 @@
-//! `cosim worker`: the child process of an isolated component. It loads the FMU, answers the
-//! master's requests one by one on the socket it was given as standard input, and exits when
-//! told to free the instance or when the master is gone.
+//! `cosim worker`: the child process of an isolated component, or of a group's. It takes the
+//! shared region from the socket it was given as standard input, opens the FMUs and makes the
+//! instances the master asks for, answers each batch of requests with a batch of replies, and
+//! exits when told to or when the master is gone.
 
 use std::borrow::Cow;
 use std::os::fd::AsFd;
@@ -41,7 +42,6 @@ pub fn serve(options: fmi_import::Options) -> Result<()> {
         options,
         fmus: Vec::new(),
         instances: Vec::new(),
-        reads: Vec::new(),
     };
     let (mut batch, mut replies) = (Vec::new(), Vec::new());
     let lost = |e: std::io::Error| Error::Invalid(format!("cosim worker: the master is gone ({e})"));
@@ -102,14 +102,18 @@ fn master_gone(link: &shm_link::Link) -> bool {
 struct Worker {
     options: fmi_import::Options,
     // Instances before FMUs: they are freed first.
-    instances: Vec<Option<Instance>>,
-    /// Per instance, the reads its master makes after each step.
-    reads: Vec<Vec<Read>>,
+    instances: Vec<Option<Served>>,
     fmus: Vec<((Vec<u8>, bool), Fmu)>,
 }
 
+/// One instance, and the reads its master makes after each of its steps.
+struct Served {
+    instance: Instance,
+    reads: Vec<Read>,
+}
+
 impl Worker {
-    fn instance(&mut self, index: usize) -> fmi_import::Result<&mut Instance> {
+    fn served(&mut self, index: usize) -> fmi_import::Result<&mut Served> {
         self.instances
             .get_mut(index)
             .and_then(Option::as_mut)
@@ -119,6 +123,10 @@ impl Worker {
                     format!("the worker has no instance {index}"),
                 )
             })
+    }
+
+    fn instance(&mut self, index: usize) -> fmi_import::Result<&mut Instance> {
+        self.served(index).map(|served| &mut served.instance)
     }
 
     /// Opens (once) the FMU at `root` and instantiates it as `name` at the next index.
@@ -148,32 +156,11 @@ impl Worker {
             }
         };
         let instance = fmu.instantiate(name, false)?;
-        self.instances.push(Some(instance));
-        self.reads.push(Vec::new());
+        self.instances.push(Some(Served {
+            instance,
+            reads: Vec::new(),
+        }));
         Ok(())
-    }
-
-    /// The values `read` asks for.
-    fn read(&mut self, index: usize, read: &Read) -> fmi_import::Result<Reply> {
-        let instance = self.instance(index)?;
-        Ok(match read {
-            Read::Real(vrs) => {
-                let mut out = vec![0.0; vrs.len()];
-                instance.get_real(vrs, &mut out)?;
-                Reply::Reals(out)
-            }
-            Read::Integer(vrs) => {
-                let mut out = vec![0; vrs.len()];
-                instance.get_integer(vrs, &mut out)?;
-                Reply::Integers(out)
-            }
-            Read::Boolean(vrs) => {
-                let mut out = vec![false; vrs.len()];
-                instance.get_boolean(vrs, &mut out)?;
-                Reply::Booleans(out)
-            }
-            Read::String(vrs) => Reply::Strings(instance.get_string(vrs)?),
-        })
     }
 
     fn answer(&mut self, index: usize, request: Request<'_>) -> fmi_import::Result<Reply> {
@@ -202,10 +189,10 @@ impl Worker {
                 self.instance(index)?.enter_initialization_mode().map(done)?
             }
             Request::ExitInitializationMode => self.instance(index)?.exit_initialization_mode().map(done)?,
-            Request::GetReal(vrs) => self.read(index, &Read::Real(vrs.into_owned()))?,
-            Request::GetInteger(vrs) => self.read(index, &Read::Integer(vrs.into_owned()))?,
-            Request::GetBoolean(vrs) => self.read(index, &Read::Boolean(vrs.into_owned()))?,
-            Request::GetString(vrs) => self.read(index, &Read::String(vrs.into_owned()))?,
+            Request::GetReal(vrs) => read(self.instance(index)?, &Read::Real(vrs.into_owned()))?,
+            Request::GetInteger(vrs) => read(self.instance(index)?, &Read::Integer(vrs.into_owned()))?,
+            Request::GetBoolean(vrs) => read(self.instance(index)?, &Read::Boolean(vrs.into_owned()))?,
+            Request::GetString(vrs) => read(self.instance(index)?, &Read::String(vrs.into_owned()))?,
             Request::SetReal(vrs, values) => self.instance(index)?.set_real(&vrs, &values).map(done)?,
             Request::SetInteger(vrs, values) => self.instance(index)?.set_integer(&vrs, &values).map(done)?,
             Request::SetBoolean(vrs, values) => self.instance(index)?.set_boolean(&vrs, &values).map(done)?,
@@ -214,21 +201,16 @@ impl Worker {
                 self.instance(index)?.set_string(&vrs, &texts).map(done)?
             }
             Request::DoStep { t, h, then } => {
-                // The instance exists, so its reads do too.
-                self.instance(index)?;
+                let served = self.served(index)?;
                 if let Some(then) = then {
-                    self.reads[index] = then.into_owned();
+                    served.reads = then.into_owned();
                 }
-                self.instance(index)?.do_step(t, h, false)?;
-                let reads = std::mem::take(&mut self.reads[index]);
-                let replies = reads
+                served.instance.do_step(t, h, false)?;
+                let replies = served
+                    .reads
                     .iter()
-                    .map(|read| {
-                        self.read(index, read)
-                            .unwrap_or_else(|e| Reply::Failed((&e).into()))
-                    })
+                    .map(|r| read(&mut served.instance, r).unwrap_or_else(|e| Reply::Failed((&e).into())))
                     .collect();
-                self.reads[index] = reads;
                 Reply::Stepped(replies)
             }
             Request::GetRealStatus(kind) => Reply::Real(self.instance(index)?.get_real_status(kind)?),
@@ -247,4 +229,26 @@ impl Worker {
             }
         })
     }
+}
+
+/// The values `read` asks of `instance`.
+fn read(instance: &mut Instance, read: &Read) -> fmi_import::Result<Reply> {
+    Ok(match read {
+        Read::Real(vrs) => {
+            let mut out = vec![0.0; vrs.len()];
+            instance.get_real(vrs, &mut out)?;
+            Reply::Reals(out)
+        }
+        Read::Integer(vrs) => {
+            let mut out = vec![0; vrs.len()];
+            instance.get_integer(vrs, &mut out)?;
+            Reply::Integers(out)
+        }
+        Read::Boolean(vrs) => {
+            let mut out = vec![false; vrs.len()];
+            instance.get_boolean(vrs, &mut out)?;
+            Reply::Booleans(out)
+        }
+        Read::String(vrs) => Reply::Strings(instance.get_string(vrs)?),
+    })
 }

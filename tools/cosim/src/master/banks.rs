@@ -179,7 +179,8 @@ pub(super) struct Port<T> {
     /// The inputs whose connection transforms the value: (input, transform).
     pub(super) transforms: Vec<(usize, Transform)>,
     pub(super) inputs: Vec<T>,
-    /// The outputs read by a step on another thread, until they are written into the bank.
+    /// The outputs read by a step whose outputs are written later (one on another thread, or
+    /// one of a group's batch), until they are written into the bank.
     pub(super) staged: Vec<T>,
 }
 
@@ -287,9 +288,7 @@ impl<T: FmiType> Port<T> {
             &mut bank.values[first..first + self.output_vrs.len()],
         )
     }
-}
 
-impl<T: FmiType> Port<T> {
     /// Reads the outputs into `staged`.
     pub(super) fn stage_outputs(&mut self, instance: &mut Slave) -> fmi_import::Result<()> {
         if self.output_vrs.is_empty() {

@@ -49,11 +49,11 @@ struct Member {
     other_inputs: bool,
     other_outputs: bool,
     inputs: crate::plan::PerKind<Vec<crate::plan::Input>>,
-    /// How its last step on another thread went.
+    /// How its last staged step went (one on another thread, or one of a group's batch).
     stepped: Stepped,
 }
 
-/// How a member's step on another thread went.
+/// How a member's staged step went: its outputs are read, but not yet written into the banks.
 #[derive(Default)]
 enum Stepped {
     #[default]
@@ -65,6 +65,17 @@ enum Stepped {
     Started,
     /// Its started step came back so (its outputs are still to read).
     Finished(fmi_import::Result<()>),
+}
+
+impl Stepped {
+    /// The outcome of staging a step: `Ok(true)` if it asked to terminate.
+    fn staged(outcome: fmi_import::Result<bool>) -> Stepped {
+        match outcome {
+            Ok(true) => Stepped::Terminated,
+            Ok(false) => Stepped::Done,
+            Err(e) => Stepped::Failed(e),
+        }
+    }
 }
 
 /// One member's share of a step: its inputs, `fmi2DoStep`, its outputs into the bank; `true`
@@ -125,11 +136,7 @@ impl Member {
     /// [`step_member`] with the outputs staged instead of written, for a step on another
     /// thread: the bank is only read.
     fn step_staged(&mut self, banks: &Banks, t: f64, h: f64, first: bool) {
-        self.stepped = match self.try_step_staged(banks, t, h, first) {
-            Ok(true) => Stepped::Terminated,
-            Ok(false) => Stepped::Done,
-            Err(e) => Stepped::Failed(e),
-        };
+        self.stepped = Stepped::staged(self.try_step_staged(banks, t, h, first));
     }
 
     fn try_step_staged(&mut self, banks: &Banks, t: f64, h: f64, first: bool) -> fmi_import::Result<bool> {
@@ -148,7 +155,7 @@ impl Member {
             .set_inputs(banks, first)
             .and_then(|()| self.instance.start_step(t, h))
         {
-            Ok(_) => Stepped::Started,
+            Ok(()) => Stepped::Started,
             Err(e) => Stepped::Failed(e),
         };
     }
@@ -163,11 +170,7 @@ impl Member {
     /// Reads the outputs of a finished step (now that every reply of the group's batch is in).
     fn stage_finished(&mut self) {
         if let Stepped::Finished(stepped) = std::mem::take(&mut self.stepped) {
-            self.stepped = match self.stage_after(stepped) {
-                Ok(true) => Stepped::Terminated,
-                Ok(false) => Stepped::Done,
-                Err(e) => Stepped::Failed(e),
-            };
+            self.stepped = Stepped::staged(self.stage_after(stepped));
         }
     }
 

@@ -42,8 +42,8 @@ impl Threads {
 /// counted).
 pub const TRIAL_STEPS: u64 = 50;
 
-/// The mean step time above which a component is worth a thread: several times what handing a
-/// segment to the pool and waiting for it costs (a few microseconds on Linux).
+/// The median step time above which a component is worth a thread: several times what handing
+/// a segment to the pool and waiting for it costs (about 10 us on a virtual machine).
 pub const WORTH_A_THREAD: Duration = Duration::from_micros(40);
 
 /// The segments of a step order: `fresh_sources[p]` holds the positions of the members whose
