@@ -6,10 +6,13 @@ two printouts agree line by line (statuses exactly, values within 1e-12 relative
 import system DLLs only. Wine 8.0 lacks two Windows 10 functions that current Rust imports
 (ProcessPrng, WaitOnAddress): two stand-in DLLs beside the driver provide them for the test."""
 
+import csv
 import os
 import re
 import shutil
+import signal
 import subprocess
+import time
 import zipfile
 
 import pytest
@@ -268,3 +271,122 @@ def test_the_fmi3_fmus_aarch64_binary_under_qemu_does_what_the_x86_64_one_does(m
         assert len(a) == len(b) and all(same(x, y) for x, y in zip(a, b)), (a, b)
     steps = [line for line in ours if line[0].startswith("t=")]
     assert len({tuple(line[3:]) for line in steps}) > 1, (model, steps)
+
+
+# Our master built for Windows (x86_64-pc-windows-gnu), run under Wine beside the Linux one.
+COSIM_EXE = ROOT / "target" / "x86_64-pc-windows-gnu" / "release" / "cosim.exe"
+
+
+@pytest.fixture(scope="module")
+def windows_cosim(drivers):
+    """`cosim.exe` beside the stand-in DLLs, and a function that runs it under Wine."""
+    root, wine, env = drivers
+    assert COSIM_EXE.exists(), (f"{COSIM_EXE} is missing: cargo build --release -p cosim-cli "
+                                "--target x86_64-pc-windows-gnu (cargo xtask test does)")
+    shutil.copy(COSIM_EXE, root / "cosim.exe")
+
+    def run(*args, timeout=600):
+        return subprocess.run([wine, root / "cosim.exe", *map(str, args)], capture_output=True, text=True,
+                              cwd=root, env=env, timeout=timeout)
+    return run, root, wine, env
+
+
+def windows_path(path):
+    """A Linux path as a program under Wine names it (Wine maps / to drive Z:)."""
+    return "Z:" + str(path)
+
+
+def left_in_wine_temp(root):
+    """The run folders of ours left in the Wine prefix's temp folders."""
+    return sorted(p.name for p in (root / "prefix" / "drive_c" / "users").glob("*/Temp/teleop-fmi/*"))
+
+
+def rows(path):
+    with open(path, newline="") as f:
+        return list(csv.reader(f))
+
+
+def test_cosim_exe_under_wine_runs_the_papers_system_as_the_linux_cosim_does(windows_cosim, tmp_path):
+    """The paper's case, 20 s at 1 ms, by cosim.exe through the FMUs' win64 DLLs under Wine:
+    every column of every row within 1e-9 (relative, and absolute near 0) of the Linux run
+    through the .so files, which is more than the 1e-9 rad asked of the arms; the run folder it
+    unpacked the FMUs into is gone when it ends."""
+    run, root, _, _ = windows_cosim
+    from system import SSP
+    args = ["--parameter-set", "resources/paper.ssv", "--stop", "20", "--step", "0.001", "--output-interval", "0.01"]
+    cosim("run", SSP, *args, "--out", tmp_path / "linux", "-q")
+    windows = run("run", windows_path(SSP), *args, "--out", windows_path(tmp_path / "windows"), "-q")
+    assert windows.returncode == 0, windows.stderr[-2000:]
+    ours, theirs = rows(tmp_path / "linux" / "Teleoperation.csv"), rows(tmp_path / "windows" / "Teleoperation.csv")
+    assert theirs[0] == ours[0] and len(ours[0]) > 40 and len(theirs) == len(ours) == 2002
+    for a, b in zip(ours[1:], theirs[1:]):
+        assert all(abs(float(x) - float(y)) <= 1e-9 * max(1.0, abs(float(x))) for x, y in zip(a, b)), (a, b)
+    slave = ours[0].index("slave_arm.q[1]")
+    assert abs(float(ours[-1][slave]) - float(ours[1][slave])) > 0.1, "the arms moved"
+    assert left_in_wine_temp(root) == []
+
+
+def test_cosim_exe_under_wine_runs_an_fmi3_fmu_and_names_its_windows_binary(windows_cosim, tmp_path):
+    """An FMI 3.0 FMU through its x86_64-windows binary gives the Linux run's rows; `info`
+    names the binary a Windows host loads."""
+    run, *_ = windows_cosim
+    fmu3 = fmu_path("TwoLinkArm").parent / "fmi3" / "TwoLinkArm.fmu"
+    args = ["--stop", "2", "--param", "TwoLinkArm.q0=0.3 0.1", "--output-interval", "0.1"]
+    cosim("run", fmu3, *args, "--out", tmp_path / "linux", "-q")
+    windows = run("run", windows_path(fmu3), *args, "--out", windows_path(tmp_path / "windows"), "-q")
+    assert windows.returncode == 0, windows.stderr[-2000:]
+    ours, theirs = rows(tmp_path / "linux" / "TwoLinkArm.csv"), rows(tmp_path / "windows" / "TwoLinkArm.csv")
+    assert len(ours) == 22 and ours[0] == theirs[0] and ours[1][1] == "0.3"
+    for a, b in zip(ours[1:], theirs[1:]):
+        assert all(same(x, y) for x, y in zip(a, b)), (a, b)
+    info = run("info", windows_path(fmu_path("TwoLinkArm")))
+    assert info.returncode == 0 and "binary: binaries/win64/TwoLinkArm.dll" in info.stdout, info.stdout
+
+
+def test_cosim_exe_under_wine_stops_at_ctrl_c_with_the_rows_so_far(windows_cosim, tmp_path):
+    """Ctrl-C (Wine turns SIGINT into the console's CTRL_C_EVENT) stops the run at the next
+    communication point: exit code 130, the rows up to then in the CSV, nothing left behind."""
+    _, root, wine, env = windows_cosim
+    from system import SSP
+    out = tmp_path / "long"
+    process = subprocess.Popen([wine, root / "cosim.exe", "run", windows_path(SSP), "--stop", "1e6",
+                                "--output-interval", "1", "--out", windows_path(out)],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=root, env=env)
+    try:
+        # The CSV grows under a temporary name until the run ends.
+        for _ in range(600):
+            if any(p.stat().st_size > 10_000 for p in out.glob("Teleoperation.csv.*.partial")):
+                break
+            time.sleep(0.1)
+        else:
+            pytest.fail(process.stderr.read()[-2000:] if process.poll() is not None else "no rows within 60 s")
+        # The Windows process, not Wine's launcher: found by its command line (the unique out folder).
+        windows_pid = subprocess.run(["pgrep", "-f", f"cosim.exe run .*{tmp_path.name}"], capture_output=True,
+                                     text=True).stdout.split()
+        assert windows_pid, "the Windows process is not to be found"
+        for pid in windows_pid:
+            os.kill(int(pid), signal.SIGINT)
+        stdout, stderr = process.communicate(timeout=60)
+    finally:
+        if process.poll() is None:
+            process.kill()
+    assert process.returncode == 130, stderr[-2000:]
+    assert "interrupted at t = " in stderr, stderr[-2000:]
+    written = rows(out / "Teleoperation.csv")
+    assert 10 < len(written) < 1_000_000 and len(written[-1]) == len(written[0]), written[-1]
+    assert left_in_wine_temp(root) == []
+
+
+def test_cosim_exe_under_wine_refuses_what_needs_unix_in_words(windows_cosim, tmp_path):
+    """Isolation needs child processes linked by a Unix socket and shared memory, and Model
+    Exchange needs CVODE's DLL: each ends the run with one `error:` line that says so."""
+    run, *_ = windows_cosim
+    from system import SSP
+    for flag in (["--isolate", "slave_arm"], ["--isolate-group", "all"]):
+        refused = run("run", windows_path(SSP), "--stop", "0.1", *flag, "--out", windows_path(tmp_path / "x"))
+        assert refused.returncode == 1, refused.stderr[-2000:]
+        lines = [line for line in refused.stderr.splitlines() if line.startswith("error:")]
+        assert len(lines) == 1 and "Unix sockets and shared memory" in lines[0] and "Windows" in lines[0], lines
+    me = run("run", windows_path(fmu_path("TwoLinkArm")), "--interface", "me", "--stop", "0.1",
+             "--out", windows_path(tmp_path / "me"))
+    assert me.returncode == 1 and "sundials_cvode.dll" in me.stderr, me.stderr[-2000:]

@@ -130,6 +130,7 @@ pub enum Command {
         system: Option<PathBuf>,
     },
     /// The process an isolated component runs in (started by `cosim run --isolate`).
+    #[cfg(unix)]
     #[command(hide = true)]
     Worker {
         /// How to treat libpython.

@@ -1,14 +1,17 @@
-//! SIGINT and SIGTERM stop a run at the next communication point; a second one ends the
-//! process at once (the next run removes what it leaves in the temp folder).
+//! SIGINT and SIGTERM (on Windows Ctrl-C, through the console's control handler) stop a run at
+//! the next communication point; a second one ends the process at once (the next run removes
+//! what it leaves in the temp folder).
 
-use std::sync::atomic::{AtomicBool, AtomicUsize};
-use std::sync::{Arc, OnceLock};
-
-use signal_hook::consts::{SIGINT, SIGTERM};
-use signal_hook::flag;
+use std::sync::atomic::AtomicUsize;
 
 /// The flag the master watches: 0, or the number of the signal received.
+#[cfg(unix)]
 pub fn flag() -> &'static AtomicUsize {
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    use signal_hook::flag;
+    use std::sync::atomic::AtomicBool;
+    use std::sync::{Arc, OnceLock};
+
     static FLAG: OnceLock<Arc<AtomicUsize>> = OnceLock::new();
     FLAG.get_or_init(|| {
         let received = Arc::new(AtomicUsize::new(0));
@@ -22,6 +25,26 @@ pub fn flag() -> &'static AtomicUsize {
         }
         received
     })
+}
+
+/// The flag the master watches: 0, or 2 (SIGINT's number) once Ctrl-C was pressed.
+#[cfg(windows)]
+pub fn flag() -> &'static AtomicUsize {
+    use std::sync::Once;
+    use std::sync::atomic::Ordering;
+    const SIGINT: usize = 2;
+    static RECEIVED: AtomicUsize = AtomicUsize::new(0);
+    static HANDLED: Once = Once::new();
+    HANDLED.call_once(|| {
+        // The C runtime's `signal` does not survive Wine's console events; the console's own
+        // handler does. Without it Ctrl-C keeps its default action, which still stops the run.
+        let _ = ctrlc::set_handler(|| {
+            if RECEIVED.swap(SIGINT, Ordering::SeqCst) != 0 {
+                std::process::exit(exit_code(SIGINT).into());
+            }
+        });
+    });
+    &RECEIVED
 }
 
 /// The exit code for a run stopped by `signal`: 128 + its number (130 for SIGINT).

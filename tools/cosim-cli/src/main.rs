@@ -14,7 +14,7 @@ use std::process::ExitCode;
 
 use clap::Parser;
 use cli::{Cli, Command};
-use cosim::{info, isolate};
+use cosim::info;
 use run::Finish;
 
 /// Prints `text` on stdout; a closed stdout (`cosim info X | head -1`) is not an error.
@@ -81,6 +81,7 @@ fn dispatch(command: &Command) -> cosim::error::Result<Finish> {
             say(&format!("wrote {}", fmi_import::text::path(out)));
             Ok(Finish::Done)
         }
+        #[cfg(unix)]
         Command::Worker {
             python,
             verbose,
@@ -90,7 +91,7 @@ fn dispatch(command: &Command) -> cosim::error::Result<Finish> {
                 solver: solver.solver(),
                 ..cosim::options::import_options((*python).into(), *verbose)
             };
-            isolate::worker::serve(options).map(|()| Finish::Done)
+            cosim::isolate::worker::serve(options).map(|()| Finish::Done)
         }
     }
 }

@@ -383,6 +383,7 @@ impl Printer {
                     // spinning for its master, a parallel step) keeps it, and the stepping
                     // thread prints the batches that find no printer free. Linux gives every
                     // thread its own nice value.
+                    #[cfg(unix)]
                     let _ = rustix::process::setpriority_process(None, 19);
                     lane.run(recycle, stopped)
                 })

@@ -67,10 +67,11 @@ fn describe_fmu(md: &ModelDescription, out: &mut String) {
     if let Some(me) = me {
         let _ = writeln!(
             out,
-            "model exchange: {} continuous states, {} event indicators, binary binaries/{platform}/{}.so{}",
+            "model exchange: {} continuous states, {} event indicators, binary binaries/{platform}/{}.{}{}",
             md.derivatives.len(),
             md.event_indicators,
             me.model_identifier,
+            fmi_import::BINARY_SUFFIX,
             if me.completed_integrator_step_not_needed {
                 ", fmi2CompletedIntegratorStep not needed"
             } else {
@@ -79,7 +80,12 @@ fn describe_fmu(md: &ModelDescription, out: &mut String) {
         );
     }
     if md.co_simulation.is_some() {
-        let _ = writeln!(out, "binary: binaries/{platform}/{}.so", cs.model_identifier);
+        let _ = writeln!(
+            out,
+            "binary: binaries/{platform}/{}.{}",
+            cs.model_identifier,
+            fmi_import::BINARY_SUFFIX
+        );
     }
     if fmi3.is_some() {
         let event_mode = if md.uses_event_mode() {

@@ -228,7 +228,11 @@ impl Read for Window<'_> {
             .start
             .checked_add(self.at)
             .ok_or_else(|| io::Error::other("offset beyond the file"))?;
+        #[cfg(unix)]
         let got = std::os::unix::fs::FileExt::read_at(self.file, &mut buf[..n], offset)?;
+        // Windows' positioned read also moves the file's cursor, which no window reads from.
+        #[cfg(windows)]
+        let got = std::os::windows::fs::FileExt::seek_read(self.file, &mut buf[..n], offset)?;
         self.at += got as u64;
         Ok(got)
     }

@@ -8,7 +8,10 @@ use std::ffi::{CStr, c_char, c_int, c_long, c_void};
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::sync::OnceLock;
 
+#[cfg(unix)]
 use libloading::os::unix::{Library, RTLD_LOCAL, RTLD_NOW};
+#[cfg(windows)]
+use libloading::os::windows::Library;
 
 use crate::library::{Resolve, api};
 
@@ -58,10 +61,18 @@ const CV_TSTOP_RETURN: c_int = 1;
 const CV_ROOT_RETURN: c_int = 2;
 
 /// The library names tried, newest first; `TELEOP_CVODE` names another file.
-const LIBRARIES: &[&str] = &["libsundials_cvode.so.6"];
+const LIBRARIES: &[&str] = if cfg!(windows) {
+    &["sundials_cvode.dll"]
+} else {
+    &["libsundials_cvode.so.6"]
+};
 
 /// The package that provides it, for the message when it is missing.
-const INSTALL: &str = "install SUNDIALS 6's CVODE (Debian/Ubuntu: apt install libsundials-cvode6) or set TELEOP_CVODE to its libsundials_cvode.so";
+const INSTALL: &str = if cfg!(windows) {
+    "put SUNDIALS 6's sundials_cvode.dll on the PATH or set TELEOP_CVODE to it"
+} else {
+    "install SUNDIALS 6's CVODE (Debian/Ubuntu: apt install libsundials-cvode6) or set TELEOP_CVODE to its libsundials_cvode.so"
+};
 
 /// CVODE's functions, loaded once per process.
 fn sundials() -> Result<&'static Sundials, String> {
@@ -74,7 +85,12 @@ fn sundials() -> Result<&'static Sundials, String> {
         let mut tried = Vec::new();
         for name in &candidates {
             // SAFETY: loading runs SUNDIALS' initialisers, which only set up its own tables.
-            match unsafe { Library::open(Some(name), RTLD_NOW | RTLD_LOCAL) } {
+            #[cfg(unix)]
+            let library = unsafe { Library::open(Some(name), RTLD_NOW | RTLD_LOCAL) };
+            // SAFETY: as above.
+            #[cfg(windows)]
+            let library = unsafe { Library::new(name) };
+            match library {
                 Ok(library) => {
                     let functions = Sundials::resolve(&library).map_err(|missing| {
                         format!("{name} lacks {}: not SUNDIALS 6's CVODE", missing.join(", "))

@@ -106,11 +106,16 @@ enum Binary {
     Fmi3(Arc<Loaded<Api3>>),
 }
 
-/// `path` as a `file:` URI, percent-encoding what a URI may not hold.
+/// `path` as a `file:` URI, percent-encoding what a URI may not hold; on Windows `C:\a\b` is
+/// `file:///C:/a/b` (RFC 8089), a verbatim `\\?\` prefix dropped.
 fn file_uri(path: &Path) -> String {
+    let text = path.to_string_lossy();
+    #[cfg(windows)]
+    let text = format!("/{}", text.trim_start_matches(r"\\?\").replace('\\', "/"));
     let mut uri = String::from("file://");
-    for byte in path.to_string_lossy().bytes() {
-        if byte.is_ascii_alphanumeric() || b"/-._~".contains(&byte) {
+    for (at, byte) in text.bytes().enumerate() {
+        let drive = cfg!(windows) && at == 2 && byte == b':';
+        if byte.is_ascii_alphanumeric() || b"/-._~".contains(&byte) || drive {
             uri.push(byte as char);
         } else {
             uri.push_str(&format!("%{byte:02X}"));
@@ -167,7 +172,10 @@ fn unpack_folder() -> Result<tempfile::TempDir> {
 }
 
 /// The platform folder of `binaries/` this importer loads FMI 2.0 binaries from.
-pub const PLATFORM: &str = "linux64";
+pub const PLATFORM: &str = if cfg!(windows) { "win64" } else { "linux64" };
+
+/// The file name ending of an FMU's binary on this platform (both FMI versions).
+pub const BINARY_SUFFIX: &str = if cfg!(windows) { "dll" } else { "so" };
 
 /// FMI 3.0's name of the same platform.
 pub const PLATFORM3: &str = fmi2_types::fmi3::PLATFORM;
@@ -366,11 +374,11 @@ impl Fmu {
         self.description.fmi3.is_some()
     }
 
-    /// Where this platform's binary is inside the FMU: `binaries/linux64/<id>.so` for FMI 2.0,
-    /// `binaries/x86_64-linux/<id>.so` for FMI 3.0.
+    /// Where this platform's binary is inside the FMU: on Linux `binaries/linux64/<id>.so` for
+    /// FMI 2.0, `binaries/x86_64-linux/<id>.so` for FMI 3.0 (`win64`, `x86_64-windows`, `.dll`).
     pub fn binary_entry(&self, model_identifier: &str) -> String {
         let platform = if self.is_fmi3() { PLATFORM3 } else { PLATFORM };
-        format!("binaries/{platform}/{model_identifier}.so")
+        format!("binaries/{platform}/{model_identifier}.{BINARY_SUFFIX}")
     }
 
     fn binary(&self, model_identifier: &str) -> PathBuf {
@@ -510,5 +518,27 @@ impl Fmu {
     /// an FMU does with it).
     pub fn instantiate_with_guid(&self, name: &str, guid: &str) -> Result<Instance> {
         self.instantiate_as(name, guid, false)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::file_uri;
+    use std::path::Path;
+
+    #[test]
+    #[cfg(unix)]
+    fn a_unix_path_is_a_file_uri_with_what_a_uri_cannot_hold_encoded() {
+        assert_eq!(file_uri(Path::new("/tmp/a b/ü")), "file:///tmp/a%20b/%C3%BC");
+    }
+
+    #[test]
+    #[cfg(windows)]
+    fn a_windows_path_is_a_file_uri_of_its_drive_with_forward_slashes() {
+        assert_eq!(
+            file_uri(Path::new(r"C:\Users\a b\Temp")),
+            "file:///C:/Users/a%20b/Temp"
+        );
+        assert_eq!(file_uri(Path::new(r"\\?\D:\x:y")), "file:///D:/x%3Ay");
     }
 }

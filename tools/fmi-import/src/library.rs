@@ -6,7 +6,10 @@ use std::ffi::{c_char, c_int, c_void};
 use std::path::Path;
 use std::sync::OnceLock;
 
+#[cfg(unix)]
 use libloading::os::unix::{Library, RTLD_GLOBAL, RTLD_LOCAL, RTLD_NOW};
+#[cfg(windows)]
+use libloading::os::windows::Library;
 
 use crate::error::{Error, ErrorKind, Result};
 
@@ -221,11 +224,19 @@ pub fn preload_libpython() -> std::result::Result<(), String> {
     LOADED
         .get_or_init(|| {
             let path = libpython_path()?;
-            // SAFETY: libpython's initialisers are safe to run; it stays loaded for the process.
-            let library = unsafe { Library::open(Some(&path), RTLD_NOW | RTLD_GLOBAL) }
-                .map_err(|e| format!("cannot load {path} globally: {}", explain(&e)))?;
-            std::mem::forget(library);
-            Ok(())
+            #[cfg(unix)]
+            {
+                // SAFETY: libpython's initialisers are safe to run; it stays loaded for the process.
+                let library = unsafe { Library::open(Some(&path), RTLD_NOW | RTLD_GLOBAL) }
+                    .map_err(|e| format!("cannot load {path} globally: {}", explain(&e)))?;
+                std::mem::forget(library);
+                Ok(())
+            }
+            // A DLL names the DLLs it imports from: Windows has no global symbols to provide.
+            #[cfg(windows)]
+            Err(format!(
+                "{path}: a Python FMU's DLL loads its own python3.dll on Windows"
+            ))
         })
         .clone()
 }
@@ -245,7 +256,12 @@ fn needs_python(error: &str) -> bool {
 
 fn open(path: &Path) -> std::result::Result<Library, String> {
     // SAFETY: loading runs the FMU's initialisers; that is what importing an FMU means.
-    unsafe { Library::open(Some(path), RTLD_NOW | RTLD_LOCAL) }.map_err(|e| explain(&e))
+    #[cfg(unix)]
+    let library = unsafe { Library::open(Some(path), RTLD_NOW | RTLD_LOCAL) };
+    // SAFETY: as above (Windows resolves every import when it loads a DLL).
+    #[cfg(windows)]
+    let library = unsafe { Library::new(path) };
+    library.map_err(|e| explain(&e))
 }
 
 /// Loads `path` and resolves the functions of table `A` (FMI 2.0's or FMI 3.0's).

@@ -9,6 +9,9 @@
 //! Every access is an atomic load or store (no data race, whatever the other side does), a
 //! length is checked against the buffer before it is used, and a batch is copied out before it
 //! is decoded.
+//!
+//! Unix only (memfd, futex, `SCM_RIGHTS`): the crate is empty elsewhere.
+#![cfg(unix)]
 
 use std::ffi::c_void;
 use std::io::{self, Read, Write};

@@ -50,6 +50,15 @@ fn test() -> Result<(), String> {
     let started = std::time::Instant::now();
     package::package_all()?;
     run(cargo().args(["build", "--release", "-p", "cosim-cli"]))?;
+    // The Windows build of the master, which the tests run under Wine.
+    run(cargo().args([
+        "build",
+        "--release",
+        "-p",
+        "cosim-cli",
+        "--target",
+        package::WINDOWS,
+    ]))?;
     run(cargo().args(["test", "--workspace", "--quiet"]))?;
     // The bench's own workspace: its monolithic loop must stay an honest limit.
     run(cargo()

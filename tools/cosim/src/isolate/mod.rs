@@ -6,8 +6,16 @@
 //! at start-up and any batch too large for it. A crash, an `exit` or a hang of an FMU ends only
 //! its worker (and so its group's run); the master reports it in one line and keeps its rows.
 
+#[cfg(unix)]
 mod connection;
+// Windows has no counterpart here yet: a connection there cannot be made, and says why.
+#[cfg(not(unix))]
+#[path = "unsupported.rs"]
+mod connection;
+// Only its requests are built where no worker can be started.
+#[cfg_attr(not(unix), allow(dead_code))]
 mod protocol;
+#[cfg(unix)]
 pub mod worker;
 
 use std::borrow::Cow;
@@ -126,7 +134,7 @@ impl Proxy {
         };
         proxy.call(&Request::Instantiate {
             name: Cow::Borrowed(name),
-            root: Cow::Borrowed(std::os::unix::ffi::OsStrExt::as_bytes(fmu.root().as_os_str())),
+            root: Cow::Borrowed(fmu.root().as_os_str().as_encoded_bytes()),
             shown: Cow::Borrowed(fmu.shown()),
             model_exchange: fmu.interface() == fmi_import::Interface::ModelExchange,
         })?;
