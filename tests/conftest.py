@@ -177,9 +177,10 @@ def python_env():
 FIXTURES = ROOT / "tests" / "fixtures"
 
 
-def build_fixture(root, folder, source, xml="modelDescription.xml", identifier=None):
+def build_fixture(root, folder, source, xml="modelDescription.xml", identifier=None, windows=False):
     """Compiles tests/fixtures/<folder>/<source> with cc into an FMU whose modelDescription is
-    <xml>; returns the .fmu path (named after the model identifier)."""
+    <xml> (and, if `windows`, with mingw into its win64 DLL beside); returns the .fmu path
+    (named after the model identifier)."""
     import os
     import shutil
     import subprocess
@@ -191,6 +192,10 @@ def build_fixture(root, folder, source, xml="modelDescription.xml", identifier=N
     subprocess.run(["cc", "-shared", "-fPIC", "-O1", "-fvisibility=hidden", "-o",
                     build / "binaries" / "linux64" / f"{identifier}.so", FIXTURES / folder / source, "-lm"],
                    check=True)
+    if windows:
+        (build / "binaries" / "win64").mkdir()
+        subprocess.run(["x86_64-w64-mingw32-gcc", "-shared", "-O1", "-o", build / "binaries" / "win64" / f"{identifier}.dll",
+                        FIXTURES / folder / source, "-lm"], check=True)
     fmu = shutil.make_archive(str(root / identifier), "zip", build)
     os.replace(fmu, root / f"{identifier}.fmu")
     shutil.rmtree(build)

@@ -19,7 +19,7 @@ import pytest
 from fmpy import read_model_description
 from fmpy.util import read_csv
 
-from conftest import MODELS, ROOT, cosim, fmu_path
+from conftest import MODELS, ROOT, build_fixture, cosim, fmu_path
 
 PLATFORMS = ROOT / "tests" / "platforms"
 MINGW = "x86_64-w64-mingw32-gcc"
@@ -390,3 +390,28 @@ def test_cosim_exe_under_wine_refuses_what_needs_unix_in_words(windows_cosim, tm
     me = run("run", windows_path(fmu_path("TwoLinkArm")), "--interface", "me", "--stop", "0.1",
              "--out", windows_path(tmp_path / "me"))
     assert me.returncode == 1 and "sundials_cvode.dll" in me.stderr, me.stderr[-2000:]
+
+
+def test_cosim_exe_under_wine_runs_other_peoples_fmus_as_the_linux_cosim_does(windows_cosim, tmp_path):
+    """C fixture FMUs built for both platforms: every FMI 2.0 type through the typed FMU's
+    inputs and outputs, and the stopper's terminate request, give cosim.exe the Linux rows
+    byte for byte (no Real here goes through a libm function)."""
+    run, *_ = windows_cosim
+    typed = build_fixture(tmp_path, "typed", "typed.c", windows=True)
+    stopper = build_fixture(tmp_path, "stopper", "stopper.c", "stopper.xml", "stopper", windows=True)
+    cases = {
+        "typed": (typed, ["--stop", "0.5", "--param", "typed.int_in=-4", "--param", "typed.bool_in=true",
+                          "--param", "typed.enum_in=3", "--param", "typed.str_in=a,b", "--param", "typed.gain=-2"]),
+        "stopper": (stopper, ["--stop", "1", "--step", "0.1", "--param", "stopper.stop_at=0.55"]),
+    }
+    for name, (fmu, args) in cases.items():
+        linux = cosim("run", fmu, *args, "--out", tmp_path / "linux")
+        windows = run("run", windows_path(fmu), *args, "--out", windows_path(tmp_path / "windows"))
+        assert windows.returncode == 0, windows.stderr[-2000:]
+        ours = (tmp_path / "linux" / f"{name}.csv").read_bytes()
+        assert (tmp_path / "windows" / f"{name}.csv").read_bytes() == ours, name
+        assert ours.count(b"\n") > 5, ours
+    assert "stopper asked to end the simulation at t = 0.55" in windows.stdout, windows.stdout
+    assert "stopper asked to end the simulation at t = 0.55" in linux.stdout
+    row = rows(tmp_path / "linux" / "typed.csv")
+    assert dict(zip(row[0], row[-1]))["typed.echo"] == "got:a,b", row

@@ -5,6 +5,7 @@ mod bench;
 mod package;
 mod python;
 mod teleoperation;
+mod wine;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
@@ -15,7 +16,7 @@ usage: cargo xtask <command>
 commands:
   package   build the release FMUs, write them and Teleoperation.ssp to target/fmu/
   demo      package, then run the paper's case in our master: out/ gets the CSV, metrics.json, Fig. 2-8
-  test      package, run every Rust test, install teleop_fmi, then the pytest suite (FMPy, libcosim) in target/venv
+  test      package, run every Rust test (the master's also for Windows, under Wine), install teleop_fmi, then the pytest suite (FMPy, libcosim) in target/venv
   bench     the paper's case in our master, the floor (model code without FMI), libcosim and FMPy
   help      this text
 ";
@@ -60,6 +61,7 @@ fn test() -> Result<(), String> {
         package::WINDOWS,
     ]))?;
     run(cargo().args(["test", "--workspace", "--quiet"]))?;
+    wine::test()?;
     // The bench's own workspace: its monolithic loop must stay an honest limit.
     run(cargo()
         .args(["test", "--quiet", "--manifest-path", "tools/bench/Cargo.toml"])
