@@ -7,6 +7,7 @@ import system DLLs only. Wine 8.0 lacks two Windows 10 functions that current Ru
 (ProcessPrng, WaitOnAddress): two stand-in DLLs beside the driver provide them for the test."""
 
 import csv
+import json
 import os
 import re
 import shutil
@@ -415,3 +416,45 @@ def test_cosim_exe_under_wine_runs_other_peoples_fmus_as_the_linux_cosim_does(wi
     assert "stopper asked to end the simulation at t = 0.55" in linux.stdout
     row = rows(tmp_path / "linux" / "typed.csv")
     assert dict(zip(row[0], row[-1]))["typed.echo"] == "got:a,b", row
+
+
+def close(a, b, tolerance=1e-9):
+    """Two JSON values alike, their numbers within `tolerance` relative (absolute near 0)."""
+    if isinstance(a, dict):
+        return a.keys() == b.keys() and all(close(a[k], b[k], tolerance) for k in a)
+    if isinstance(a, list):
+        return len(a) == len(b) and all(close(x, y, tolerance) for x, y in zip(a, b))
+    if isinstance(a, float) or isinstance(b, float):
+        return abs(a - b) <= tolerance * max(1.0, abs(a))
+    return a == b
+
+
+def test_cosim_exe_under_wine_writes_the_demo_and_a_sweep_as_the_linux_cosim_does(windows_cosim, tmp_path):
+    """`demo` (metrics, the seven figures, the report) and a two-case `sweep` (rayon's threads)
+    under Wine: their metrics within 1e-9 of the Linux run's. Without a font in the Windows
+    fonts folder (Wine's prefix has none) the plots say how to give one."""
+    run, root, wine, env = windows_cosim
+    from system import SSP
+    font = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf"
+    given = dict(env, COSIM_FONT=windows_path(font))
+    cosim("demo", SSP, "--stop", "5", "--out", tmp_path / "linux")
+    demo = subprocess.run([wine, root / "cosim.exe", "demo", windows_path(SSP), "--stop", "5", "--out",
+                           windows_path(tmp_path / "windows")], capture_output=True, text=True, cwd=root,
+                          env=given, timeout=600)
+    assert demo.returncode == 0, demo.stderr[-2000:]
+    figures = sorted(p.name for p in (tmp_path / "windows").glob("fig*.png"))
+    assert len(figures) == 7 and (tmp_path / "windows" / "report.html").stat().st_size > 100_000, figures
+    metrics = [json.loads((tmp_path / side / "metrics.json").read_text()) for side in ("linux", "windows")]
+    assert min(metrics[0]["tracking_rms_rad"]) > 0 and close(*metrics), metrics
+    vary = ["--vary", "fwd_delay.delay,bwd_delay.delay=0.5,1", "--stop", "3"]
+    cosim("sweep", SSP, *vary, "--out", tmp_path / "sweep-linux")
+    sweep = subprocess.run([wine, root / "cosim.exe", "sweep", windows_path(SSP), *vary, "--out",
+                            windows_path(tmp_path / "sweep-windows")], capture_output=True, text=True, cwd=root,
+                           env=given, timeout=600)
+    assert sweep.returncode == 0, sweep.stderr[-2000:]
+    ours, theirs = rows(tmp_path / "sweep-linux" / "sweep.csv"), rows(tmp_path / "sweep-windows" / "sweep.csv")
+    assert len(ours) == 3 and ours[0] == theirs[0], (ours, theirs)
+    for a, b in zip(ours[1:], theirs[1:]):
+        assert all(x == y or close(float(x), float(y)) for x, y in zip(a, b)), (a, b)
+    fontless = run("demo", windows_path(SSP), "--stop", "3", "--out", windows_path(tmp_path / "fontless"))
+    assert fontless.returncode == 1 and "set COSIM_FONT to a .ttf file" in fontless.stderr, fontless.stderr[-2000:]

@@ -43,18 +43,27 @@ const COLORS: [RGBColor; 4] = [
 fn ensure_font() -> Result<(), String> {
     static FONT: std::sync::OnceLock<Result<(), String>> = std::sync::OnceLock::new();
     FONT.get_or_init(|| {
-        let candidates = [
-            std::env::var("COSIM_FONT").unwrap_or_default(),
-            "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf".into(),
-            "/usr/share/fonts/TTF/DejaVuSans.ttf".into(),
-            "/usr/share/fonts/dejavu/DejaVuSans.ttf".into(),
-        ];
+        let mut candidates = vec![std::env::var("COSIM_FONT").unwrap_or_default()];
+        if cfg!(windows) {
+            let fonts = Path::new(&std::env::var("WINDIR").unwrap_or_else(|_| r"C:\Windows".into())).join("Fonts");
+            for font in ["DejaVuSans.ttf", "segoeui.ttf", "arial.ttf"] {
+                candidates.push(fonts.join(font).to_string_lossy().into_owned());
+            }
+        } else {
+            candidates.extend([
+                "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf".into(),
+                "/usr/share/fonts/TTF/DejaVuSans.ttf".into(),
+                "/usr/share/fonts/dejavu/DejaVuSans.ttf".into(),
+            ]);
+        }
         let path = candidates
             .iter()
             .find(|p| !p.is_empty() && Path::new(p).is_file())
-            .ok_or(
-                "no font for the plots: install fonts-dejavu-core (apt) or set COSIM_FONT to a .ttf file",
-            )?;
+            .ok_or(if cfg!(windows) {
+                "no font for the plots: none of DejaVu Sans, Segoe UI or Arial is in the Windows fonts folder; set COSIM_FONT to a .ttf file"
+            } else {
+                "no font for the plots: install fonts-dejavu-core (apt) or set COSIM_FONT to a .ttf file"
+            })?;
         let bytes: &'static [u8] = Box::leak(
             std::fs::read(path)
                 .map_err(|e| format!("cannot read {path}: {e}"))?
