@@ -311,8 +311,12 @@ def test_cosim_exe_under_wine_runs_the_papers_system_as_the_linux_cosim_does(win
     """The paper's case, 20 s at 1 ms, by cosim.exe through the FMUs' win64 DLLs under Wine:
     every column of every row within 1e-9 (relative, and absolute near 0) of the Linux run
     through the .so files, which is more than the 1e-9 rad asked of the arms; the run folder it
-    unpacked the FMUs into is gone when it ends."""
+    unpacked the FMUs into is gone when it ends. cosim.exe imports Windows' own DLLs only."""
     run, root, _, _ = windows_cosim
+    dump = subprocess.run([tool("x86_64-w64-mingw32-objdump"), "-p", COSIM_EXE], capture_output=True, text=True,
+                          check=True).stdout
+    imports = {m.lower() for m in re.findall(r"DLL Name: (\S+)", dump)}
+    assert "kernel32.dll" in imports and imports <= SYSTEM_DLLS, imports - SYSTEM_DLLS
     from system import SSP
     args = ["--parameter-set", "resources/paper.ssv", "--stop", "20", "--step", "0.001", "--output-interval", "0.01"]
     cosim("run", SSP, *args, "--out", tmp_path / "linux", "-q")
