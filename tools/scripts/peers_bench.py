@@ -16,6 +16,10 @@ from libcosimpy.CosimExecution import CosimExecution
 from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
 
 
+# Pairs of 100-case Python sweeps, on the local cores and on one.
+SWEEP_PAIRS = 3
+
+
 def main(ssp):
     log_output_level(CosimLogLevel.ERROR)
     execution = CosimExecution.from_ssp_file(ssp, step_size=1_000_000)
@@ -34,14 +38,27 @@ def main(ssp):
     teleop_fmi.simulate_ssp(ssp, stop_time=20.0, step_size=1e-3, parameter_set="resources/paper.ssv")
     python = time.perf_counter() - start
     cases = [{"fwd_delay.delay": 0.05 * k, "bwd_delay.delay": 0.05 * k} for k in range(100)]
-    start = time.perf_counter()
-    teleop_fmi.sweep(ssp, cases)
-    sweep_local = time.perf_counter() - start
+    teleop_fmi.sweep(ssp, cases[:4])  # warm, as the Dask workers are below
     from concurrent.futures import ThreadPoolExecutor
-    with ThreadPoolExecutor(max_workers=1) as one:
+
+    def timed_sweep(executor):
         start = time.perf_counter()
-        teleop_fmi.sweep(ssp, cases, executor=one)
-        sweep_one_core = time.perf_counter() - start
+        teleop_fmi.sweep(ssp, cases, executor=executor)
+        return time.perf_counter() - start
+
+    # Alternated pairs, as `cargo xtask bench` times its own: the best of each, and the median
+    # over the pairs of one core's time over the local cores'.
+    local, single, ratios = [], [], []
+    with ThreadPoolExecutor(max_workers=1) as one:
+        for round in range(SWEEP_PAIRS):
+            if round % 2 == 0:
+                pair = (timed_sweep(None), timed_sweep(one))
+            else:
+                pair = tuple(reversed((timed_sweep(one), timed_sweep(None))))
+            local.append(pair[0])
+            single.append(pair[1])
+            ratios.append(pair[1] / pair[0])
+    sweep_local, sweep_one_core, sweep_ratio = min(local), min(single), sorted(ratios)[len(ratios) // 2]
     from distributed import Client, LocalCluster
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
             Client(cluster) as client:
@@ -50,7 +67,8 @@ def main(ssp):
         teleop_fmi.sweep(ssp, cases, executor=client)
         sweep_dask = time.perf_counter() - start
     print(json.dumps({"libcosim": libcosim, "fmpy": fmpy, "fmpy_csv": fmpy_csv, "python": python,
-                      "sweep_local": sweep_local, "sweep_one_core": sweep_one_core, "sweep_dask": sweep_dask}))
+                      "sweep_local": sweep_local, "sweep_one_core": sweep_one_core, "sweep_ratio": sweep_ratio,
+                      "sweep_dask": sweep_dask}))
 
 
 if __name__ == "__main__":

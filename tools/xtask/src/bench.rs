@@ -258,10 +258,32 @@ fn delay_sweeps(rounds: usize) -> Result<(f64, f64, f64), String> {
 /// and the median over the pairs of the first's time over the second's.
 fn alternated(
     rounds: usize,
+    first: impl FnMut() -> Result<f64, String>,
+    second: impl FnMut() -> Result<f64, String>,
+) -> Result<(f64, f64, f64), String> {
+    let pairs = pairs(rounds, first, second)?;
+    Ok((pairs.first, pairs.second, pairs.ratio))
+}
+
+/// What [`pairs`] measures.
+struct Pairs {
+    /// The best time of each.
+    first: f64,
+    second: f64,
+    /// The median over the pairs of the first's time over the second's, and of their difference.
+    ratio: f64,
+    difference: f64,
+}
+
+/// `first` and `second` in `rounds` pairs, which goes first alternating, so that each
+/// comparison is of runs a moment apart on a machine whose speed drifts.
+fn pairs(
+    rounds: usize,
     mut first: impl FnMut() -> Result<f64, String>,
     mut second: impl FnMut() -> Result<f64, String>,
-) -> Result<(f64, f64, f64), String> {
-    let (mut best_first, mut best_second, mut ratios) = (f64::INFINITY, f64::INFINITY, Vec::new());
+) -> Result<Pairs, String> {
+    let (mut best_first, mut best_second) = (f64::INFINITY, f64::INFINITY);
+    let (mut ratios, mut differences) = (Vec::new(), Vec::new());
     for round in 0..rounds {
         let (f, s) = if round % 2 == 0 {
             let f = first()?;
@@ -272,9 +294,24 @@ fn alternated(
         };
         (best_first, best_second) = (best_first.min(f), best_second.min(s));
         ratios.push(f / s);
+        differences.push(f - s);
     }
-    ratios.sort_by(f64::total_cmp);
-    Ok((best_first, best_second, ratios[ratios.len() / 2]))
+    let median = |mut values: Vec<f64>| {
+        values.sort_by(f64::total_cmp);
+        values[values.len() / 2]
+    };
+    Ok(Pairs {
+        first: best_first,
+        second: best_second,
+        ratio: median(ratios),
+        difference: median(differences),
+    })
+}
+
+/// A whole `cosim run` of the paper case with `extra` arguments against one without, in
+/// `rounds` alternated pairs.
+fn beside_in_process(rounds: usize, extra: &[&str]) -> Result<Pairs, String> {
+    pairs(rounds, || whole_process(1, extra), || whole_process(1, &[]))
 }
 
 /// The paired rounds of `tools/bench/benches/paired.rs`: each round runs the master, the
@@ -346,12 +383,12 @@ pub fn bench() -> Result<(), String> {
     let whole = whole_process(5, &[])?;
     let (whole_default, whole_one_thread, default_over_one) = default_threads(7)?;
     let (burners_one, burners_auto, burners_ratio) = parallel_stepping(3)?;
-    let one_isolated = whole_process(3, &["--isolate", "slave_arm"])?;
-    let all_isolated = whole_process(3, &["--isolate", "all"])?;
-    let grouped = whole_process(3, &["--isolate-group", "all"])?;
+    let one_isolated = beside_in_process(5, &["--isolate", "slave_arm"])?;
+    let all_isolated = beside_in_process(3, &["--isolate", "all"])?;
+    let grouped = beside_in_process(5, &["--isolate-group", "all"])?;
     // Both channels in packet mode: a packet every step, each with its own exponential jitter.
-    let packets = whole_process(
-        5,
+    let packets = beside_in_process(
+        7,
         &[
             "--param",
             "fwd_delay.packet_period=0.001",
@@ -365,7 +402,7 @@ pub fn bench() -> Result<(), String> {
     )?;
     // The same system of FMI 3.0 FMUs, run through Event Mode at every communication point.
     let fmi3 = whole_process_of("target/fmu/Teleoperation3.ssp", 5, &[])?;
-    let (sweep_one, sweep_all, sweep_ratio) = delay_sweeps(3)?;
+    let (sweep_one, sweep_all, sweep_ratio) = delay_sweeps(5)?;
     let (chain_set_up, trace_set_up) = set_up()?;
     let python = python::venv()?;
     python::install_teleop_fmi(&python)?;
@@ -385,6 +422,12 @@ pub fn bench() -> Result<(), String> {
         json_number(&peers, "sweep_dask")?,
     );
     let per_step = |s: f64| s / 20_000.0 * 1e6;
+    let (one_cost, all_cost) = (
+        per_step(one_isolated.difference),
+        per_step(all_isolated.difference),
+    );
+    let (group_cost, packet_ratio) = (per_step(grouped.difference), packets.ratio);
+    let python_sweep_ratio = json_number(&peers, "sweep_ratio")?;
     let report = format!(
         "paper case, 20 s at 1 ms (20000 steps, 7 FMUs), this machine, one run:\n\n\
          | runner | time | per step | ratio to our master |\n|---|---|---|---|\n\
@@ -401,22 +444,25 @@ pub fn bench() -> Result<(), String> {
          over the rounds of the ratio within each): our master {:.2}x the monolithic loop and the \
          floor {:.2}x it ({:.0} rounds), a whole `cosim run` {:.3} s, {:.2}x the master's stepping \
          ({:.0} rounds).\n\n\
-         isolation mode (whole process, best of 3; calls cross in shared memory): `--isolate slave_arm` \
-         {one_isolated:.2} s (+{:.1} us per step for the one isolated FMU), `--isolate all` \
-         {all_isolated:.2} s (+{:.0} us per step, {:.1} us per FMU-step, seven worker processes), \
-         `--isolate-group all` {grouped:.2} s (+{:.1} us per step, the seven FMUs in one worker).\n\n\
+         isolation mode (whole process, each beside an in-process run in alternated pairs: the best \
+         time, and the median of the differences; calls cross in shared memory): `--isolate slave_arm` \
+         {:.2} s (+{one_cost:.1} us per step for the one isolated FMU), `--isolate all` \
+         {:.2} s (+{all_cost:.0} us per step, {:.1} us per FMU-step, seven worker processes), \
+         `--isolate-group all` {:.2} s (+{group_cost:.1} us per step, the seven FMUs in one worker).\n\n\
          parallel stepping (whole process, four fixture FMUs of about 100 us a step each, 5 s at \
          1 ms): {burners_one:.2} s on one thread, {burners_auto:.2} s with the default `--threads \
          auto` ({burners_ratio:.2}x, the median of 3 pairs); the paper case with the default \
          {whole_default:.3} s against {whole_one_thread:.3} s with `--threads 1` (best of 7 each; \
          {default_over_one:.2}x, the median of the 7 pairs).\n\n\
          the packet channel (whole process, both directions a packet every 1 ms with 0.05 s of \
-         jitter): {packets:.3} s, {:.2}x the constant delay's run.\n\n\
+         jitter): {:.3} s, {packet_ratio:.2}x the constant delay's run (the median of 7 alternated \
+         pairs).\n\n\
          the same system of FMI 3.0 FMUs (`Teleoperation3.ssp`, Event Mode at every communication \
          point, the same rows): {fmi3:.3} s, {:.2}x the FMI 2.0 run.\n\n\
          from Python, in one process: `teleop_fmi.simulate_ssp` {from_python:.3} s against FMPy's \
          simulate_ssp {fmpy:.2} s ({:.0}x); a 100-case delay sweep (20 s each) {:.1} cases/s on the \
-         local cores ({:.2}x one core's {:.1}), {:.1} cases/s on a 2-worker Dask LocalCluster.\n",
+         local cores ({python_sweep_ratio:.2}x one core's {:.1}, the median of 3 alternated pairs), {:.1} \
+         cases/s on a 2-worker Dask LocalCluster.\n",
         per_step(monolith),
         monolith / ours,
         per_step(floor),
@@ -439,15 +485,14 @@ pub fn bench() -> Result<(), String> {
         pairs.whole,
         pairs.whole_over_stepping,
         pairs.whole_rounds,
-        per_step(one_isolated - whole),
-        per_step(all_isolated - whole),
-        per_step(all_isolated - whole) / 7.0,
-        per_step(grouped - whole),
-        packets / whole,
+        one_isolated.first,
+        all_isolated.first,
+        all_cost / 7.0,
+        grouped.first,
+        packets.first,
         fmi3 / whole,
         fmpy / from_python,
         100.0 / sweep_local,
-        sweep_one_core / sweep_local,
         100.0 / sweep_one_core,
         100.0 / sweep_dask
     );
@@ -478,32 +523,25 @@ pub fn bench() -> Result<(), String> {
             ),
         ),
         target(
-            packets / whole <= 1.3,
+            packet_ratio <= 1.3,
             &format!(
-                "the packet channel within 1.3x of the constant delay (whole process): {:.2}x",
-                packets / whole
+                "the packet channel within 1.3x of the constant delay (whole process): {packet_ratio:.2}x"
             ),
         ),
         target(
-            per_step(one_isolated - whole) <= 5.0,
-            &format!(
-                "`--isolate slave_arm` at most +5 us a step: +{:.1} us",
-                per_step(one_isolated - whole)
-            ),
+            one_cost <= 5.0,
+            &format!("`--isolate slave_arm` at most +5 us a step: +{one_cost:.1} us"),
         ),
         target(
-            per_step(all_isolated - whole) / 7.0 <= 8.0,
+            all_cost / 7.0 <= 8.0,
             &format!(
                 "`--isolate all` at most 8 us per FMU-step: {:.1} us",
-                per_step(all_isolated - whole) / 7.0
+                all_cost / 7.0
             ),
         ),
         target(
-            per_step(grouped - whole) <= 10.0,
-            &format!(
-                "`--isolate-group all` at most 10 us a step: {:.1} us",
-                per_step(grouped - whole)
-            ),
+            group_cost <= 10.0,
+            &format!("`--isolate-group all` at most 10 us a step: {group_cost:.1} us"),
         ),
         target(
             burners_ratio >= 1.8,
@@ -518,6 +556,12 @@ pub fn bench() -> Result<(), String> {
             ),
         ),
         target(
+            python_sweep_ratio >= 1.8,
+            &format!(
+                "`teleop_fmi.sweep` of 100 cases on {cores} cores at least 1.8x one core: {python_sweep_ratio:.2}x"
+            ),
+        ),
+        target(
             sweep_ratio >= 1.8,
             &format!("a 100-case delay sweep on {cores} cores at least 1.8x one core: {sweep_ratio:.2}x"),
         ),
@@ -526,7 +570,7 @@ pub fn bench() -> Result<(), String> {
         "{report}\nset-up (a whole `cosim run` of one step, best of 3): 8 000 chained delays {chain_set_up:.2} s, \
          10 delays reading one 1 000 000-row trace {trace_set_up:.2} s.\n\
          \n`cosim sweep`, 100 delays of 20 s: {sweep_all:.2} s on {cores} cores ({:.0} cases/s), {sweep_one:.2} s \
-         on one (best of 3 each; {sweep_ratio:.2}x, the median of the 3 pairs).\n\n\
+         on one (best of 5 each; {sweep_ratio:.2}x, the median of the 5 pairs).\n\n\
          | target (the stepping and whole-process ratios from the paired rounds) | this run |\n|---|---|\n{}",
         100.0 / sweep_all,
         targets.concat()
