@@ -36,8 +36,9 @@ pub fn flag() -> &'static AtomicUsize {
     static RECEIVED: AtomicUsize = AtomicUsize::new(0);
     static HANDLED: Once = Once::new();
     HANDLED.call_once(|| {
-        // The C runtime's `signal` does not survive Wine's console events; the console's own
-        // handler does. Without it Ctrl-C keeps its default action, which still stops the run.
+        // The console's control handler, not the C runtime's `signal` (through which
+        // signal-hook's handler crashed the process under Wine at Ctrl-C). Without it Ctrl-C
+        // keeps its default action, which still stops the run.
         let _ = ctrlc::set_handler(|| {
             if RECEIVED.swap(SIGINT, Ordering::SeqCst) != 0 {
                 std::process::exit(exit_code(SIGINT).into());

@@ -8,12 +8,7 @@ use std::ffi::{CStr, c_char, c_int, c_long, c_void};
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::sync::OnceLock;
 
-#[cfg(unix)]
-use libloading::os::unix::{Library, RTLD_LOCAL, RTLD_NOW};
-#[cfg(windows)]
-use libloading::os::windows::Library;
-
-use crate::library::{Resolve, api};
+use crate::library::{Library, Resolve, api, open_local};
 
 type Vector = *mut c_void;
 type Context = *mut c_void;
@@ -85,12 +80,7 @@ fn sundials() -> Result<&'static Sundials, String> {
         let mut tried = Vec::new();
         for name in &candidates {
             // SAFETY: loading runs SUNDIALS' initialisers, which only set up its own tables.
-            #[cfg(unix)]
-            let library = unsafe { Library::open(Some(name), RTLD_NOW | RTLD_LOCAL) };
-            // SAFETY: as above.
-            #[cfg(windows)]
-            let library = unsafe { Library::new(name) };
-            match library {
+            match unsafe { open_local(name.as_ref()) } {
                 Ok(library) => {
                     let functions = Sundials::resolve(&library).map_err(|missing| {
                         format!("{name} lacks {}: not SUNDIALS 6's CVODE", missing.join(", "))

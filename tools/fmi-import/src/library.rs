@@ -2,14 +2,14 @@
 //! functions and those of the interface it is run through, or the FMI 3.0 Co-Simulation functions this importer calls), libpython made
 //! global first when the FMU needs it (pythonfmu).
 
-use std::ffi::{c_char, c_int, c_void};
+use std::ffi::{OsStr, c_char, c_int, c_void};
 use std::path::Path;
 use std::sync::OnceLock;
 
 #[cfg(unix)]
-use libloading::os::unix::{Library, RTLD_GLOBAL, RTLD_LOCAL, RTLD_NOW};
+pub(crate) use libloading::os::unix::{Library, RTLD_GLOBAL, RTLD_LOCAL, RTLD_NOW};
 #[cfg(windows)]
-use libloading::os::windows::Library;
+pub(crate) use libloading::os::windows::Library;
 
 use crate::error::{Error, ErrorKind, Result};
 
@@ -254,14 +254,24 @@ fn needs_python(error: &str) -> bool {
     error.contains("undefined symbol: Py") || error.contains("undefined symbol: _Py")
 }
 
+/// Loads the shared library `name` (a path, or a name the system's loader looks for) with
+/// every symbol resolved now and none made global for later libraries.
+///
+/// # Safety
+/// The library's initialisers run: load only what is meant to run in this process.
+pub(crate) unsafe fn open_local(name: &OsStr) -> std::result::Result<Library, libloading::Error> {
+    // SAFETY: the caller's (see above).
+    #[cfg(unix)]
+    return unsafe { Library::open(Some(name), RTLD_NOW | RTLD_LOCAL) };
+    // SAFETY: the caller's (Windows resolves every import when it loads a DLL, and has no
+    // global symbols).
+    #[cfg(windows)]
+    return unsafe { Library::new(name) };
+}
+
 fn open(path: &Path) -> std::result::Result<Library, String> {
     // SAFETY: loading runs the FMU's initialisers; that is what importing an FMU means.
-    #[cfg(unix)]
-    let library = unsafe { Library::open(Some(path), RTLD_NOW | RTLD_LOCAL) };
-    // SAFETY: as above (Windows resolves every import when it loads a DLL).
-    #[cfg(windows)]
-    let library = unsafe { Library::new(path) };
-    library.map_err(|e| explain(&e))
+    unsafe { open_local(path.as_os_str()) }.map_err(|e| explain(&e))
 }
 
 /// Loads `path` and resolves the functions of table `A` (FMI 2.0's or FMI 3.0's).
