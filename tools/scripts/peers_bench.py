@@ -20,19 +20,29 @@ from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
 SWEEP_PAIRS = 3
 
 
-def main(ssp):
+def time_libcosim(ssp):
+    """libcosim's stepping of the paper case (loading not timed)."""
     log_output_level(CosimLogLevel.ERROR)
     execution = CosimExecution.from_ssp_file(ssp, step_size=1_000_000)
     start = time.perf_counter()
     assert execution.simulate_until(20_000_000_000)
-    libcosim = time.perf_counter() - start
+    return time.perf_counter() - start
+
+
+def time_fmpy(ssp):
+    """FMPy's simulate_ssp of the paper case, and its time with the CSV written too."""
     parameters = read_ssv(ssp, resource="resources/paper.ssv")
     start = time.perf_counter()
     result = simulate_ssp(ssp, stop_time=20.0, step_size=1e-3, parameter_set=parameters)
     fmpy = time.perf_counter() - start
     with tempfile.TemporaryDirectory() as folder:
         write_csv(Path(folder) / "Teleoperation.csv", result)
-    fmpy_csv = time.perf_counter() - start
+    return fmpy, time.perf_counter() - start
+
+
+def main(ssp):
+    libcosim = time_libcosim(ssp)
+    fmpy, fmpy_csv = time_fmpy(ssp)
     import teleop_fmi
     start = time.perf_counter()
     teleop_fmi.simulate_ssp(ssp, stop_time=20.0, step_size=1e-3, parameter_set="resources/paper.ssv")
@@ -76,4 +86,12 @@ if __name__ == "__main__":
 
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("ssp", help="the Teleoperation.ssp to time (cargo xtask bench passes target/fmu's)")
-    main(parser.parse_args().ssp)
+    parser.add_argument("--only", choices=["libcosim", "fmpy"],
+                        help="time one peer's stepping alone and print {\"seconds\": ...} (the paired rounds)")
+    args = parser.parse_args()
+    if args.only == "libcosim":
+        print(json.dumps({"seconds": time_libcosim(args.ssp)}))
+    elif args.only == "fmpy":
+        print(json.dumps({"seconds": time_fmpy(args.ssp)[0]}))
+    else:
+        main(args.ssp)

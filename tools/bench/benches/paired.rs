@@ -14,6 +14,10 @@ use bench::paper::{H, Paper, STEPS, root};
 const ROUNDS: usize = 100;
 /// Rounds of a whole `cosim run` against our master's stepping (each about 45 ms).
 const WHOLE_ROUNDS: usize = 20;
+/// Rounds of each peer (libcosim about 1.5 s, FMPy about 5 s) against our master's stepping.
+const PEER_ROUNDS: usize = 3;
+/// Our master's runs beside each peer run: their median is the round's figure.
+const MASTER_RUNS: usize = 5;
 
 fn median(mut values: Vec<f64>) -> f64 {
     values.sort_by(f64::total_cmp);
@@ -64,6 +68,60 @@ fn whole() -> f64 {
     elapsed.as_secs_f64()
 }
 
+/// One stepping of the paper case by `peer` (`libcosim` or `fmpy`), timed inside
+/// `tools/scripts/peers_bench.py` by the Python at `python`.
+fn peer(python: &str, peer: &str) -> f64 {
+    let root = root();
+    let output = Command::new(python)
+        .current_dir(&root)
+        .args([
+            "tools/scripts/peers_bench.py",
+            "--only",
+            peer,
+            "target/fmu/Teleoperation.ssp",
+        ])
+        .output()
+        .expect("the peers' Python runs");
+    assert!(
+        output.status.success(),
+        "{peer} failed: {}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    // It prints {"seconds": N} last (libcosim logs to standard output before it).
+    let text = String::from_utf8_lossy(&output.stdout);
+    let number = text
+        .rsplit("\"seconds\":")
+        .next()
+        .map(|n| n.trim().trim_end_matches('}').trim());
+    number
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("{peer} printed {text}"))
+}
+
+/// The median of [`MASTER_RUNS`] steppings by our master.
+fn masters(paper: &Paper) -> f64 {
+    median((0..MASTER_RUNS).map(|_| master(paper)).collect())
+}
+
+/// Per peer, the median over [`PEER_ROUNDS`] of its time over our master's beside it (before
+/// it in even rounds, after it in odd ones).
+fn peers(paper: &Paper, python: &str) -> [f64; 2] {
+    ["libcosim", "fmpy"].map(|name| {
+        let ratios = (0..PEER_ROUNDS)
+            .map(|round| {
+                if round % 2 == 0 {
+                    let ours = masters(paper);
+                    peer(python, name) / ours
+                } else {
+                    let theirs = peer(python, name);
+                    theirs / masters(paper)
+                }
+            })
+            .collect();
+        median(ratios)
+    })
+}
+
 fn main() {
     let paper = Paper::open();
     // Warm-up: caches, the page cache, the CPU's clock.
@@ -102,10 +160,15 @@ fn main() {
         wholes.push(w);
         whole_over.push(w / s);
     }
-    let [masters, monoliths, floors] = times;
+    // The peers, when `cargo xtask bench` names the Python that has them.
+    let [libcosim, fmpy] = match std::env::var("PEERS_PYTHON") {
+        Ok(python) => peers(&paper, &python),
+        Err(_) => [f64::NAN; 2],
+    };
+    let [master_times, monoliths, floors] = times;
     println!(
-        "{{\"rounds\": {ROUNDS}, \"master\": {:e}, \"monolith\": {:e}, \"floor\": {:e}, \"master_over_monolith\": {:.4}, \"floor_over_monolith\": {:.4}, \"whole_rounds\": {WHOLE_ROUNDS}, \"whole\": {:e}, \"whole_over_stepping\": {:.4}}}",
-        median(masters),
+        "{{\"rounds\": {ROUNDS}, \"master\": {:e}, \"monolith\": {:e}, \"floor\": {:e}, \"master_over_monolith\": {:.4}, \"floor_over_monolith\": {:.4}, \"whole_rounds\": {WHOLE_ROUNDS}, \"whole\": {:e}, \"whole_over_stepping\": {:.4}, \"peer_rounds\": {PEER_ROUNDS}, \"libcosim_over_master\": {libcosim:.2}, \"fmpy_over_master\": {fmpy:.2}}}",
+        median(master_times),
         median(monoliths),
         median(floors),
         median(over_monolith),

@@ -324,6 +324,10 @@ struct Paired {
     whole_rounds: f64,
     whole: f64,
     whole_over_stepping: f64,
+    /// Rounds of each peer beside our master's stepping, and the medians of their ratios.
+    peer_rounds: f64,
+    libcosim_over_master: f64,
+    fmpy_over_master: f64,
 }
 
 /// What `command` (run in the workspace's root) prints, or its error output if it fails.
@@ -357,8 +361,11 @@ fn cargo_bench(name: &str) -> Command {
     command
 }
 
-fn paired() -> Result<Paired, String> {
-    let json = stdout_of(&mut cargo_bench("paired"), "the paired rounds")?;
+fn paired(python: &std::path::Path) -> Result<Paired, String> {
+    let json = stdout_of(
+        cargo_bench("paired").env("PEERS_PYTHON", python),
+        "the paired rounds",
+    )?;
     Ok(Paired {
         rounds: json_number(&json, "rounds")?,
         master_over_monolith: json_number(&json, "master_over_monolith")?,
@@ -366,6 +373,9 @@ fn paired() -> Result<Paired, String> {
         whole_rounds: json_number(&json, "whole_rounds")?,
         whole: json_number(&json, "whole")?,
         whole_over_stepping: json_number(&json, "whole_over_stepping")?,
+        peer_rounds: json_number(&json, "peer_rounds")?,
+        libcosim_over_master: json_number(&json, "libcosim_over_master")?,
+        fmpy_over_master: json_number(&json, "fmpy_over_master")?,
     })
 }
 
@@ -379,7 +389,9 @@ pub fn bench() -> Result<(), String> {
     package::package_all()?;
     run(cargo().args(["build", "--release", "-p", "cosim-cli"]))?;
     run(&mut cargo_bench("teleoperation"))?;
-    let pairs = paired()?;
+    let python = python::venv()?;
+    python::install_teleop_fmi(&python)?;
+    let pairs = paired(&python)?;
     let whole = whole_process(5, &[])?;
     let (whole_default, whole_one_thread, default_over_one) = default_threads(7)?;
     let (burners_one, burners_auto, burners_ratio) = parallel_stepping(3)?;
@@ -404,8 +416,6 @@ pub fn bench() -> Result<(), String> {
     let fmi3 = whole_process_of("target/fmu/Teleoperation3.ssp", 5, &[])?;
     let (sweep_one, sweep_all, sweep_ratio) = delay_sweeps(5)?;
     let (chain_set_up, trace_set_up) = set_up()?;
-    let python = python::venv()?;
-    python::install_teleop_fmi(&python)?;
     let peers = stdout_of(
         Command::new(python).args(["tools/scripts/peers_bench.py", "target/fmu/Teleoperation.ssp"]),
         "timing the peers",
@@ -443,7 +453,8 @@ pub fn bench() -> Result<(), String> {
          in paired rounds (each runs the runners one after the other, milliseconds apart; the median \
          over the rounds of the ratio within each): our master {:.2}x the monolithic loop and the \
          floor {:.2}x it ({:.0} rounds), a whole `cosim run` {:.3} s, {:.2}x the master's stepping \
-         ({:.0} rounds).\n\n\
+         ({:.0} rounds); libcosim's stepping {:.0}x and FMPy's {:.0}x our master's beside it ({:.0} \
+         rounds each, our figure the median of 5 runs next to theirs).\n\n\
          isolation mode (whole process, each beside an in-process run in alternated pairs: the best \
          time, and the median of the differences; calls cross in shared memory): `--isolate slave_arm` \
          {:.2} s (+{one_cost:.1} us per step for the one isolated FMU), `--isolate all` \
@@ -485,6 +496,9 @@ pub fn bench() -> Result<(), String> {
         pairs.whole,
         pairs.whole_over_stepping,
         pairs.whole_rounds,
+        pairs.libcosim_over_master,
+        pairs.fmpy_over_master,
+        pairs.peer_rounds,
         one_isolated.first,
         all_isolated.first,
         all_cost / 7.0,
@@ -508,12 +522,12 @@ pub fn bench() -> Result<(), String> {
             &format!("the model code within 1.3x of it: {floor_over:.2}x"),
         ),
         target(
-            libcosim / ours >= 50.0,
-            &format!("at least 50x libcosim: {:.0}x", libcosim / ours),
+            pairs.libcosim_over_master >= 50.0,
+            &format!("at least 50x libcosim: {:.0}x", pairs.libcosim_over_master),
         ),
         target(
-            fmpy / ours >= 150.0,
-            &format!("at least 150x FMPy: {:.0}x", fmpy / ours),
+            pairs.fmpy_over_master >= 150.0,
+            &format!("at least 150x FMPy: {:.0}x", pairs.fmpy_over_master),
         ),
         target(
             pairs.whole_over_stepping <= 3.0,
