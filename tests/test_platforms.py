@@ -286,9 +286,9 @@ def windows_cosim(drivers):
                                 "--target x86_64-pc-windows-gnu (cargo xtask test does)")
     shutil.copy(COSIM_EXE, root / "cosim.exe")
 
-    def run(*args, timeout=600):
+    def run(*args, timeout=600, extra_env=None):
         return subprocess.run([wine, root / "cosim.exe", *map(str, args)], capture_output=True, text=True,
-                              cwd=root, env=env, timeout=timeout)
+                              cwd=root, env=dict(env, **(extra_env or {})), timeout=timeout)
     return run, root, wine, env
 
 
@@ -437,14 +437,11 @@ def test_cosim_exe_under_wine_writes_the_demo_and_a_sweep_as_the_linux_cosim_doe
     """`demo` (metrics, the seven figures, the report) and a two-case `sweep` (rayon's threads)
     under Wine: their metrics within 1e-9 of the Linux run's. Without a font in the Windows
     fonts folder (Wine's prefix has none) the plots say how to give one."""
-    run, root, wine, env = windows_cosim
+    run, *_ = windows_cosim
     from system import SSP
-    font = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf"
-    given = dict(env, COSIM_FONT=windows_path(font))
+    font = {"COSIM_FONT": windows_path("/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf")}
     cosim("demo", SSP, "--stop", "5", "--out", tmp_path / "linux")
-    demo = subprocess.run([wine, root / "cosim.exe", "demo", windows_path(SSP), "--stop", "5", "--out",
-                           windows_path(tmp_path / "windows")], capture_output=True, text=True, cwd=root,
-                          env=given, timeout=600)
+    demo = run("demo", windows_path(SSP), "--stop", "5", "--out", windows_path(tmp_path / "windows"), extra_env=font)
     assert demo.returncode == 0, demo.stderr[-2000:]
     figures = sorted(p.name for p in (tmp_path / "windows").glob("fig*.png"))
     assert len(figures) == 7 and (tmp_path / "windows" / "report.html").stat().st_size > 100_000, figures
@@ -452,9 +449,7 @@ def test_cosim_exe_under_wine_writes_the_demo_and_a_sweep_as_the_linux_cosim_doe
     assert min(metrics[0]["tracking_rms_rad"]) > 0 and close(*metrics), metrics
     vary = ["--vary", "fwd_delay.delay,bwd_delay.delay=0.5,1", "--stop", "3"]
     cosim("sweep", SSP, *vary, "--out", tmp_path / "sweep-linux")
-    sweep = subprocess.run([wine, root / "cosim.exe", "sweep", windows_path(SSP), *vary, "--out",
-                            windows_path(tmp_path / "sweep-windows")], capture_output=True, text=True, cwd=root,
-                           env=given, timeout=600)
+    sweep = run("sweep", windows_path(SSP), *vary, "--out", windows_path(tmp_path / "sweep-windows"), extra_env=font)
     assert sweep.returncode == 0, sweep.stderr[-2000:]
     ours, theirs = rows(tmp_path / "sweep-linux" / "sweep.csv"), rows(tmp_path / "sweep-windows" / "sweep.csv")
     assert len(ours) == 3 and ours[0] == theirs[0], (ours, theirs)

@@ -62,12 +62,12 @@ def main(ssp):
     with ThreadPoolExecutor(max_workers=1) as one:
         for round in range(SWEEP_PAIRS):
             if round % 2 == 0:
-                pair = (timed_sweep(None), timed_sweep(one))
+                local.append(timed_sweep(None))
+                single.append(timed_sweep(one))
             else:
-                pair = tuple(reversed((timed_sweep(one), timed_sweep(None))))
-            local.append(pair[0])
-            single.append(pair[1])
-            ratios.append(pair[1] / pair[0])
+                single.append(timed_sweep(one))
+                local.append(timed_sweep(None))
+            ratios.append(single[-1] / local[-1])
     sweep_local, sweep_one_core, sweep_ratio = min(local), min(single), sorted(ratios)[len(ratios) // 2]
     from distributed import Client, LocalCluster
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \

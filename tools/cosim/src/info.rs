@@ -51,10 +51,12 @@ fn describe_fmu(md: &ModelDescription, out: &mut String) {
         cap(&md.guid)
     );
     let fmi3 = md.fmi3.as_deref();
-    let (platform, step) = match fmi3 {
-        Some(_) => (fmi_import::PLATFORM3, "fmi3DoStep"),
-        None => (fmi_import::PLATFORM, "fmi2DoStep"),
+    let step = if fmi3.is_some() {
+        "fmi3DoStep"
+    } else {
+        "fmi2DoStep"
     };
+    let binary = |id: &str| fmi_import::binary_entry(fmi3.is_some(), id);
     let interfaces = match (md.co_simulation.is_some(), me) {
         (true, Some(_)) => {
             "Co-Simulation and Model Exchange (run as Co-Simulation; --interface me integrates it with CVODE)"
@@ -67,11 +69,10 @@ fn describe_fmu(md: &ModelDescription, out: &mut String) {
     if let Some(me) = me {
         let _ = writeln!(
             out,
-            "model exchange: {} continuous states, {} event indicators, binary binaries/{platform}/{}.{}{}",
+            "model exchange: {} continuous states, {} event indicators, binary {}{}",
             md.derivatives.len(),
             md.event_indicators,
-            me.model_identifier,
-            fmi_import::BINARY_SUFFIX,
+            binary(&me.model_identifier),
             if me.completed_integrator_step_not_needed {
                 ", fmi2CompletedIntegratorStep not needed"
             } else {
@@ -80,12 +81,7 @@ fn describe_fmu(md: &ModelDescription, out: &mut String) {
         );
     }
     if md.co_simulation.is_some() {
-        let _ = writeln!(
-            out,
-            "binary: binaries/{platform}/{}.{}",
-            cs.model_identifier,
-            fmi_import::BINARY_SUFFIX
-        );
+        let _ = writeln!(out, "binary: {}", binary(&cs.model_identifier));
     }
     if fmi3.is_some() {
         let event_mode = if md.uses_event_mode() {

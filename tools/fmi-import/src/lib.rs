@@ -180,6 +180,14 @@ pub const BINARY_SUFFIX: &str = if cfg!(windows) { "dll" } else { "so" };
 /// FMI 3.0's name of the same platform.
 pub const PLATFORM3: &str = fmi2_types::fmi3::PLATFORM;
 
+/// Where this platform's binary of `model_identifier` is inside an FMU: on Linux
+/// `binaries/linux64/<id>.so` for FMI 2.0, `binaries/x86_64-linux/<id>.so` for FMI 3.0
+/// (`win64`, `x86_64-windows` and `.dll` on Windows).
+pub fn binary_entry(fmi3: bool, model_identifier: &str) -> String {
+    let platform = if fmi3 { PLATFORM3 } else { PLATFORM };
+    format!("binaries/{platform}/{model_identifier}.{BINARY_SUFFIX}")
+}
+
 /// Unpacks (or finds) an FMU and parses its description; loads nothing.
 fn unpack_and_describe(
     source: Source<'_>,
@@ -374,11 +382,9 @@ impl Fmu {
         self.description.fmi3.is_some()
     }
 
-    /// Where this platform's binary is inside the FMU: on Linux `binaries/linux64/<id>.so` for
-    /// FMI 2.0, `binaries/x86_64-linux/<id>.so` for FMI 3.0 (`win64`, `x86_64-windows`, `.dll`).
+    /// Where this platform's binary is inside the FMU (see [`binary_entry`]).
     pub fn binary_entry(&self, model_identifier: &str) -> String {
-        let platform = if self.is_fmi3() { PLATFORM3 } else { PLATFORM };
-        format!("binaries/{platform}/{model_identifier}.{BINARY_SUFFIX}")
+        binary_entry(self.is_fmi3(), model_identifier)
     }
 
     fn binary(&self, model_identifier: &str) -> PathBuf {

@@ -200,6 +200,7 @@ pub enum PythonPreload {
     Never,
 }
 
+#[cfg(unix)]
 fn libpython_path() -> std::result::Result<String, String> {
     if let Ok(path) = std::env::var("FMI_IMPORT_LIBPYTHON") {
         return Ok(path);
@@ -223,9 +224,9 @@ pub fn preload_libpython() -> std::result::Result<(), String> {
     static LOADED: OnceLock<std::result::Result<(), String>> = OnceLock::new();
     LOADED
         .get_or_init(|| {
-            let path = libpython_path()?;
             #[cfg(unix)]
             {
+                let path = libpython_path()?;
                 // SAFETY: libpython's initialisers are safe to run; it stays loaded for the process.
                 let library = unsafe { Library::open(Some(&path), RTLD_NOW | RTLD_GLOBAL) }
                     .map_err(|e| format!("cannot load {path} globally: {}", explain(&e)))?;
@@ -234,9 +235,7 @@ pub fn preload_libpython() -> std::result::Result<(), String> {
             }
             // A DLL names the DLLs it imports from: Windows has no global symbols to provide.
             #[cfg(windows)]
-            Err(format!(
-                "{path}: a Python FMU's DLL loads its own python3.dll on Windows"
-            ))
+            Err("libpython cannot be made global on Windows: a pythonfmu DLL finds its own python3.dll and needs no preloading".into())
         })
         .clone()
 }

@@ -64,7 +64,7 @@ struct Header {
 }
 
 /// A word the worker writes and the master reads only after something went wrong, in a cache
-/// line of its own so that writing it costs the worker nothing.
+/// line of its own so that writing it never contends with the lanes' counters.
 #[repr(C, align(128))]
 struct Note(AtomicU32);
 

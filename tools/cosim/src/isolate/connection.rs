@@ -14,13 +14,10 @@ use fmi_import::{Error, ErrorKind, PythonPreload, Result, Status};
 use shm_link::{Link, Waited};
 
 use super::protocol::{Request, send};
-use super::{Isolation, MASTER_PID};
+use super::{FREE_GRACE, Isolation, MASTER_PID};
 
 /// How often a wait for a worker looks at the interrupt flag and whether the worker is alive.
 const POLL: Duration = Duration::from_millis(10);
-
-/// How long a worker gets to free its instances and exit before it is killed.
-pub(super) const FREE_GRACE: Duration = Duration::from_secs(5);
 
 /// The master's end of one worker process.
 pub(super) struct Connection {

@@ -25,7 +25,10 @@ use std::time::Duration;
 
 use fmi_import::{Error, ErrorKind, Fmu, PythonPreload, Result};
 
-use connection::{Connection, FREE_GRACE};
+use connection::Connection;
+
+/// How long a worker gets to free its instances and exit before it is killed.
+const FREE_GRACE: Duration = Duration::from_secs(5);
 use protocol::{Read, ReadKind, Reply, Request, send};
 
 /// Which components run isolated, and how long one of their calls may take.

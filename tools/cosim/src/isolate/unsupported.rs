@@ -9,9 +9,6 @@ use fmi_import::{Error, ErrorKind, Result};
 
 use super::Isolation;
 
-/// How long a worker gets to free its instances and exit before it is killed.
-pub(super) const FREE_GRACE: Duration = Duration::from_secs(5);
-
 /// Never made: [`Connection::spawn`] always refuses.
 pub(super) struct Connection {
     never: Infallible,
