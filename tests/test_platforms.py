@@ -54,7 +54,29 @@ def drivers(tmp_path_factory):
                     PLATFORMS / "synch.def"], check=True)
     wine = tool("wine64", "/usr/lib/wine/wine64", "wine")
     env = dict(os.environ, WINEPREFIX=str(root / "prefix"), WINEDEBUG="-all")
-    return root, wine, env
+    # One wineserver for the whole module: a client that arrives while the last one's server
+    # is shutting down can be dropped by it ("recvmsg: Connection reset by peer", exit 1).
+    (root / "prefix").mkdir()
+    server = tool("wineserver", "/usr/lib/wine/wineserver")
+    subprocess.run([server, "--persistent"], env=env, check=True)
+    # The prefix made, and Wine's own services started, before any test: they outlive the
+    # program that starts them, and would hold its output pipes open.
+    subprocess.run([wine, "wineboot", "--init"], env=env, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                   stderr=subprocess.DEVNULL, timeout=300, check=True)
+    yield root, wine, env
+    subprocess.run([server, "--kill"], env=env)
+
+
+def under_wine(wine, program, *args, **options):
+    """`program` run under Wine. Once more if Wine itself failed to start it: exit 1 with
+    nothing printed, or Wine's own client error (a program of ours prints why it fails)."""
+    command = [wine, program, *map(str, args)]
+    done = subprocess.run(command, capture_output=True, text=True, **options)
+    if done.returncode == 1 and not done.stdout and (not done.stderr or
+                                                     done.stderr.startswith("wine client error")):
+        print(f"Wine failed to start {program} ({done.stderr.strip() or 'no output'}); once more")
+        done = subprocess.run(command, capture_output=True, text=True, **options)
+    return done
 
 
 def unpacked(model, folder):
@@ -110,9 +132,8 @@ def test_the_win64_binary_under_wine_does_what_the_linux64_one_does(model, drive
     assert linux.returncode == 0, linux.stderr[-2000:]
     # The DLL beside the driver and its stand-ins; Wine names the root folder Z:.
     shutil.copy(folder / "binaries" / "win64" / f"{model}.dll", root / f"{model}.dll")
-    windows = subprocess.run([wine, root / "driver.exe", f"{model}.dll", description.guid,
-                              "file:///Z:" + str(folder / "resources"), *sets, *shown],
-                             capture_output=True, text=True, timeout=300, cwd=root, env=env)
+    windows = under_wine(wine, root / "driver.exe", f"{model}.dll", description.guid,
+                         "file:///Z:" + str(folder / "resources"), *sets, *shown, timeout=300, cwd=root, env=env)
     assert windows.returncode == 0, windows.stderr[-2000:]
     ours, theirs = printout(linux.stdout), printout(windows.stdout)
     assert ours[-1] == ["done"] and len(ours) == len(theirs), (linux.stdout[-500:], windows.stdout[-500:])
@@ -202,8 +223,8 @@ def test_the_papers_system_stepped_through_the_win64_dlls_under_wine_ends_where_
     linux = subprocess.run([root / "driver", "--system", wiring(False), "20000"], capture_output=True, text=True,
                            timeout=300)
     assert linux.returncode == 0, linux.stdout[-500:] + linux.stderr[-2000:]
-    windows = subprocess.run([wine, root / "driver.exe", "--system", "Z:" + str(wiring(True)), "20000"],
-                             capture_output=True, text=True, timeout=600, cwd=root, env=env)
+    windows = under_wine(wine, root / "driver.exe", "--system", "Z:" + str(wiring(True)), "20000", timeout=600,
+                         cwd=root, env=env)
     assert windows.returncode == 0, windows.stdout[-500:] + windows.stderr[-2000:]
     ours, theirs = printout(linux.stdout), printout(windows.stdout)
     assert len(ours) == 22 and ours[-1] == ["done"] and len(theirs) == len(ours), (ours[-2:], theirs[-2:])
@@ -287,8 +308,8 @@ def windows_cosim(drivers):
     shutil.copy(COSIM_EXE, root / "cosim.exe")
 
     def run(*args, timeout=600, extra_env=None):
-        return subprocess.run([wine, root / "cosim.exe", *map(str, args)], capture_output=True, text=True,
-                              cwd=root, env=dict(env, **(extra_env or {})), timeout=timeout)
+        return under_wine(wine, root / "cosim.exe", *args, cwd=root, env=dict(env, **(extra_env or {})),
+                          timeout=timeout)
     return run, root, wine, env
 
 

@@ -3,25 +3,25 @@
 //! with Wine as the runner).
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::process::{Command, Stdio};
 
 use crate::{cargo, package::WINDOWS, root, run};
 
 /// The crates whose tests run under Wine: everything the Windows `cosim.exe` is made of.
 const CRATES: &[&str] = &["fmi-import", "cosim"];
 
-/// Wine's launcher: `wine64` on the PATH, where Debian's `wine64` package puts it, or `wine`.
-fn wine() -> Result<PathBuf, String> {
+/// A program of Wine's: `name` on the PATH, or where Debian's packages put it, or `fallback`.
+fn wine_program(name: &str, fallback: &str) -> Result<PathBuf, String> {
     let path = std::env::var_os("PATH").unwrap_or_default();
     let on_path = |name: &str| {
         std::env::split_paths(&path)
             .map(|d| d.join(name))
             .find(|p| p.is_file())
     };
-    on_path("wine64")
-        .or_else(|| Some(PathBuf::from("/usr/lib/wine/wine64")).filter(|p| p.is_file()))
-        .or_else(|| on_path("wine"))
-        .ok_or_else(|| "wine is missing: apt-get install wine64 (.ci/run does)".into())
+    on_path(name)
+        .or_else(|| Some(Path::new("/usr/lib/wine").join(name)).filter(|p| p.is_file()))
+        .or_else(|| on_path(fallback))
+        .ok_or_else(|| format!("{name} is missing: apt-get install wine64 (.ci/run does)"))
 }
 
 /// The two stand-in DLLs Wine 8.0 needs for current Rust's binaries (see tests/platforms), built
@@ -53,10 +53,33 @@ pub fn test() -> Result<(), String> {
     for krate in CRATES {
         test.args(["-p", krate]);
     }
-    run(test
-        .env("CARGO_TARGET_X86_64_PC_WINDOWS_GNU_RUNNER", wine()?)
-        .env("WINEPREFIX", folder.join("prefix"))
+    let prefix = folder.join("prefix");
+    std::fs::create_dir_all(&prefix).map_err(|e| format!("cannot create {}: {e}", prefix.display()))?;
+    // One wineserver for every test process: a client that arrives while the last one's server
+    // is shutting down can be dropped by it ("recvmsg: Connection reset by peer", exit 1).
+    let server = wine_program("wineserver", "wineserver64")?;
+    run(Command::new(&server)
+        .arg("--persistent")
+        .env("WINEPREFIX", &prefix))?;
+    // The prefix made, and Wine's own services started, before the tests: they outlive the
+    // process that starts them, and would hold its output open.
+    let wine = wine_program("wine64", "wine")?;
+    run(Command::new(&wine)
+        .args(["wineboot", "--init"])
+        .env("WINEPREFIX", &prefix)
+        .env("WINEDEBUG", "-all")
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null()))?;
+    let tested = run(test
+        .env("CARGO_TARGET_X86_64_PC_WINDOWS_GNU_RUNNER", &wine)
+        .env("WINEPREFIX", &prefix)
         .env("WINEDEBUG", "-all")
         // Wine maps the root folder to Z:, and looks for DLLs on WINEPATH too.
-        .env("WINEPATH", format!("Z:{}", folder.display())))
+        .env("WINEPATH", format!("Z:{}", folder.display())));
+    let _ = Command::new(&server)
+        .arg("--kill")
+        .env("WINEPREFIX", &prefix)
+        .status();
+    tested
 }
