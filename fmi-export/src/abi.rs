@@ -126,23 +126,23 @@ pub(crate) fn call<M: Model, F: Call>(
     function: F,
     body: impl FnOnce(&mut Instance<M>) -> Outcome,
 ) -> Status {
-    let name = function.name();
     // SAFETY: the master passes a component of this model that it has not freed (FMI 2.0).
     let Some(instance) = (unsafe { handle::borrow::<M>(c) }) else {
         return Status::Error;
     };
     let state = instance.sim.state;
     if !function.allowed_in(state) {
-        return refuse_call(&instance.log, name, F::state_name(state), F::RULE);
+        return refuse_call(&instance.log, function.name(), F::state_name(state), F::RULE);
     }
-    // The outcomes other than a plain success are out of line, which keeps this path short.
+    // The outcomes other than a plain success are out of line, which keeps this path short;
+    // only they look up the call's name.
     match catch_unwind(AssertUnwindSafe(|| body(instance))) {
         Ok(Ok(status)) if !instance.log.enabled(Category::Calls) => status,
-        Ok(Ok(status)) => log_call(&instance.log, name, status),
-        Ok(Err(failure)) => log_failure(&instance.log, name, failure),
+        Ok(Ok(status)) => log_call(&instance.log, function.name(), status),
+        Ok(Err(failure)) => log_failure(&instance.log, function.name(), failure),
         Err(panic) => {
             instance.sim.state = State::Error;
-            log_panic(&instance.log, name, panic)
+            log_panic(&instance.log, function.name(), panic)
         }
     }
 }

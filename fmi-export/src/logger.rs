@@ -88,6 +88,7 @@ impl Logger {
     }
 
     /// Whether messages of `category` reach the master.
+    #[inline]
     pub(crate) fn enabled(&self, category: Category) -> bool {
         match category {
             Category::Error => true,

@@ -171,6 +171,8 @@ impl Call for Function {
         Function::name(self)
     }
 
+    // Every call tests it: inlined into the models' crates, which `call` is compiled in.
+    #[inline]
     fn allowed_in(self, state: State) -> bool {
         Function::allowed_in(self, state)
     }
@@ -232,6 +234,7 @@ impl Function {
     /// The states in which the standard allows the call. A Co-Simulation instance is never in
     /// Event or Continuous-Time Mode, a Model Exchange one never in stepComplete or stepFailed,
     /// so one table serves both interfaces.
+    #[inline]
     const fn allowed_states(self) -> u8 {
         use Function::*;
         match self {
@@ -272,6 +275,7 @@ impl Function {
     }
 
     /// Whether the call is allowed in `state`.
+    #[inline]
     pub fn allowed_in(self, state: State) -> bool {
         self.allowed_states() & bit(state) != 0
     }

@@ -23,6 +23,7 @@ macro_rules! functions {
                 match self { $(Function3::$variant => $name,)+ }
             }
 
+            #[inline]
             const fn allowed_states(self) -> u8 {
                 match self { $(Function3::$variant => $states,)+ }
             }
@@ -113,6 +114,8 @@ impl Call for Function3 {
         Function3::name(self)
     }
 
+    // Every call tests it: inlined into the models' crates, which `call` is compiled in.
+    #[inline]
     fn allowed_in(self, state: State) -> bool {
         self.allowed_states() & bit(state) != 0
     }
