@@ -29,10 +29,10 @@ def fixtures(tmp_path_factory):
     }
 
 
-def chain_ssp(path, fixtures, integrator="integrator", second=False, transformation=""):
+def chain_ssp(path, fixtures, integrator="integrator", second=False, transformation="", second_transformation=""):
     """ramp.s -> integrator.u (with `transformation` inside that connection), and with
     `second`, integrator.y -> second.u (a feedthrough output driving another integrator: the
-    connection that needs an order)."""
+    connection that needs an order; with `second_transformation` inside it)."""
     def component(name, fmu, connectors):
         ports = "".join(f'<ssd:Connector name="{c}" kind="{k}"><ssc:Real/></ssd:Connector>' for c, k in connectors)
         return (f'<ssd:Component name="{name}" type="application/x-fmu-sharedlibrary" '
@@ -44,7 +44,8 @@ def chain_ssp(path, fixtures, integrator="integrator", second=False, transformat
         elements += component("second", integrator, integrator_ports)
         links.append(("integrator", "y", "second", "u"))
     connections = "".join(f'<ssd:Connection startElement="{a}" startConnector="{b}" endElement="{c}" endConnector="{d}">'
-                          f'{transformation if k == 0 else ""}</ssd:Connection>' for k, (a, b, c, d) in enumerate(links))
+                          f'{[transformation, second_transformation][k]}</ssd:Connection>'
+                          for k, (a, b, c, d) in enumerate(links))
     ssd = f"""<?xml version="1.0" encoding="UTF-8"?>
 <ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"
     xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" version="1.0" name="Chain">
@@ -118,6 +119,25 @@ def test_a_feedthrough_connection_is_gauss_seidel_ordered_and_jacobi_otherwise(m
     assert np.array_equal(rows["second.y"], y)
     # The two couplings differ: the test can tell them apart.
     assert not np.array_equal(integrate(first_y[1:]), integrate(np.concatenate([[0.0], first_y[1:-1]])))
+
+
+@pytest.mark.parametrize("transformation", ["", '<ssc:LinearTransformation factor="-2.5" offset="0.75"/>'],
+                         ids=["plain", "transformed"])
+def test_a_group_passes_a_feedthrough_output_inside_its_worker_as_the_master_would(transformation, fixtures,
+                                                                                    tmp_path):
+    """In one worker, second's input is integrator's output of the same step: the worker reads
+    it after integrator's step, through the connection's transformation, within the one round
+    trip of the step; the rows are the in-process run's byte for byte. (One thread: the
+    default times the first 50 steps one member at a time before it settles.)"""
+    ssp = chain_ssp(tmp_path / "chain.ssp", fixtures, second=True, second_transformation=transformation)
+    for name, flags in [("alone", []), ("grouped", ["--isolate-group", "all", "--threads", "1"])]:
+        cosim("run", ssp, "--step", str(H), "--stop", str(STOP), *flags, "--out", tmp_path / name)
+    alone = (tmp_path / "alone" / "Chain.csv").read_bytes()
+    assert alone == (tmp_path / "grouped" / "Chain.csv").read_bytes()
+    rows = read_csv(tmp_path / "alone" / "Chain.csv")
+    factor, offset = (-2.5, 0.75) if transformation else (1.0, 0.0)
+    u = factor * rows["integrator.y"][1:] + offset
+    assert np.array_equal(rows["second.z"], integrate(u))
 
 
 def test_an_fmu_that_declares_the_sampled_convention_reports_at_the_sample_instant(fixtures, tmp_path):

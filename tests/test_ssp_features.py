@@ -259,6 +259,37 @@ def test_connections_convert_units_and_transform(fmus, tmp_path, from_unit, to_u
         assert not np.allclose(rows["integ.z"], unchanged)
 
 
+def typed_ssp(tmp_path, fmus, name):
+    """a.count -> b.int_in, then b's outputs that depend on that input (twice, an Integer;
+    negated, a Boolean; mode_seen, an Enumeration) -> c's inputs: c reads b's Integer, Boolean
+    and Enumeration outputs of the same step."""
+    ins = [connector("int_in", "input", type_="Integer"), connector("bool_in", "input", type_="Boolean"),
+           connector("enum_in", "input", type_="Enumeration name=\"Mode\"")]
+    outs = [connector("count", "output", type_="Integer"), connector("twice", "output", type_="Integer"),
+            connector("negated", "output", type_="Boolean"),
+            connector("mode_seen", "output", type_="Enumeration name=\"Mode\"")]
+    links = [connection("a.count", "b.int_in"), connection("b.twice", "c.int_in"),
+             connection("b.negated", "c.bool_in"), connection("b.mode_seen", "c.enum_in")]
+    ssd = document(system("Top", [component(n, "typed", ins + outs) for n in "abc"], links))
+    return pack(tmp_path / f"{name}.ssp", ssd, {"typed": fmus["typed"]})
+
+
+def test_a_group_steps_members_fed_other_types_of_the_same_step_as_the_in_process_run_does(fmus, tmp_path):
+    """In one worker, the steps of a group cross in one round trip where a member's inputs of the
+    same step are Reals the worker reads itself (tests/test_clock.py); here c reads b's Integer,
+    Boolean and Enumeration outputs of the same step, so b and c cross in round trips of their
+    own. The rows are the in-process run's byte for byte. (One thread: the default times the
+    first 50 steps one member at a time.)"""
+    ssp = typed_ssp(tmp_path, fmus, "typed")
+    rows = {}
+    for name, flags in [("alone", []), ("grouped", ["--isolate-group", "all", "--threads", "1"])]:
+        cosim("run", ssp, "--step", str(H), "--stop", str(STOP), *flags, "--out", tmp_path / name)
+        rows[name] = (tmp_path / name / "Top.csv").read_bytes()
+    assert rows["alone"] == rows["grouped"]
+    lines = rows["alone"].decode().splitlines()
+    assert len(lines) == N + 2 and len({line.split(",", 1)[1] for line in lines[1:]}) > 1, lines
+
+
 def test_incompatible_or_undefined_units_are_refused_naming_both_ends(fmus, tmp_path):
     error = one_error(cosim("run", chain(fmus, tmp_path, "bad", "m", "K"), "--out", tmp_path, check=False))
     assert "the connection ramp.s -> integ.u" in error and "`m` (m) and `K` (K) are units of different dimensions" in error

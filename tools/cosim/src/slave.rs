@@ -6,7 +6,7 @@ use std::sync::Arc;
 
 use fmi_import::{Error, ErrorKind, Fmu, Instance, Result, Status};
 
-use crate::isolate::{Isolation, Proxy, Workers};
+use crate::isolate::{Isolation, Link, Proxy, Workers};
 
 /// A component implemented in Rust instead of by its FMU's binary (a test double, or a model
 /// run without packaging it): the FMI 2.0 calls the master makes, with their FMI meaning. Its
@@ -135,6 +135,23 @@ impl Slave {
         match self {
             Slave::Isolated(p) => Some(p.worker_id()),
             Slave::Local(_) | Slave::Custom(_) => None,
+        }
+    }
+
+    /// Its index among its worker's instances (`None` in this process).
+    pub fn worker_index(&self) -> Option<u32> {
+        match self {
+            Slave::Isolated(p) => Some(p.index()),
+            Slave::Local(_) | Slave::Custom(_) => None,
+        }
+    }
+
+    /// `fmi2SetReal` of an isolated instance, with the values `links` name read in its worker
+    /// from the other instances there.
+    pub fn set_real_linked(&mut self, vrs: &[u32], values: &[f64], links: &[Link]) -> Result<()> {
+        match self {
+            Slave::Isolated(p) => p.set_real_linked(vrs, values, links),
+            Slave::Local(_) | Slave::Custom(_) => Err(not_isolated("set_real_linked")),
         }
     }
 

@@ -29,6 +29,7 @@ use connection::Connection;
 
 /// How long a worker gets to free its instances and exit before it is killed.
 const FREE_GRACE: Duration = Duration::from_secs(5);
+pub use protocol::Link;
 use protocol::{Read, ReadKind, Reply, Request, send};
 
 /// Which components run isolated, and how long one of their calls may take.
@@ -147,6 +148,11 @@ impl Proxy {
     /// Which worker it runs in (the same number for the members of one group).
     pub fn worker_id(&self) -> usize {
         Arc::as_ptr(&self.worker) as usize
+    }
+
+    /// Its index among its worker's instances, which a [`Link`] names.
+    pub fn index(&self) -> u32 {
+        self.index
     }
 
     /// Sends a request whose reply is only a status without waiting for it: a setter's error
@@ -295,6 +301,15 @@ impl Proxy {
     /// `fmi2SetReal`, posted.
     pub fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Result<()> {
         self.post(&Request::SetReal(Cow::Borrowed(vrs), Cow::Borrowed(values)))
+    }
+
+    /// `fmi2SetReal`, posted, with the values `links` name read in the worker when it comes.
+    pub fn set_real_linked(&mut self, vrs: &[u32], values: &[f64], links: &[Link]) -> Result<()> {
+        self.post(&Request::SetRealLinked(
+            Cow::Borrowed(vrs),
+            Cow::Borrowed(values),
+            Cow::Borrowed(links),
+        ))
     }
 
     /// `fmi2SetInteger`, posted.

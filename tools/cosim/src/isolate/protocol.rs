@@ -37,6 +37,10 @@ pub enum Request<'a> {
     SetInteger(Cow<'a, [u32]>, Cow<'a, [i32]>),
     SetBoolean(Cow<'a, [u32]>, Cow<'a, [bool]>),
     SetString(Cow<'a, [u32]>, Vec<Cow<'a, str>>),
+    /// `fmi2SetReal` of values some of which the worker reads first from its other instances'
+    /// outputs ([`Link`]): a group's members whose inputs are fed by each other within a step
+    /// then step in one round trip.
+    SetRealLinked(Cow<'a, [u32]>, Cow<'a, [f64]>, Cow<'a, [Link]>),
     /// `fmi2DoStep`, then, if it succeeds, the reads the master made after the previous step,
     /// answered in one [`Reply::Stepped`]: `then` when they changed, else those of the last
     /// step (the worker keeps them).
@@ -79,12 +83,13 @@ impl Request<'_> {
             Request::GetBooleanStatus(_) => 14,
             Request::Free => 15,
             Request::Exit => 16,
+            Request::SetRealLinked(..) => 17,
         }
     }
 }
 
 /// The FMI functions requests stand for, by [`Request::code`].
-pub const FUNCTIONS: [&str; 17] = [
+pub const FUNCTIONS: [&str; 18] = [
     "fmi2Instantiate",
     "fmi2SetupExperiment",
     "fmi2EnterInitializationMode",
@@ -102,7 +107,19 @@ pub const FUNCTIONS: [&str; 17] = [
     "fmi2GetBooleanStatus",
     "fmi2FreeInstance",
     "exit",
+    "fmi2SetReal",
 ];
+
+/// One value of a [`Request::SetRealLinked`]: at position `at`, the Real output `vr` of the
+/// worker's instance `from`, read when the request is answered (after that instance's step of
+/// the same batch), through `factor * x + offset` if the connection has a transformation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Link {
+    pub at: u32,
+    pub from: u32,
+    pub vr: u32,
+    pub linear: Option<(f64, f64)>,
+}
 
 /// What a worker notes before it answers a request: the instance and the function.
 pub fn note(index: u32, request: &Request<'_>) -> u32 {

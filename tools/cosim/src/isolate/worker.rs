@@ -196,6 +196,25 @@ impl Worker {
             Request::SetReal(vrs, values) => self.instance(index)?.set_real(&vrs, &values).map(done)?,
             Request::SetInteger(vrs, values) => self.instance(index)?.set_integer(&vrs, &values).map(done)?,
             Request::SetBoolean(vrs, values) => self.instance(index)?.set_boolean(&vrs, &values).map(done)?,
+            Request::SetRealLinked(vrs, values, links) => {
+                let mut values = values.into_owned();
+                for link in links.iter() {
+                    let mut x = [0.0];
+                    self.instance(link.from as usize)?.get_real(&[link.vr], &mut x)?;
+                    let slot = values.get_mut(link.at as usize).ok_or_else(|| {
+                        fmi_import::Error::new(
+                            fmi_import::ErrorKind::Usage,
+                            format!("a linked value at {} of {} values", link.at, vrs.len()),
+                        )
+                    })?;
+                    // As `Transform::real` computes it in the master, so that the bits agree.
+                    *slot = match link.linear {
+                        Some((factor, offset)) => factor * x[0] + offset,
+                        None => x[0],
+                    };
+                }
+                self.instance(index)?.set_real(&vrs, &values).map(done)?
+            }
             Request::SetString(vrs, values) => {
                 let texts: Vec<&str> = values.iter().map(Cow::as_ref).collect();
                 self.instance(index)?.set_string(&vrs, &texts).map(done)?

@@ -1,6 +1,7 @@
 //! The master's storage: per kind of value, a bank of two halves that swap roles each step,
 //! and per component the ports that read its inputs from a bank and write its outputs into one.
 
+use crate::isolate::Link;
 use crate::plan::{ComponentPlan, Input, Kind, Transform};
 use crate::slave::Slave;
 use crate::stepping::Stepping;
@@ -236,6 +237,13 @@ impl<T: FmiType> Port<T> {
         if self.input_vrs.is_empty() {
             return Ok(());
         }
+        self.gather(bank, first);
+        T::set(instance, &self.input_vrs, &self.inputs)
+    }
+
+    /// The inputs' values from `bank` at their resolved sources, through their transforms.
+    #[inline(always)]
+    fn gather(&mut self, bank: &Bank<T>, first: bool) {
         let values = &bank.values;
         let indices = match &self.first_index {
             Some(defaults) if first => defaults,
@@ -247,7 +255,6 @@ impl<T: FmiType> Port<T> {
         if !self.transforms.is_empty() {
             T::transform(&mut self.inputs, &self.transforms);
         }
-        T::set(instance, &self.input_vrs, &self.inputs)
     }
 
     /// Sets the inputs from the current values (Initialization Mode passes values this way).
@@ -301,6 +308,26 @@ impl<T: FmiType> Port<T> {
     pub(super) fn commit(&self, bank: &mut Bank<T>) {
         let first = bank.start_of(true) + self.first_slot;
         bank.values[first..first + self.staged.len()].clone_from_slice(&self.staged);
+    }
+}
+
+impl Port<f64> {
+    /// [`Port::set_inputs`] of an isolated member whose inputs `links` names are outputs of
+    /// this step of members in its worker, posted before those are known: the worker reads
+    /// them when the setter comes (the bank's value there is a stale placeholder). In a first
+    /// step that reads the defaults, nothing is linked.
+    pub(super) fn set_inputs_linked(
+        &mut self,
+        instance: &mut Slave,
+        bank: &Bank<f64>,
+        first: bool,
+        links: &[Link],
+    ) -> fmi_import::Result<()> {
+        if links.is_empty() || (first && self.first_index.is_some()) {
+            return self.set_inputs(instance, bank, first);
+        }
+        self.gather(bank, first);
+        instance.set_real_linked(&self.input_vrs, &self.inputs, links)
     }
 }
 

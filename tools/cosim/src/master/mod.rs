@@ -20,7 +20,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use fmi_import::{ErrorKind, Status};
 
-use crate::isolate::Isolation;
+use crate::isolate::{Isolation, Link};
 use crate::slave::Slave;
 
 mod banks;
@@ -32,7 +32,7 @@ pub use parallel::{TRIAL_STEPS, Threads, WORTH_A_THREAD};
 
 use crate::error::{Error, Result};
 use crate::grid::Grid;
-use crate::plan::{Column, Kind, Plan, Scalar};
+use crate::plan::{Column, Kind, Plan, Scalar, Transform};
 use crate::sink::{Label, Row, Sink};
 use crate::stepping::Stepping;
 use fmi_import::status_kind::{LAST_SUCCESSFUL_TIME, TERMINATED};
@@ -49,6 +49,9 @@ struct Member {
     other_inputs: bool,
     other_outputs: bool,
     inputs: crate::plan::PerKind<Vec<crate::plan::Input>>,
+    /// The Real inputs its worker reads from the outputs of this step of the members it holds
+    /// with it, when their steps cross in one round trip (see [`crossings`]).
+    links: Vec<Link>,
     /// How its last staged step went (one on another thread, or one of a group's batch).
     stepped: Stepped,
 }
@@ -107,6 +110,18 @@ impl Member {
         self.string.set_inputs(i, &banks.string, first)
     }
 
+    /// [`Member::set_inputs`] before the members its links read have stepped (in one batch).
+    fn set_inputs_linked(&mut self, banks: &Banks, first: bool) -> fmi_import::Result<()> {
+        let i = &mut self.instance;
+        self.real.set_inputs_linked(i, &banks.real, first, &self.links)?;
+        if !self.other_inputs {
+            return Ok(());
+        }
+        self.integer.set_inputs(i, &banks.integer, first)?;
+        self.boolean.set_inputs(i, &banks.boolean, first)?;
+        self.string.set_inputs(i, &banks.string, first)
+    }
+
     #[inline(always)]
     fn get_outputs(&mut self, banks: &mut Banks, current: bool) -> fmi_import::Result<()> {
         self.real
@@ -152,7 +167,7 @@ impl Member {
             return self.step_staged(banks, t, h, first);
         }
         self.stepped = match self
-            .set_inputs(banks, first)
+            .set_inputs_linked(banks, first)
             .and_then(|()| self.instance.start_step(t, h))
         {
             Ok(()) => Stepped::Started,
@@ -264,9 +279,9 @@ pub struct Master {
     threads: Threads,
     /// Runs of consecutive members that may step at once (see [`parallel`]).
     segments: Vec<std::ops::Range<usize>>,
-    /// Per segment, whether two of its members share a worker process: their steps then cross
-    /// in one round trip.
-    batched: Vec<bool>,
+    /// The runs of members whose steps cross to their worker in one round trip, when run on
+    /// one thread, and whether each is such a run (see [`crossings`]).
+    crossings: Vec<(std::ops::Range<usize>, bool)>,
     /// The run's interrupt flag during set-up (the run itself is watched by its `Watch`).
     interrupt: Option<&'static std::sync::atomic::AtomicUsize>,
 }
@@ -343,6 +358,7 @@ impl Master {
                 boolean,
                 string,
                 inputs: component.inputs.clone(),
+                links: Vec::new(),
                 stepped: Stepped::Done,
             });
         }
@@ -362,16 +378,7 @@ impl Master {
             .map(|i| position[i])
             .collect();
         let segments = parallel::segments(&fresh_sources(&members, stepping));
-        let batched = segments
-            .iter()
-            .map(|s| {
-                let workers: Vec<usize> = members[s.clone()]
-                    .iter()
-                    .filter_map(|m| m.instance.worker())
-                    .collect();
-                workers.iter().enumerate().any(|(i, w)| workers[..i].contains(w))
-            })
-            .collect();
+        let crossings = crossings(&mut members, &segments, stepping);
         let mut master = Master {
             members,
             banks: Banks {
@@ -387,7 +394,7 @@ impl Master {
             allow_non_finite,
             threads,
             segments,
-            batched,
+            crossings,
             interrupt: isolation.interrupt,
         };
         master.initialize(&init_order)?;
@@ -512,12 +519,12 @@ impl Master {
         Ok(None)
     }
 
-    /// [`Master::step`] with the steps of the members of a segment that share a worker crossing
-    /// in one round trip: every member of such a segment starts its step, then all finish,
-    /// then their outputs are read and written in step order up to the first that failed or
-    /// asked to terminate, which leaves the banks as [`Master::step`] would.
+    /// [`Master::step`] with the steps of the members of a crossing (members sharing a worker)
+    /// crossing in one round trip: every member of it starts its step, then all finish, then
+    /// their outputs are read and written in step order up to the first that failed or asked
+    /// to terminate, which leaves the banks as [`Master::step`] would.
     fn step_batched(&mut self, t: f64, h: f64, first: bool) -> Result<Option<usize>> {
-        for (segment, &batched) in self.segments.iter().zip(&self.batched) {
+        for (segment, batched) in &self.crossings {
             if !batched {
                 for m in segment.clone() {
                     if step_member(&mut self.members[m], &mut self.banks, t, h, first)? {
@@ -554,7 +561,7 @@ impl Master {
     /// Stepping on one thread: with the steps of a group's members crossing together, if
     /// some segment has two members sharing a worker.
     fn one_thread(&self) -> Pace {
-        if self.batched.iter().any(|&b| b) {
+        if self.crossings.iter().any(|(_, batched)| *batched) {
             Pace::Batched
         } else {
             Pace::One
@@ -771,17 +778,7 @@ fn cores() -> usize {
 
 /// For each member, the members whose output of the same step it reads.
 fn fresh_sources(members: &[Member], stepping: Stepping) -> Vec<Vec<usize>> {
-    let owner = |kind: Kind, slot: usize| {
-        members.iter().position(|m| {
-            let (first, count) = match kind {
-                Kind::Real => (m.real.first_slot, m.real.output_vrs.len()),
-                Kind::Integer => (m.integer.first_slot, m.integer.output_vrs.len()),
-                Kind::Boolean => (m.boolean.first_slot, m.boolean.output_vrs.len()),
-                Kind::String => (m.string.first_slot, m.string.output_vrs.len()),
-            };
-            (first..first + count).contains(&slot)
-        })
-    };
+    let owner = |kind: Kind, slot: usize| owner(members, kind, slot);
     members
         .iter()
         .map(|m| {
@@ -855,4 +852,99 @@ impl<'g> Clock<'g> {
             *t += self.grid.step;
         }
     }
+}
+
+/// The member whose output of `kind` is at `slot` of its bank.
+fn owner(members: &[Member], kind: Kind, slot: usize) -> Option<usize> {
+    members.iter().position(|m| {
+        let (first, count) = match kind {
+            Kind::Real => (m.real.first_slot, m.real.output_vrs.len()),
+            Kind::Integer => (m.integer.first_slot, m.integer.output_vrs.len()),
+            Kind::Boolean => (m.boolean.first_slot, m.boolean.output_vrs.len()),
+            Kind::String => (m.string.first_slot, m.string.output_vrs.len()),
+        };
+        (first..first + count).contains(&slot)
+    })
+}
+
+/// The step order on one thread cut into crossings: each segment, with the segments after it
+/// joined to it while all their members run in one worker and read the outputs of this step of
+/// the members before them in it as Reals only. The members of a crossing that share a worker
+/// step in one round trip: those of one segment are independent, and a later segment's member
+/// gets the Real outputs it reads of the earlier ones through its [`Link`]s, which this sets,
+/// read by the worker after their steps (through the connection's transformation), so that it
+/// sees the values it would in this process. A group of all the components of the paper's
+/// system steps in one round trip instead of one per segment.
+fn crossings(
+    members: &mut [Member],
+    segments: &[std::ops::Range<usize>],
+    stepping: Stepping,
+) -> Vec<(std::ops::Range<usize>, bool)> {
+    let mut crossings: Vec<(std::ops::Range<usize>, bool)> = Vec::new();
+    for segment in segments {
+        let sharing = |range: std::ops::Range<usize>| {
+            let workers: Vec<Option<usize>> = members[range].iter().map(|m| m.instance.worker()).collect();
+            workers[0].is_some() && workers.iter().all(|w| *w == workers[0])
+        };
+        let joins = match crossings.last() {
+            Some((last, _)) => {
+                sharing(last.start..segment.end)
+                    && members[segment.clone()].iter().all(|m| {
+                        [Kind::Integer, Kind::Boolean, Kind::String]
+                            .into_iter()
+                            .all(|kind| {
+                                m.inputs.get(kind).iter().all(|input| {
+                                    !stepping.reads_current(input)
+                                        || !owner(members, kind, input.slot)
+                                            .is_some_and(|o| last.contains(&o))
+                                })
+                            })
+                    })
+            }
+            None => false,
+        };
+        match crossings.last_mut() {
+            Some((last, batched)) if joins => {
+                last.end = segment.end;
+                *batched = true;
+            }
+            _ => {
+                let workers: Vec<usize> = members[segment.clone()]
+                    .iter()
+                    .filter_map(|m| m.instance.worker())
+                    .collect();
+                let batched = workers.iter().enumerate().any(|(i, w)| workers[..i].contains(w));
+                crossings.push((segment.clone(), batched));
+            }
+        }
+    }
+    for (range, batched) in &crossings {
+        if !batched {
+            continue;
+        }
+        for m in range.clone() {
+            let links: Vec<Link> = members[m]
+                .inputs
+                .real
+                .iter()
+                .enumerate()
+                .filter(|(_, input)| stepping.reads_current(input))
+                .filter_map(|(at, input)| {
+                    let o = owner(members, Kind::Real, input.slot).filter(|o| range.contains(o) && *o < m)?;
+                    let source = &members[o];
+                    Some(Link {
+                        at: at as u32,
+                        from: source.instance.worker_index()?,
+                        vr: source.real.output_vrs[input.slot - source.real.first_slot],
+                        linear: match &input.transform {
+                            Some(Transform::Linear { factor, offset }) => Some((*factor, *offset)),
+                            _ => None,
+                        },
+                    })
+                })
+                .collect();
+            members[m].links = links;
+        }
+    }
+    crossings
 }
