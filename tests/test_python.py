@@ -139,6 +139,19 @@ def hostile_fmu(path):
     return path
 
 
+def test_threads_step_the_paper_case_to_the_same_values_as_one():
+    """threads=2 steps the components of each segment of the step order at once (the operator
+    and the master controller, the forward delay and the slave controller, ...): the values are
+    those of one thread bit for bit, and of the default."""
+    one = teleop_fmi.simulate_ssp(SSP, stop_time=1.0, parameter_set="resources/paper.ssv", threads=1)
+    two = teleop_fmi.simulate_ssp(SSP, stop_time=1.0, parameter_set="resources/paper.ssv", threads=2)
+    default = teleop_fmi.simulate_ssp(SSP, stop_time=1.0, parameter_set="resources/paper.ssv")
+    assert len(one) == 1001 and one.dtype.names == two.dtype.names
+    for name in one.dtype.names:
+        assert one[name].tobytes() == two[name].tobytes() == default[name].tobytes(), name
+    assert np.ptp(one["slave_arm.q[1]"]) > 1e-4, "the arms moved"
+
+
 @pytest.mark.parametrize("call,words", [
     (lambda tmp: teleop_fmi.simulate_ssp(tmp / "missing.ssp"), "no such file or folder"),
     (lambda tmp: teleop_fmi.simulate_ssp(SSP, parameters={"nobody.delay": 1.0}), "no component `nobody`"),
@@ -150,6 +163,7 @@ def hostile_fmu(path):
     (lambda tmp: teleop_fmi.simulate_ssp(SSP, stop_time=1, output_interval=0.0015), "output_interval 0.0015: must be"),
     (lambda tmp: teleop_fmi.simulate_ssp(SSP, parameters={"nobody.delay": 1.0}), "nobody.delay (parameters)"),
     (lambda tmp: teleop_fmi.simulate_ssp(SSP, stop_time=1, outputs=["nothing.*"]), "outputs nothing.*: matches no output"),
+    (lambda tmp: teleop_fmi.simulate_ssp(SSP, stop_time=1, threads=0), "threads=0: at least 1 thread"),
 ])
 def test_bad_input_raises_teleop_fmi_error_with_the_masters_message(call, words, tmp_path):
     with pytest.raises(teleop_fmi.Error) as raised:

@@ -9,7 +9,7 @@ use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use cosim::grid::StepSizes;
-use cosim::master::{End, Watch};
+use cosim::master::{End, Threads, Watch};
 use cosim::plan::{Column, Kind};
 use cosim::setup::{Integration, OptionNames, Prepared, RunConfig, prepare};
 use cosim::sink::{Row, Sink};
@@ -244,7 +244,7 @@ fn integration(
 /// Runs a system (or one FMU); returns (names, kinds, columns): `time` first, each numeric
 /// column as the bytes of a native array, each String column as a list.
 #[pyfunction]
-#[pyo3(signature = (path, stop=None, step=None, parameter_sets=Vec::new(), params=Vec::new(), output_interval=None, outputs=Vec::new(), jacobi=false, interfaces=Vec::new(), solver="bdf".to_string(), rtol=None, atol=None))]
+#[pyo3(signature = (path, stop=None, step=None, parameter_sets=Vec::new(), params=Vec::new(), output_interval=None, outputs=Vec::new(), jacobi=false, interfaces=Vec::new(), solver="bdf".to_string(), rtol=None, atol=None, threads=None))]
 #[allow(clippy::too_many_arguments)]
 fn simulate<'py>(
     py: Python<'py>,
@@ -260,10 +260,21 @@ fn simulate<'py>(
     solver: String,
     rtol: Option<f64>,
     atol: Option<f64>,
+    threads: Option<usize>,
 ) -> PyResult<(Vec<String>, Vec<&'static str>, Bound<'py, PyList>)> {
     guarded(|| {
+        let threads = match threads.map(std::num::NonZeroUsize::new) {
+            None => Threads::Auto,
+            Some(Some(n)) => Threads::Fixed(n),
+            Some(None) => {
+                return Err(error(
+                    "threads=0: at least 1 thread steps the components (threads=None takes one per core when two components of a step are each worth a thread)",
+                ));
+            }
+        };
         let config = RunConfig {
             output_interval,
+            threads,
             stepping: if jacobi {
                 Stepping::Jacobi
             } else {

@@ -76,7 +76,7 @@ def _result(names, kinds, columns, strip=None):
 
 def simulate_ssp(filename, stop_time=None, step_size=None, parameter_set=None, parameters=None,
                  output_interval=None, outputs=None, mode="ordered", interfaces=None, solver="bdf",
-                 relative_tolerance=None, absolute_tolerance=None):
+                 relative_tolerance=None, absolute_tolerance=None, threads=None):
     """Simulates an SSP system (an .ssp, an .ssd or a folder holding SystemStructure.ssd).
 
     filename: the system.
@@ -95,6 +95,9 @@ def simulate_ssp(filename, stop_time=None, step_size=None, parameter_set=None, p
     solver: the Model Exchange method, "bdf" (stiff, FMPy's CVode) or "adams" (non-stiff).
     relative_tolerance, absolute_tolerance: the Model Exchange solver's (default: the FMU's
         DefaultExperiment tolerance, else 1e-5; and that times each state's nominal).
+    threads: how many threads step the components that do not wait on each other within a
+        step (the same values for any number); default None, as `cosim run --threads auto`:
+        one per core if the first steps show two such components each worth a thread.
 
     Returns a numpy structured array: a "time" field, then one field per output named
     "component.variable". Raises teleop_fmi.Error with the master's message on failure.
@@ -106,7 +109,7 @@ def simulate_ssp(filename, stop_time=None, step_size=None, parameter_set=None, p
     names, kinds, columns = _simulate(os.fspath(filename), stop_time, step_size, sets, settings,
                                       output_interval, list(outputs or []), mode == "jacobi",
                                       _interfaces(interfaces), solver, relative_tolerance,
-                                      absolute_tolerance)
+                                      absolute_tolerance, threads)
     return _result(names, kinds, columns)
 
 

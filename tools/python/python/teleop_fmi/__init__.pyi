@@ -26,6 +26,7 @@ def simulate_ssp(
     solver: str = ...,
     relative_tolerance: Optional[float] = ...,
     absolute_tolerance: Optional[float] = ...,
+    threads: Optional[int] = ...,
 ) -> np.ndarray: ...
 def simulate_fmu(
     filename: PathLike,
