@@ -16,6 +16,7 @@
 //! and reads the value the producer has just reported (Gauss-Seidel); every other connection
 //! carries the value from the end of the previous step (Jacobi).
 
+use std::ops::Range;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use fmi_import::{ErrorKind, Status};
@@ -877,74 +878,75 @@ fn owner(members: &[Member], kind: Kind, slot: usize) -> Option<usize> {
 /// system steps in one round trip instead of one per segment.
 fn crossings(
     members: &mut [Member],
-    segments: &[std::ops::Range<usize>],
+    segments: &[Range<usize>],
     stepping: Stepping,
-) -> Vec<(std::ops::Range<usize>, bool)> {
-    let mut crossings: Vec<(std::ops::Range<usize>, bool)> = Vec::new();
+) -> Vec<(Range<usize>, bool)> {
+    let mut crossings: Vec<(Range<usize>, bool)> = Vec::new();
     for segment in segments {
-        let sharing = |range: std::ops::Range<usize>| {
-            let workers: Vec<Option<usize>> = members[range].iter().map(|m| m.instance.worker()).collect();
-            workers[0].is_some() && workers.iter().all(|w| *w == workers[0])
-        };
-        let joins = match crossings.last() {
-            Some((last, _)) => {
-                sharing(last.start..segment.end)
-                    && members[segment.clone()].iter().all(|m| {
-                        [Kind::Integer, Kind::Boolean, Kind::String]
-                            .into_iter()
-                            .all(|kind| {
-                                m.inputs.get(kind).iter().all(|input| {
-                                    !stepping.reads_current(input)
-                                        || !owner(members, kind, input.slot)
-                                            .is_some_and(|o| last.contains(&o))
-                                })
-                            })
-                    })
-            }
-            None => false,
-        };
         match crossings.last_mut() {
-            Some((last, batched)) if joins => {
+            Some((last, batched)) if joins(members, last, segment, stepping) => {
                 last.end = segment.end;
                 *batched = true;
             }
-            _ => {
-                let workers: Vec<usize> = members[segment.clone()]
-                    .iter()
-                    .filter_map(|m| m.instance.worker())
-                    .collect();
-                let batched = workers.iter().enumerate().any(|(i, w)| workers[..i].contains(w));
-                crossings.push((segment.clone(), batched));
-            }
+            _ => crossings.push((segment.clone(), shares_a_worker(&members[segment.clone()]))),
         }
     }
-    for (range, batched) in &crossings {
-        if !batched {
-            continue;
-        }
-        for m in range.clone() {
-            let links: Vec<Link> = members[m]
-                .inputs
-                .real
-                .iter()
-                .enumerate()
-                .filter(|(_, input)| stepping.reads_current(input))
-                .filter_map(|(at, input)| {
-                    let o = owner(members, Kind::Real, input.slot).filter(|o| range.contains(o) && *o < m)?;
-                    let source = &members[o];
-                    Some(Link {
-                        at: at as u32,
-                        from: source.instance.worker_index()?,
-                        vr: source.real.output_vrs[input.slot - source.real.first_slot],
-                        linear: match &input.transform {
-                            Some(Transform::Linear { factor, offset }) => Some((*factor, *offset)),
-                            _ => None,
-                        },
-                    })
-                })
-                .collect();
-            members[m].links = links;
+    for (crossing, _) in crossings.iter().filter(|(_, batched)| *batched) {
+        for m in crossing.clone() {
+            members[m].links = links(members, m, crossing, stepping);
         }
     }
     crossings
+}
+
+/// Whether two of `members` run in one worker.
+fn shares_a_worker(members: &[Member]) -> bool {
+    let workers: Vec<usize> = members.iter().filter_map(|m| m.instance.worker()).collect();
+    workers.iter().enumerate().any(|(i, w)| workers[..i].contains(w))
+}
+
+/// Whether `segment` joins the crossing `last` before it: all their members in one worker, and
+/// none of its members reading another type than Real of their outputs of the same step.
+fn joins(members: &[Member], last: &Range<usize>, segment: &Range<usize>, stepping: Stepping) -> bool {
+    let workers: Vec<Option<usize>> = members[last.start..segment.end]
+        .iter()
+        .map(|m| m.instance.worker())
+        .collect();
+    let one_worker = workers[0].is_some() && workers.iter().all(|w| *w == workers[0]);
+    one_worker
+        && members[segment.clone()].iter().all(|m| {
+            [Kind::Integer, Kind::Boolean, Kind::String]
+                .into_iter()
+                .all(|kind| {
+                    m.inputs.get(kind).iter().all(|input| {
+                        !stepping.reads_current(input)
+                            || !owner(members, kind, input.slot).is_some_and(|o| last.contains(&o))
+                    })
+                })
+        })
+}
+
+/// The links of member `m` of `crossing`: its Real inputs of the same step from the members
+/// before it there, each naming the output and the connection's transformation.
+fn links(members: &[Member], m: usize, crossing: &Range<usize>, stepping: Stepping) -> Vec<Link> {
+    members[m]
+        .inputs
+        .real
+        .iter()
+        .enumerate()
+        .filter(|(_, input)| stepping.reads_current(input))
+        .filter_map(|(at, input)| {
+            let o = owner(members, Kind::Real, input.slot).filter(|o| crossing.contains(o) && *o < m)?;
+            let source = &members[o];
+            Some(Link {
+                at: at as u32,
+                from: source.instance.worker_index()?,
+                vr: source.real.output_vrs[input.slot - source.real.first_slot],
+                linear: match &input.transform {
+                    Some(Transform::Linear { factor, offset }) => Some((*factor, *offset)),
+                    _ => None,
+                },
+            })
+        })
+        .collect()
 }
