@@ -11,7 +11,7 @@ use std::path::Path;
 use fmi_import::{Fmu, Instance};
 
 use crate::error::{Error, Result};
-use crate::isolate::protocol::{Read, Reply, Request, receive, send};
+use crate::isolate::protocol::{self, Read, Reply, Request, receive, send};
 
 /// Makes the kernel kill this worker when its master dies (however it dies), and ends at
 /// once if the master died before that was asked.
@@ -63,7 +63,7 @@ pub fn serve(options: fmi_import::Options) -> Result<()> {
             exit |= matches!(request, Request::Exit);
             link.note(crate::isolate::protocol::note(index, &request));
             let answer = worker
-                .answer(index as usize, request)
+                .answer(index as usize, request, &|what| link.note(what))
                 .unwrap_or_else(|e| Reply::Failed((&e).into()));
             send(&mut replies, &answer).map_err(lost)?;
         }
@@ -163,7 +163,14 @@ impl Worker {
         Ok(())
     }
 
-    fn answer(&mut self, index: usize, request: Request<'_>) -> fmi_import::Result<Reply> {
+    /// The reply to `request` for instance `index`; `note` tells the master of any other call
+    /// it makes on the way (a linked setter's reads), so that a crash there names that call.
+    fn answer(
+        &mut self,
+        index: usize,
+        request: Request<'_>,
+        note: &dyn Fn(u32),
+    ) -> fmi_import::Result<Reply> {
         let done = |_| Reply::Done;
         Ok(match request {
             Request::Instantiate {
@@ -200,6 +207,7 @@ impl Worker {
                 let mut values = values.into_owned();
                 for link in links.iter() {
                     let mut x = [0.0];
+                    note(protocol::note(link.from, &Request::GetReal(Cow::Borrowed(&[]))));
                     self.instance(link.from as usize)?.get_real(&[link.vr], &mut x)?;
                     let slot = values.get_mut(link.at as usize).ok_or_else(|| {
                         fmi_import::Error::new(
@@ -213,6 +221,10 @@ impl Worker {
                         None => x[0],
                     };
                 }
+                note(protocol::note(
+                    index as u32,
+                    &Request::SetReal(Cow::Borrowed(&[]), Cow::Borrowed(&[])),
+                ));
                 self.instance(index)?.set_real(&vrs, &values).map(done)?
             }
             Request::SetString(vrs, values) => {
