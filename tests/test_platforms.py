@@ -59,12 +59,14 @@ def drivers(tmp_path_factory):
     (root / "prefix").mkdir()
     server = tool("wineserver", "/usr/lib/wine/wineserver")
     subprocess.run([server, "--persistent"], env=env, check=True)
-    # The prefix made, and Wine's own services started, before any test: they outlive the
-    # program that starts them, and would hold its output pipes open.
-    subprocess.run([wine, "wineboot", "--init"], env=env, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                   stderr=subprocess.DEVNULL, timeout=300, check=True)
-    yield root, wine, env
-    subprocess.run([server, "--kill"], env=env)
+    try:
+        # The prefix made, and Wine's own services started, before any test: they outlive the
+        # program that starts them, and would hold its output pipes open.
+        subprocess.run([wine, "wineboot", "--init"], env=env, stdin=subprocess.DEVNULL,
+                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=300, check=True)
+        yield root, wine, env
+    finally:
+        subprocess.run([server, "--kill"], env=env)
 
 
 def under_wine(wine, program, *args, **options):

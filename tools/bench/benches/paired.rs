@@ -167,7 +167,7 @@ fn main() {
     };
     let [master_times, monoliths, floors] = times;
     println!(
-        "{{\"rounds\": {ROUNDS}, \"master\": {:e}, \"monolith\": {:e}, \"floor\": {:e}, \"master_over_monolith\": {:.4}, \"floor_over_monolith\": {:.4}, \"whole_rounds\": {WHOLE_ROUNDS}, \"whole\": {:e}, \"whole_over_stepping\": {:.4}, \"peer_rounds\": {PEER_ROUNDS}, \"libcosim_over_master\": {libcosim:.2}, \"fmpy_over_master\": {fmpy:.2}}}",
+        "{{\"rounds\": {ROUNDS}, \"master\": {:e}, \"monolith\": {:e}, \"floor\": {:e}, \"master_over_monolith\": {:.4}, \"floor_over_monolith\": {:.4}, \"whole_rounds\": {WHOLE_ROUNDS}, \"whole\": {:e}, \"whole_over_stepping\": {:.4}, \"peer_rounds\": {PEER_ROUNDS}, \"master_runs\": {MASTER_RUNS}, \"libcosim_over_master\": {libcosim:.2}, \"fmpy_over_master\": {fmpy:.2}}}",
         median(master_times),
         median(monoliths),
         median(floors),

@@ -324,8 +324,10 @@ struct Paired {
     whole_rounds: f64,
     whole: f64,
     whole_over_stepping: f64,
-    /// Rounds of each peer beside our master's stepping, and the medians of their ratios.
+    /// Rounds of each peer beside our master's stepping (each beside the median of
+    /// `master_runs` steppings), and the medians of their ratios.
     peer_rounds: f64,
+    master_runs: f64,
     libcosim_over_master: f64,
     fmpy_over_master: f64,
 }
@@ -374,6 +376,7 @@ fn paired(python: &std::path::Path) -> Result<Paired, String> {
         whole: json_number(&json, "whole")?,
         whole_over_stepping: json_number(&json, "whole_over_stepping")?,
         peer_rounds: json_number(&json, "peer_rounds")?,
+        master_runs: json_number(&json, "master_runs")?,
         libcosim_over_master: json_number(&json, "libcosim_over_master")?,
         fmpy_over_master: json_number(&json, "fmpy_over_master")?,
     })
@@ -454,7 +457,7 @@ pub fn bench() -> Result<(), String> {
          over the rounds of the ratio within each): our master {:.2}x the monolithic loop and the \
          floor {:.2}x it ({:.0} rounds), a whole `cosim run` {:.3} s, {:.2}x the master's stepping \
          ({:.0} rounds); libcosim's stepping {:.0}x and FMPy's {:.0}x our master's beside it ({:.0} \
-         rounds each, our figure the median of 5 runs next to theirs).\n\n\
+         rounds each, our figure the median of {:.0} runs next to theirs).\n\n\
          isolation mode (whole process, each beside an in-process run in alternated pairs: the best \
          time, and the median of the differences; calls cross in shared memory): `--isolate slave_arm` \
          {:.2} s (+{one_cost:.1} us per step for the one isolated FMU), `--isolate all` \
@@ -499,6 +502,7 @@ pub fn bench() -> Result<(), String> {
         pairs.libcosim_over_master,
         pairs.fmpy_over_master,
         pairs.peer_rounds,
+        pairs.master_runs,
         one_isolated.first,
         all_isolated.first,
         all_cost / 7.0,

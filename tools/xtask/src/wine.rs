@@ -61,22 +61,25 @@ pub fn test() -> Result<(), String> {
     run(Command::new(&server)
         .arg("--persistent")
         .env("WINEPREFIX", &prefix))?;
-    // The prefix made, and Wine's own services started, before the tests: they outlive the
-    // process that starts them, and would hold its output open.
-    let wine = wine_program("wine64", "wine")?;
-    run(Command::new(&wine)
-        .args(["wineboot", "--init"])
-        .env("WINEPREFIX", &prefix)
-        .env("WINEDEBUG", "-all")
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(Stdio::null()))?;
-    let tested = run(test
-        .env("CARGO_TARGET_X86_64_PC_WINDOWS_GNU_RUNNER", &wine)
-        .env("WINEPREFIX", &prefix)
-        .env("WINEDEBUG", "-all")
-        // Wine maps the root folder to Z:, and looks for DLLs on WINEPATH too.
-        .env("WINEPATH", format!("Z:{}", folder.display())));
+    let tested = (|| {
+        // The prefix made, and Wine's own services started, before the tests: they outlive the
+        // process that starts them, and would hold its output open.
+        let wine = wine_program("wine64", "wine")?;
+        run(Command::new(&wine)
+            .args(["wineboot", "--init"])
+            .env("WINEPREFIX", &prefix)
+            .env("WINEDEBUG", "-all")
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(Stdio::null()))?;
+        run(test
+            .env("CARGO_TARGET_X86_64_PC_WINDOWS_GNU_RUNNER", &wine)
+            .env("WINEPREFIX", &prefix)
+            .env("WINEDEBUG", "-all")
+            // Wine maps the root folder to Z:, and looks for DLLs on WINEPATH too.
+            .env("WINEPATH", format!("Z:{}", folder.display())))
+    })();
+    // The persistent server goes, whatever happened since it started.
     let _ = Command::new(&server)
         .arg("--kill")
         .env("WINEPREFIX", &prefix)

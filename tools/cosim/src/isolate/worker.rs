@@ -12,6 +12,7 @@ use fmi_import::{Fmu, Instance};
 
 use crate::error::{Error, Result};
 use crate::isolate::protocol::{self, Read, Reply, Request, receive, send};
+use crate::plan::Transform;
 
 /// Makes the kernel kill this worker when its master dies (however it dies), and ends at
 /// once if the master died before that was asked.
@@ -172,6 +173,7 @@ impl Worker {
         note: &dyn Fn(u32),
     ) -> fmi_import::Result<Reply> {
         let done = |_| Reply::Done;
+        let noted = protocol::note(index as u32, &request);
         Ok(match request {
             Request::Instantiate {
                 name,
@@ -215,16 +217,13 @@ impl Worker {
                             format!("a linked value at {} of {} values", link.at, vrs.len()),
                         )
                     })?;
-                    // As `Transform::real` computes it in the master, so that the bits agree.
+                    // The master's own arithmetic, so that the bits agree.
                     *slot = match link.linear {
-                        Some((factor, offset)) => factor * x[0] + offset,
+                        Some((factor, offset)) => Transform::Linear { factor, offset }.real(x[0]),
                         None => x[0],
                     };
                 }
-                note(protocol::note(
-                    index as u32,
-                    &Request::SetReal(Cow::Borrowed(&[]), Cow::Borrowed(&[])),
-                ));
+                note(noted);
                 self.instance(index)?.set_real(&vrs, &values).map(done)?
             }
             Request::SetString(vrs, values) => {

@@ -101,23 +101,24 @@ fn step_member(member: &mut Member, banks: &mut Banks, t: f64, h: f64, first: bo
 impl Member {
     #[inline]
     fn set_inputs(&mut self, banks: &Banks, first: bool) -> fmi_import::Result<()> {
-        let i = &mut self.instance;
-        self.real.set_inputs(i, &banks.real, first)?;
-        if !self.other_inputs {
-            return Ok(());
-        }
-        self.integer.set_inputs(i, &banks.integer, first)?;
-        self.boolean.set_inputs(i, &banks.boolean, first)?;
-        self.string.set_inputs(i, &banks.string, first)
+        self.real.set_inputs(&mut self.instance, &banks.real, first)?;
+        self.set_other_inputs(banks, first)
     }
 
     /// [`Member::set_inputs`] before the members its links read have stepped (in one batch).
     fn set_inputs_linked(&mut self, banks: &Banks, first: bool) -> fmi_import::Result<()> {
-        let i = &mut self.instance;
-        self.real.set_inputs_linked(i, &banks.real, first, &self.links)?;
+        self.real
+            .set_inputs_linked(&mut self.instance, &banks.real, first, &self.links)?;
+        self.set_other_inputs(banks, first)
+    }
+
+    /// The inputs of the kinds other than Real (most members have none).
+    #[inline(always)]
+    fn set_other_inputs(&mut self, banks: &Banks, first: bool) -> fmi_import::Result<()> {
         if !self.other_inputs {
             return Ok(());
         }
+        let i = &mut self.instance;
         self.integer.set_inputs(i, &banks.integer, first)?;
         self.boolean.set_inputs(i, &banks.boolean, first)?;
         self.string.set_inputs(i, &banks.string, first)
