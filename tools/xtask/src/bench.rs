@@ -401,6 +401,11 @@ pub fn bench() -> Result<(), String> {
     let one_isolated = beside_in_process(5, &["--isolate", "slave_arm"])?;
     let all_isolated = beside_in_process(3, &["--isolate", "all"])?;
     let grouped = beside_in_process(5, &["--isolate-group", "all"])?;
+    let link_floor = stdout_of(&mut cargo_bench("link_floor"), "the link's floor")?;
+    let (floor_seven, floor_one) = (
+        json_number(&link_floor, "seven_workers")?,
+        json_number(&link_floor, "one_worker")?,
+    );
     // Both channels in packet mode: a packet every step, each with its own exponential jitter.
     let packets = beside_in_process(
         7,
@@ -462,7 +467,10 @@ pub fn bench() -> Result<(), String> {
          time, and the median of the differences; calls cross in shared memory): `--isolate slave_arm` \
          {:.2} s (+{one_cost:.1} us per step for the one isolated FMU), `--isolate all` \
          {:.2} s (+{all_cost:.0} us per step, {:.1} us per FMU-step, seven worker processes), \
-         `--isolate-group all` {:.2} s (+{group_cost:.1} us per step, the seven FMUs in one worker).\n\n\
+         `--isolate-group all` {:.2} s (+{group_cost:.1} us per step, the seven FMUs in one worker). \
+         The link's own floor (`link_floor`: a round trip per worker and step with echo workers, no \
+         FMU, no encoding, only the wake-ups): {floor_seven:.1} us per round trip with seven \
+         workers, {floor_one:.1} us with one.\n\n\
          parallel stepping (whole process, four fixture FMUs of about 100 us a step each, 5 s at \
          1 ms): {burners_one:.2} s on one thread, {burners_auto:.2} s with the default `--threads \
          auto` ({burners_ratio:.2}x, the median of 3 pairs); the paper case with the default \
@@ -553,7 +561,8 @@ pub fn bench() -> Result<(), String> {
         target(
             all_cost / 7.0 <= 8.0,
             &format!(
-                "`--isolate all` at most 8 us per FMU-step: {:.1} us",
+                "`--isolate all` at most 8 us per FMU-step: {:.1} us (the link's floor with seven \
+                 echo workers: {floor_seven:.1} us)",
                 all_cost / 7.0
             ),
         ),
