@@ -140,6 +140,25 @@ def test_a_group_passes_a_feedthrough_output_inside_its_worker_as_the_master_wou
     assert np.array_equal(rows["second.z"], integrate(u))
 
 
+def test_a_crash_in_a_read_the_worker_makes_for_a_linked_input_names_the_fmu_read_and_keeps_the_rows(
+        fixtures, tmp_path):
+    """integrator segfaults once past t = 0.5 when y alone is read, which only the group's
+    worker does (for second's linked input; the master reads z and y together): in process the
+    run completes, in the group the one line names integrator and fmi2GetReal, not second's
+    setter, and the rows up to then are the in-process run's."""
+    import os
+    ssp = chain_ssp(tmp_path / "chain.ssp", fixtures, second=True)
+    env = {**os.environ, "INTEGRATOR_CRASH_AFTER": "0.5"}
+    args = ("run", ssp, "--step", str(H), "--stop", str(STOP))
+    cosim(*args, "--out", tmp_path / "alone", env=env)
+    done = cosim(*args, "--isolate-group", "all", "--threads", "1", "--out", tmp_path / "grouped", env=env,
+                 check=False)
+    message = one_error(done)
+    assert "at t = 0.5: integrator crashed (SIGSEGV) in fmi2GetReal; the 4 rows up to then are in" in message, message
+    alone = (tmp_path / "alone" / "Chain.csv").read_text().splitlines()
+    assert (tmp_path / "grouped" / "Chain.csv").read_text().splitlines() == alone[:5]
+
+
 def test_an_fmu_that_declares_the_sampled_convention_reports_at_the_sample_instant(fixtures, tmp_path):
     ssp = chain_ssp(tmp_path / "sampled.ssp", fixtures, integrator="integrator_sampled")
     rows = run(tmp_path, ssp)
