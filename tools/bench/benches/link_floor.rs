@@ -18,8 +18,9 @@ const STEPS: usize = 20_000;
 const BATCH: usize = 160;
 const ROUNDS: usize = 5;
 
-/// Answers each batch with itself until the master closes the socket.
+/// Answers each batch with itself until the master sends an empty one, or is gone.
 fn echo() {
+    let master = std::os::unix::process::parent_id();
     let socket = std::io::stdin().as_fd().try_clone_to_owned();
     let stream = UnixStream::from(socket.expect("a socket on standard input"));
     let mut link = Link::accept(stream).expect("the shared region");
@@ -27,7 +28,8 @@ fn echo() {
     loop {
         match link.wait(Duration::from_millis(100)) {
             Ok(Waited::Arrived) => {}
-            Ok(Waited::TimedOut) => continue,
+            Ok(Waited::TimedOut) if std::os::unix::process::parent_id() == master => continue,
+            Ok(Waited::TimedOut) => return,
             Err(_) => return,
         }
         if link.take(&mut batch).is_err() || batch.is_empty() {
