@@ -245,7 +245,8 @@ def test_a_group_is_one_worker_process(tmp_path, sandbox):
     assert list(tmp.iterdir()) == [] and no_workers_left()
 
 
-@pytest.mark.parametrize("mode,words", [(1, "b crashed (SIGSEGV) in fmi2DoStep"), (3, "b exited with status 3 in fmi2DoStep")])
+@pytest.mark.parametrize("mode,words", [(1, "b crashed (SIGSEGV) in fmi2DoStep"), (2, "b crashed (SIGABRT) in fmi2DoStep"),
+                                        (3, "b exited with status 3 in fmi2DoStep")])
 def test_a_crash_in_a_group_ends_the_run_in_one_line_naming_the_component(mode, words, fixtures, tmp_path, sandbox):
     tmp, env = sandbox
     ssp = crasher_pair(tmp_path, fixtures)
