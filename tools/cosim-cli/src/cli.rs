@@ -56,6 +56,9 @@ pub const FLAGS: OptionNames = OptionNames {
     output_interval: "--output-interval",
     outputs: "--outputs",
     interface: "--interface",
+    isolate: "--isolate",
+    isolate_group: "--isolate-group",
+    call_timeout: "--call-timeout",
 };
 
 /// What `demo` and `sweep` run.
@@ -329,6 +332,7 @@ impl RunArgs {
             threads: self.threads,
             allow_non_finite: self.allow_non_finite,
             verbose: self.verbose,
+            worker: None,
             interrupt: Some(crate::interrupt::flag()),
             names: FLAGS,
         }

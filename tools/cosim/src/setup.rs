@@ -10,7 +10,7 @@ use fmi_import::{Fmu, Interface, PythonPreload};
 
 use crate::error::{Error, Result};
 use crate::grid::{Grid, StepSizes};
-use crate::isolate::Isolation;
+use crate::isolate::{Isolation, WorkerProgram};
 use crate::master::{Master, Threads};
 use crate::plan::{Overrides, Plan};
 use crate::ssp::{self, Component, Parameter, System, Value};
@@ -348,6 +348,12 @@ pub struct OptionNames {
     pub outputs: &'static str,
     /// The interface settings.
     pub interface: &'static str,
+    /// The components run in a worker each.
+    pub isolate: &'static str,
+    /// The groups of components run in a worker each.
+    pub isolate_group: &'static str,
+    /// How long an isolated call may take.
+    pub call_timeout: &'static str,
 }
 
 impl OptionNames {
@@ -360,6 +366,9 @@ impl OptionNames {
         output_interval: "output_interval",
         outputs: "outputs",
         interface: "integration.interfaces",
+        isolate: "isolate",
+        isolate_group: "isolate_groups",
+        call_timeout: "call_timeout",
     };
 }
 
@@ -401,6 +410,8 @@ pub struct RunConfig {
     pub allow_non_finite: bool,
     /// Whether every message the FMUs log is printed.
     pub verbose: bool,
+    /// How a worker process is started (default: this program's `worker` command).
+    pub worker: Option<WorkerProgram>,
     /// The flag a signal handler sets (0 for none): a wait for an isolated component ends
     /// when it is set, as a run in this process stops at its next step.
     pub interrupt: Option<&'static std::sync::atomic::AtomicUsize>,
@@ -429,6 +440,7 @@ impl RunConfig {
             threads: Threads::Auto,
             allow_non_finite: false,
             verbose: false,
+            worker: None,
             interrupt: None,
             names: OptionNames::FIELDS,
         }
@@ -449,6 +461,7 @@ const MAX_CALL_TIMEOUT: f64 = 1e6;
 
 /// `--isolate` and `--call-timeout`, checked against the system's components.
 fn isolation(args: &RunConfig, system: &System) -> Result<Isolation> {
+    let options = &args.names;
     let known = || {
         let names: Vec<&str> = system.components.iter().map(|c| c.name.as_str()).collect();
         names.join(", ")
@@ -456,7 +469,8 @@ fn isolation(args: &RunConfig, system: &System) -> Result<Isolation> {
     for name in &args.isolate {
         if name != "all" && !system.components.iter().any(|c| &c.name == name) {
             return Err(Error::Invalid(format!(
-                "--isolate {}: no such component (the system has {}, or say `all`)",
+                "{} {}: no such component (the system has {}, or say `all`)",
+                options.isolate,
                 cap(name),
                 known()
             )));
@@ -471,7 +485,8 @@ fn isolation(args: &RunConfig, system: &System) -> Result<Isolation> {
             }
             if !system.components.iter().any(|c| &c.name == name) {
                 return Err(Error::Invalid(format!(
-                    "--isolate-group {}: no component `{}` (the system has {}; name them with commas, or say `all`)",
+                    "{} {}: no component `{}` (the system has {}; name them with commas, or say `all`)",
+                    options.isolate_group,
                     cap(group),
                     cap(name),
                     known()
@@ -481,7 +496,8 @@ fn isolation(args: &RunConfig, system: &System) -> Result<Isolation> {
                 || names.iter().filter(|n| *n == name).count() > 1
             {
                 return Err(Error::Invalid(format!(
-                    "--isolate-group {}: `{}` is in another group already (a component runs in one worker)",
+                    "{} {}: `{}` is in another group already (a component runs in one worker)",
+                    options.isolate_group,
                     cap(group),
                     cap(name)
                 )));
@@ -492,14 +508,15 @@ fn isolation(args: &RunConfig, system: &System) -> Result<Isolation> {
     let call_timeout = match args.call_timeout {
         None => None,
         Some(_) if args.isolate.is_empty() && groups.is_empty() => {
-            return Err(Error::Invalid(
-                "--call-timeout needs --isolate or --isolate-group: only a call in a worker process can be stopped"
-                    .into(),
-            ));
+            return Err(Error::Invalid(format!(
+                "{} needs {} or {}: only a call in a worker process can be stopped",
+                options.call_timeout, options.isolate, options.isolate_group
+            )));
         }
         Some(s) if !(MIN_CALL_TIMEOUT..=MAX_CALL_TIMEOUT).contains(&s) => {
             return Err(Error::Invalid(format!(
-                "--call-timeout {}: must be a number of seconds from {MIN_CALL_TIMEOUT} to {MAX_CALL_TIMEOUT}",
+                "{} {}: must be a number of seconds from {MIN_CALL_TIMEOUT} to {MAX_CALL_TIMEOUT}",
+                options.call_timeout,
                 shown(s)
             )));
         }
@@ -509,6 +526,8 @@ fn isolation(args: &RunConfig, system: &System) -> Result<Isolation> {
         components: args.isolate.clone(),
         groups,
         call_timeout,
+        timeout_option: options.call_timeout,
+        worker: args.worker.clone(),
         python: args.python,
         verbose: args.verbose,
         solver: args.integration.solver,

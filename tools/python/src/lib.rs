@@ -79,6 +79,9 @@ const KEYWORDS: OptionNames = OptionNames {
     output_interval: "output_interval",
     outputs: "outputs",
     interface: "interface",
+    isolate: "isolate",
+    isolate_group: "isolate_groups",
+    call_timeout: "call_timeout",
 };
 
 /// One column gathered in memory.
@@ -244,7 +247,7 @@ fn integration(
 /// Runs a system (or one FMU); returns (names, kinds, columns): `time` first, each numeric
 /// column as the bytes of a native array, each String column as a list.
 #[pyfunction]
-#[pyo3(signature = (path, stop=None, step=None, parameter_sets=Vec::new(), params=Vec::new(), output_interval=None, outputs=Vec::new(), jacobi=false, interfaces=Vec::new(), solver="bdf".to_string(), rtol=None, atol=None, threads=None))]
+#[pyo3(signature = (path, stop=None, step=None, parameter_sets=Vec::new(), params=Vec::new(), output_interval=None, outputs=Vec::new(), jacobi=false, interfaces=Vec::new(), solver="bdf".to_string(), rtol=None, atol=None, threads=None, isolate=Vec::new(), isolate_groups=Vec::new(), call_timeout=None, worker=Vec::new()))]
 #[allow(clippy::too_many_arguments)]
 fn simulate<'py>(
     py: Python<'py>,
@@ -261,6 +264,10 @@ fn simulate<'py>(
     rtol: Option<f64>,
     atol: Option<f64>,
     threads: Option<usize>,
+    isolate: Vec<String>,
+    isolate_groups: Vec<String>,
+    call_timeout: Option<f64>,
+    worker: Vec<String>,
 ) -> PyResult<(Vec<String>, Vec<&'static str>, Bound<'py, PyList>)> {
     guarded(|| {
         let threads = match threads.map(std::num::NonZeroUsize::new) {
@@ -281,9 +288,93 @@ fn simulate<'py>(
                 Stepping::Ordered
             },
             integration: integration(interfaces, &solver, rtol, atol)?,
+            isolate,
+            isolate_groups,
+            call_timeout,
+            worker: worker_program(worker),
             ..run_config(path, stop, step, parameter_sets, params)
         };
         gathered(py, &config, outputs)
+    })
+}
+
+/// How isolated components' workers start: `worker` is the program and its first arguments
+/// (the Python package gives its interpreter and `teleop_fmi._worker`).
+fn worker_program(worker: Vec<String>) -> Option<cosim::isolate::WorkerProgram> {
+    let mut words = worker.into_iter();
+    let program = words.next()?;
+    Some(cosim::isolate::WorkerProgram {
+        program: program.into(),
+        args: words.collect(),
+    })
+}
+
+/// Serves an isolated component's calls: the body of a worker process (`_WORKER` in
+/// `__init__.py`), started by a master in another Python process with the flags of `cosim
+/// worker` (`--python`, `--verbose`, `--solver`, `--rtol`, `--atol`). Returns the exit code.
+#[pyfunction]
+fn _serve_worker(py: Python<'_>, flags: Vec<String>) -> i32 {
+    let served = worker_options(&flags).and_then(|options| py.detach(|| serve(options)));
+    match served {
+        Ok(()) => 0,
+        Err(e) => {
+            eprintln!("error: {e}");
+            1
+        }
+    }
+}
+
+#[cfg(unix)]
+fn serve(options: fmi_import::Options) -> Result<(), String> {
+    cosim::isolate::worker::serve(options).map_err(|e| e.to_string())
+}
+
+#[cfg(not(unix))]
+fn serve(_: fmi_import::Options) -> Result<(), String> {
+    Err("teleop_fmi worker: isolation needs a Unix system".into())
+}
+
+/// The import options a worker's `flags` ask for.
+fn worker_options(flags: &[String]) -> Result<fmi_import::Options, String> {
+    let (mut python, mut verbose) = (fmi_import::PythonPreload::Automatic, false);
+    let (mut method, mut rtol, mut atol) = (fmi_import::Method::Bdf, None, None);
+    let mut rest = flags.iter();
+    let number = |flag: &str, value: Option<&String>| {
+        value
+            .and_then(|v| v.parse::<f64>().ok())
+            .ok_or_else(|| format!("teleop_fmi worker: {flag} needs a number"))
+    };
+    while let Some(flag) = rest.next() {
+        match flag.as_str() {
+            "--verbose" => verbose = true,
+            "--python" => {
+                python = match rest.next().map(String::as_str) {
+                    Some("auto") => fmi_import::PythonPreload::Automatic,
+                    Some("always") => fmi_import::PythonPreload::Always,
+                    Some("never") => fmi_import::PythonPreload::Never,
+                    _ => return Err("teleop_fmi worker: --python takes auto, always or never".into()),
+                }
+            }
+            "--solver" => {
+                method = match rest.next().map(String::as_str) {
+                    Some("bdf") => fmi_import::Method::Bdf,
+                    Some("adams") => fmi_import::Method::Adams,
+                    _ => return Err("teleop_fmi worker: --solver takes bdf or adams".into()),
+                }
+            }
+            "--rtol" => rtol = Some(number("--rtol", rest.next())?),
+            "--atol" => atol = Some(number("--atol", rest.next())?),
+            other => {
+                return Err(format!(
+                    "teleop_fmi worker: unknown flag {:?} (simulate_ssp(isolate=...) starts it, not a user)",
+                    fmi_import::text::cap(other)
+                ));
+            }
+        }
+    }
+    Ok(fmi_import::Options {
+        solver: fmi_import::me::Solver { method, rtol, atol },
+        ..cosim::options::import_options(python, verbose)
     })
 }
 
@@ -558,5 +649,6 @@ fn _teleop_fmi(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(describe, m)?)?;
     m.add_function(wrap_pyfunction!(metric_names, m)?)?;
     m.add_function(wrap_pyfunction!(cancel, m)?)?;
+    m.add_function(wrap_pyfunction!(_serve_worker, m)?)?;
     Ok(())
 }

@@ -25,6 +25,8 @@ pub(super) struct Connection {
     link: Link,
     /// How long a call may take.
     pub(super) timeout: Option<Duration>,
+    /// How messages name the option that set it.
+    timeout_option: &'static str,
     interrupt: Option<&'static std::sync::atomic::AtomicUsize>,
     /// Why the worker is gone, once it is: every later call of every instance gets it.
     gone: Option<String>,
@@ -71,15 +73,25 @@ impl Connection {
             )
         };
         let (ours, theirs) = UnixStream::pair().map_err(|e| failed(e.to_string()))?;
-        let exe = std::env::current_exe().map_err(|e| failed(e.to_string()))?;
+        let mut command = match &isolation.worker {
+            Some(worker) => {
+                let mut command = Command::new(&worker.program);
+                command.args(&worker.args);
+                command
+            }
+            None => {
+                let exe = std::env::current_exe().map_err(|e| failed(e.to_string()))?;
+                let mut command = Command::new(exe);
+                command.arg("worker");
+                command
+            }
+        };
         let python = match isolation.python {
             PythonPreload::Automatic => "auto",
             PythonPreload::Always => "always",
             PythonPreload::Never => "never",
         };
-        let mut command = Command::new(exe);
         command
-            .arg("worker")
             .arg("--python")
             .arg(python)
             .env(MASTER_PID, std::process::id().to_string())
@@ -114,6 +126,7 @@ impl Connection {
             child,
             link,
             timeout: isolation.call_timeout,
+            timeout_option: isolation.timeout_option,
             interrupt: isolation.interrupt,
             gone: None,
             replies: Vec::new(),
@@ -196,8 +209,9 @@ impl Connection {
                 let _ = self.child.kill();
                 let _ = self.child.wait();
                 format!(
-                    "{name} did not return from {function} within {} s (--call-timeout); its worker was stopped",
-                    self.timeout.unwrap_or(waited).as_secs_f64()
+                    "{name} did not return from {function} within {} s ({}); its worker was stopped",
+                    self.timeout.unwrap_or(waited).as_secs_f64(),
+                    self.timeout_option
                 )
             }
             None => {

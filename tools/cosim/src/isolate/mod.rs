@@ -32,8 +32,18 @@ const FREE_GRACE: Duration = Duration::from_secs(5);
 pub use protocol::Link;
 use protocol::{Read, ReadKind, Reply, Request, send};
 
+/// How a worker process is started: `program`, then `args`, then the worker's own flags
+/// (`--python`, `--verbose`, `--solver`, `--rtol`, `--atol`).
+#[derive(Debug, Clone)]
+pub struct WorkerProgram {
+    /// The program to run.
+    pub program: std::path::PathBuf,
+    /// Its arguments before the worker's flags.
+    pub args: Vec<String>,
+}
+
 /// Which components run isolated, and how long one of their calls may take.
-#[derive(Clone, Default)]
+#[derive(Clone)]
 pub struct Isolation {
     /// Component names, or `all`: each in a worker of its own.
     pub components: Vec<String>,
@@ -41,6 +51,10 @@ pub struct Isolation {
     pub groups: Vec<Vec<String>>,
     /// A call that takes longer stops the worker and the run.
     pub call_timeout: Option<Duration>,
+    /// How messages name the call timeout's option.
+    pub timeout_option: &'static str,
+    /// How a worker is started (`None`: this program's `worker` command).
+    pub worker: Option<WorkerProgram>,
     /// How the worker treats libpython.
     pub python: PythonPreload,
     /// Whether the worker prints every FMU message.
@@ -50,6 +64,22 @@ pub struct Isolation {
     /// The run's interrupt flag (a signal number, 0 for none): a wait for a worker ends when
     /// it is set, as a step in this process would.
     pub interrupt: Option<&'static AtomicUsize>,
+}
+
+impl Default for Isolation {
+    fn default() -> Isolation {
+        Isolation {
+            components: Vec::new(),
+            groups: Vec::new(),
+            call_timeout: None,
+            timeout_option: "--call-timeout",
+            worker: None,
+            python: PythonPreload::default(),
+            verbose: false,
+            solver: fmi_import::me::Solver::default(),
+            interrupt: None,
+        }
+    }
 }
 
 impl Isolation {

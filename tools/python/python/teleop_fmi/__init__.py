@@ -12,11 +12,13 @@ shaped like FMPy's results, and runs parameter sweeps on local cores or any
 
 import os
 import pathlib
+import sys
 from concurrent.futures import ThreadPoolExecutor, wait
 
 import numpy as np
 
 from ._teleop_fmi import Error, __version__, describe, info_text
+from ._teleop_fmi import __file__ as _native_file
 from ._teleop_fmi import cancel as _cancel
 from ._teleop_fmi import metric_names as _metric_names
 from ._teleop_fmi import PreparedSystem as _PreparedSystem
@@ -76,7 +78,8 @@ def _result(names, kinds, columns, strip=None):
 
 def simulate_ssp(filename, stop_time=None, step_size=None, parameter_set=None, parameters=None,
                  output_interval=None, outputs=None, mode="ordered", interfaces=None, solver="bdf",
-                 relative_tolerance=None, absolute_tolerance=None, threads=None):
+                 relative_tolerance=None, absolute_tolerance=None, threads=None, isolate=None,
+                 isolate_groups=None, call_timeout=None):
     """Simulates an SSP system (an .ssp, an .ssd or a folder holding SystemStructure.ssd).
 
     filename: the system.
@@ -98,6 +101,12 @@ def simulate_ssp(filename, stop_time=None, step_size=None, parameter_set=None, p
     threads: how many threads step the components that do not wait on each other within a
         step (the same values for any number); default None, as `cosim run --threads auto`:
         one per core if the first steps show two such components each worth a thread.
+    isolate: a component name, a list of them, or "all": each runs in a worker process of
+        its own (as `cosim run --isolate`), so that its crash, abort or exit raises
+        teleop_fmi.Error with the rows so far lost but this process alive; the same values.
+    isolate_groups: a list of groups, each a list of component names or "all", each group
+        in one worker process (as `cosim run --isolate-group`).
+    call_timeout: seconds an isolated call may take before its worker is stopped.
 
     Returns a numpy structured array: a "time" field, then one field per output named
     "component.variable". Raises teleop_fmi.Error with the master's message on failure.
@@ -109,8 +118,24 @@ def simulate_ssp(filename, stop_time=None, step_size=None, parameter_set=None, p
     names, kinds, columns = _simulate(os.fspath(filename), stop_time, step_size, sets, settings,
                                       output_interval, list(outputs or []), mode == "jacobi",
                                       _interfaces(interfaces), solver, relative_tolerance,
-                                      absolute_tolerance, threads)
+                                      absolute_tolerance, threads, *_isolation(isolate, isolate_groups),
+                                      call_timeout, _WORKER)
     return _result(names, kinds, columns)
+
+
+# How a worker process starts: this interpreter, loading only the extension module (not this
+# package, nor numpy) and serving the master's calls on its standard input until told to exit.
+_WORKER = [sys.executable, "-c",
+           "import importlib.util as u, sys; "
+           f"s = u.spec_from_file_location('teleop_fmi._teleop_fmi', {_native_file!r}); "
+           "m = u.module_from_spec(s); s.loader.exec_module(m); sys.exit(m._serve_worker(sys.argv[1:]))"]
+
+
+def _isolation(isolate, isolate_groups):
+    """`--isolate` and `--isolate-group` settings from the keywords of `simulate_ssp`."""
+    names = [isolate] if isinstance(isolate, str) else list(isolate or [])
+    groups = [group if isinstance(group, str) else ",".join(group) for group in isolate_groups or []]
+    return names, groups
 
 
 def _interfaces(interfaces):

@@ -27,6 +27,9 @@ def simulate_ssp(
     relative_tolerance: Optional[float] = ...,
     absolute_tolerance: Optional[float] = ...,
     threads: Optional[int] = ...,
+    isolate: Optional[Union[str, Sequence[str]]] = ...,
+    isolate_groups: Optional[Sequence[Union[str, Sequence[str]]]] = ...,
+    call_timeout: Optional[float] = ...,
 ) -> np.ndarray: ...
 def simulate_fmu(
     filename: PathLike,

@@ -1,0 +1,70 @@
+"""Isolation from Python: `teleop_fmi.simulate_ssp(isolate=..., isolate_groups=...)` runs
+components in worker processes (this interpreter, loading only the extension module), so that
+an FMU's crash, abort, exit or hang raises teleop_fmi.Error naming the component and the call,
+and the Python process that asked lives on; the values are the in-process run's bit for bit."""
+
+import subprocess
+
+import pytest
+
+import teleop_fmi
+from conftest import build_fixture
+from system import SSP
+from test_isolation import crasher_pair
+
+
+@pytest.fixture(scope="module")
+def pair(tmp_path_factory):
+    root = tmp_path_factory.mktemp("python-isolation")
+    return crasher_pair(root, {"crasher": build_fixture(root, "crasher", "crasher.c")})
+
+
+def no_python_workers_left():
+    listed = subprocess.run(["pgrep", "-f", "_serve_worker"], capture_output=True, text=True).stdout
+    return listed.strip() == ""
+
+
+@pytest.mark.parametrize("isolation", [{"isolate": "all"}, {"isolate": ["slave_arm", "fwd_delay"]},
+                                       {"isolate_groups": ["all"]},
+                                       {"isolate_groups": [["slave_arm", "slave_ctrl"], "master_arm"]}],
+                         ids=["all", "two", "one group", "two groups"])
+def test_the_paper_case_isolated_from_python_equals_the_in_process_run_bit_for_bit(isolation):
+    alone = teleop_fmi.simulate_ssp(SSP, stop_time=2.0)
+    isolated = teleop_fmi.simulate_ssp(SSP, stop_time=2.0, **isolation)
+    assert isolated.dtype == alone.dtype and len(isolated) == len(alone) == 2001
+    assert isolated.tobytes() == alone.tobytes()
+    assert no_python_workers_left()
+
+
+@pytest.mark.parametrize("mode,isolation,words", [
+    (1, {"isolate": "b"}, "b crashed (SIGSEGV) in fmi2DoStep"),
+    (2, {"isolate_groups": [["a", "b"]]}, "b crashed (SIGABRT) in fmi2DoStep"),
+    (3, {"isolate": "all"}, "b exited with status 3 in fmi2DoStep"),
+], ids=["segfault", "abort in a group", "exit"])
+def test_a_crash_of_an_isolated_fmu_raises_and_this_process_lives_on(mode, isolation, words, pair):
+    with pytest.raises(teleop_fmi.Error, match=rf"at t = 0\.5: {words.replace('(', '[(]').replace(')', '[)]')}"):
+        teleop_fmi.simulate_ssp(pair, stop_time=1.0, step_size=0.1, parameters={"b.mode": mode}, **isolation)
+    assert no_python_workers_left()
+    # The same process runs the next system as if nothing had happened.
+    rows = teleop_fmi.simulate_ssp(pair, stop_time=1.0, step_size=0.1, isolate="all")
+    assert list(rows["a.y"]) == pytest.approx([0.1 * k for k in range(11)], abs=1e-12)
+
+
+def test_a_hang_of_an_isolated_fmu_hits_the_call_timeout_named_as_the_keyword(pair):
+    with pytest.raises(teleop_fmi.Error, match=r"a did not return from fmi2DoStep within 0\.5 s \(call_timeout\)"):
+        teleop_fmi.simulate_ssp(pair, stop_time=1.0, step_size=0.1, parameters={"a.mode": 4}, isolate="a",
+                                call_timeout=0.5)
+    assert no_python_workers_left()
+
+
+@pytest.mark.parametrize("isolation,words", [
+    ({"isolate": "nobody"}, "isolate nobody: no such component (the system has a, b, or say `all`)"),
+    ({"isolate_groups": [["a", "nobody"]]}, "isolate_groups a,nobody: no component `nobody`"),
+    ({"isolate_groups": [["a"], ["a", "b"]]}, "`a` is in another group already"),
+    ({"call_timeout": 1.0}, "call_timeout needs isolate or isolate_groups"),
+    ({"isolate": "a", "call_timeout": 0.0}, "call_timeout 0: must be a number of seconds from 0.001"),
+])
+def test_isolation_keywords_are_checked_in_their_own_names(isolation, words, pair):
+    with pytest.raises(teleop_fmi.Error) as raised:
+        teleop_fmi.simulate_ssp(pair, stop_time=1.0, step_size=0.1, **isolation)
+    assert words in str(raised.value), str(raised.value)
