@@ -3,7 +3,11 @@ components in worker processes (this interpreter, loading only the extension mod
 an FMU's crash, abort, exit or hang raises teleop_fmi.Error naming the component and the call,
 and the Python process that asked lives on; the values are the in-process run's bit for bit."""
 
+import os
+import signal
 import subprocess
+import sys
+import time
 
 import pytest
 
@@ -20,8 +24,7 @@ def pair(tmp_path_factory):
 
 
 def no_python_workers_left():
-    listed = subprocess.run(["pgrep", "-f", "_serve_worker"], capture_output=True, text=True).stdout
-    return listed.strip() == ""
+    return python_workers() == []
 
 
 @pytest.mark.parametrize("isolation", [{"isolate": "all"}, {"isolate": ["slave_arm", "fwd_delay"]},
@@ -68,3 +71,26 @@ def test_isolation_keywords_are_checked_in_their_own_names(isolation, words, pai
     with pytest.raises(teleop_fmi.Error) as raised:
         teleop_fmi.simulate_ssp(pair, stop_time=1.0, step_size=0.1, **isolation)
     assert words in str(raised.value), str(raised.value)
+
+
+def python_workers():
+    listed = subprocess.run(["pgrep", "-f", "_serve_worker"], capture_output=True, text=True).stdout
+    return [int(pid) for pid in listed.split()]
+
+
+def test_a_python_master_killed_mid_run_takes_its_workers_with_it(tmp_path):
+    """The workers of a Python process killed with SIGKILL (nothing of it runs again to stop
+    them) end too: the kernel's parent-death signal, or their own check that the master lives."""
+    env = dict(os.environ, TMPDIR=str(tmp_path))
+    code = f"import teleop_fmi; teleop_fmi.simulate_ssp({str(SSP)!r}, stop_time=1e4, output_interval=100, isolate='all')"
+    process = subprocess.Popen([sys.executable, "-c", code], env=env)
+    deadline = time.monotonic() + 60
+    while len(python_workers()) < 7 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert len(python_workers()) == 7, "the seven workers never started"
+    process.kill()
+    process.wait(timeout=10)
+    deadline = time.monotonic() + 10
+    while python_workers() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert python_workers() == []
