@@ -94,3 +94,20 @@ def test_a_python_master_killed_mid_run_takes_its_workers_with_it(tmp_path):
     while python_workers() and time.monotonic() < deadline:
         time.sleep(0.05)
     assert python_workers() == []
+
+
+def test_ctrl_c_stops_an_isolated_call_that_hangs_and_restores_the_wakeup_fd(pair):
+    """The signal ends the wait for `a`, which never returns from its step (the call timeout
+    is only a backstop, far later): the master sees it through Python's wakeup fd at once,
+    stops the worker, and the interpreter raises KeyboardInterrupt, with its own wakeup fd
+    back as it was."""
+    import threading
+    timer = threading.Timer(0.5, os.kill, (os.getpid(), signal.SIGINT))  # a real SIGINT, as Ctrl-C sends
+    timer.start()
+    started = time.monotonic()
+    with pytest.raises(KeyboardInterrupt):
+        teleop_fmi.simulate_ssp(pair, stop_time=1.0, step_size=0.1, parameters={"a.mode": 4}, isolate="a",
+                                call_timeout=6)
+    assert time.monotonic() - started < 4
+    assert no_python_workers_left()
+    assert signal.set_wakeup_fd(-1) == -1

@@ -247,7 +247,7 @@ fn integration(
 /// Runs a system (or one FMU); returns (names, kinds, columns): `time` first, each numeric
 /// column as the bytes of a native array, each String column as a list.
 #[pyfunction]
-#[pyo3(signature = (path, stop=None, step=None, parameter_sets=Vec::new(), params=Vec::new(), output_interval=None, outputs=Vec::new(), jacobi=false, interfaces=Vec::new(), solver="bdf".to_string(), rtol=None, atol=None, threads=None, isolate=Vec::new(), isolate_groups=Vec::new(), call_timeout=None, worker=Vec::new()))]
+#[pyo3(signature = (path, stop=None, step=None, parameter_sets=Vec::new(), params=Vec::new(), output_interval=None, outputs=Vec::new(), jacobi=false, interfaces=Vec::new(), solver="bdf".to_string(), rtol=None, atol=None, threads=None, isolate=Vec::new(), isolate_groups=Vec::new(), call_timeout=None, worker=Vec::new(), signal_fd=None))]
 #[allow(clippy::too_many_arguments)]
 fn simulate<'py>(
     py: Python<'py>,
@@ -268,8 +268,12 @@ fn simulate<'py>(
     isolate_groups: Vec<String>,
     call_timeout: Option<f64>,
     worker: Vec<String>,
+    signal_fd: Option<i32>,
 ) -> PyResult<(Vec<String>, Vec<&'static str>, Bound<'py, PyList>)> {
     guarded(|| {
+        if let Some(fd) = signal_fd {
+            watch_signals(fd)?;
+        }
         let threads = match threads.map(std::num::NonZeroUsize::new) {
             None => Threads::Auto,
             Some(Some(n)) => Threads::Fixed(n),
@@ -292,10 +296,32 @@ fn simulate<'py>(
             isolate_groups,
             call_timeout,
             worker: worker_program(worker),
+            interrupt: signal_fd.map(|_| &SIGNALLED),
             ..run_config(path, stop, step, parameter_sets, params)
         };
         gathered(py, &config, outputs)
     })
+}
+
+/// The number of the last signal Python's handler reported on a run's `signal_fd` (0 for
+/// none): the master's waits for its workers end at it, as `cosim run`'s do at Ctrl-C.
+static SIGNALLED: AtomicUsize = AtomicUsize::new(0);
+
+/// Copies the signal numbers Python's handler writes to the pipe `fd` (`signal.set_wakeup_fd`,
+/// at once, even while this thread waits for a worker) into [`SIGNALLED`], on a thread that
+/// ends when the pipe's write end is closed.
+fn watch_signals(fd: i32) -> PyResult<()> {
+    use std::io::Read;
+    let mut pipe = std::fs::File::open(format!("/dev/fd/{fd}"))
+        .map_err(|e| error(format!("cannot watch for signals on file descriptor {fd}: {e}")))?;
+    SIGNALLED.store(0, Ordering::Relaxed);
+    std::thread::spawn(move || {
+        let mut number = [0];
+        while let Ok(1) = pipe.read(&mut number) {
+            SIGNALLED.store(usize::from(number[0]), Ordering::Relaxed);
+        }
+    });
+    Ok(())
 }
 
 /// How isolated components' workers start: `worker` is the program and its first arguments

@@ -10,9 +10,12 @@ shaped like FMPy's results, and runs parameter sweeps on local cores or any
     print(result["slave_arm.q[1]"][-1])
 """
 
+import contextlib
 import os
 import pathlib
+import signal
 import sys
+import threading
 from concurrent.futures import ThreadPoolExecutor, wait
 
 import numpy as np
@@ -115,12 +118,34 @@ def simulate_ssp(filename, stop_time=None, step_size=None, parameter_set=None, p
         raise Error(f"mode must be 'ordered' or 'jacobi', not {mode!r}")
     sets, settings = _parameter_set(parameter_set)
     settings += [f"{name}={_text(value)}" for name, value in (parameters or {}).items()]
-    names, kinds, columns = _simulate(os.fspath(filename), stop_time, step_size, sets, settings,
-                                      output_interval, list(outputs or []), mode == "jacobi",
-                                      _interfaces(interfaces), solver, relative_tolerance,
-                                      absolute_tolerance, threads, *_isolation(isolate, isolate_groups),
-                                      call_timeout, _WORKER)
+    isolated, groups = _isolation(isolate, isolate_groups)
+    with _signals_seen(isolated or groups) as signal_fd:
+        names, kinds, columns = _simulate(os.fspath(filename), stop_time, step_size, sets, settings,
+                                          output_interval, list(outputs or []), mode == "jacobi",
+                                          _interfaces(interfaces), solver, relative_tolerance,
+                                          absolute_tolerance, threads, isolated, groups, call_timeout,
+                                          _WORKER, signal_fd)
     return _result(names, kinds, columns)
+
+
+@contextlib.contextmanager
+def _signals_seen(isolating):
+    """A pipe Python's signal handler writes each signal's number to at once
+    (`signal.set_wakeup_fd`), which the master watches while it waits for an isolated FMU, so
+    that Ctrl-C stops a call that hangs; None where nothing is isolated, off the main thread
+    (where Python takes no signals) or off Unix."""
+    if not isolating or os.name != "posix" or threading.current_thread() is not threading.main_thread():
+        yield None
+        return
+    read, write = os.pipe()
+    os.set_blocking(write, False)
+    previous = signal.set_wakeup_fd(write, warn_on_full_buffer=False)
+    try:
+        yield read
+    finally:
+        signal.set_wakeup_fd(previous)
+        os.close(write)
+        os.close(read)
 
 
 # How a worker process starts: this interpreter, loading only the extension module (not this
