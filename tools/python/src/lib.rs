@@ -317,8 +317,12 @@ fn watch_signals(fd: i32) -> PyResult<()> {
     SIGNALLED.store(0, Ordering::Relaxed);
     std::thread::spawn(move || {
         let mut number = [0];
+        // SIGINT and SIGTERM stop a run, as they stop `cosim run`; a handler the program set
+        // for another signal reports it here too, and is left alone.
         while let Ok(1) = pipe.read(&mut number) {
-            SIGNALLED.store(usize::from(number[0]), Ordering::Relaxed);
+            if matches!(number[0], 2 | 15) {
+                SIGNALLED.store(usize::from(number[0]), Ordering::Relaxed);
+            }
         }
     });
     Ok(())
