@@ -12,15 +12,20 @@ import time
 import pytest
 
 import teleop_fmi
-from conftest import build_fixture
+from conftest import MODELS, build_fixture, fmu_path
 from system import SSP
 from test_isolation import crasher_pair
 
 
 @pytest.fixture(scope="module")
-def pair(tmp_path_factory):
-    root = tmp_path_factory.mktemp("python-isolation")
-    return crasher_pair(root, {"crasher": build_fixture(root, "crasher", "crasher.c")})
+def crasher(tmp_path_factory):
+    root = tmp_path_factory.mktemp("python-isolation-crasher")
+    return build_fixture(root, "crasher", "crasher.c")
+
+
+@pytest.fixture(scope="module")
+def pair(tmp_path_factory, crasher):
+    return crasher_pair(tmp_path_factory.mktemp("python-isolation"), {"crasher": crasher})
 
 
 def no_python_workers_left():
@@ -111,3 +116,26 @@ def test_ctrl_c_stops_an_isolated_call_that_hangs_and_restores_the_wakeup_fd(pai
     assert time.monotonic() - started < 4
     assert no_python_workers_left()
     assert signal.set_wakeup_fd(-1) == -1
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_simulate_fmu_isolated_equals_the_in_process_run_bit_for_bit(model):
+    alone = teleop_fmi.simulate_fmu(fmu_path(model), stop_time=0.5, step_size=0.001)
+    isolated = teleop_fmi.simulate_fmu(fmu_path(model), stop_time=0.5, step_size=0.001, isolate=True)
+    assert len(alone) == 501 and isolated.tobytes() == alone.tobytes()
+    assert no_python_workers_left()
+
+
+@pytest.mark.parametrize("mode,words", [(1, "crashed [(]SIGSEGV[)]"), (2, "crashed [(]SIGABRT[)]"),
+                                        (3, "exited with status 3")])
+def test_simulate_fmu_isolated_turns_a_crash_into_an_error(mode, words, crasher):
+    with pytest.raises(teleop_fmi.Error, match=rf"at t = 0\.5: crasher {words} in fmi2DoStep"):
+        teleop_fmi.simulate_fmu(crasher, stop_time=1.0, step_size=0.1, start_values={"mode": mode}, isolate=True)
+    assert no_python_workers_left()
+
+
+def test_simulate_fmu_isolated_stops_a_hang_at_the_call_timeout(crasher):
+    with pytest.raises(teleop_fmi.Error, match=r"crasher did not return from fmi2DoStep within 0\.5 s \(call_timeout\)"):
+        teleop_fmi.simulate_fmu(crasher, stop_time=1.0, step_size=0.1, start_values={"mode": 4}, isolate=True,
+                                call_timeout=0.5)
+    assert no_python_workers_left()

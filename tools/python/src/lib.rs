@@ -271,9 +271,6 @@ fn simulate<'py>(
     signal_fd: Option<i32>,
 ) -> PyResult<(Vec<String>, Vec<&'static str>, Bound<'py, PyList>)> {
     guarded(|| {
-        if let Some(fd) = signal_fd {
-            watch_signals(fd)?;
-        }
         let threads = match threads.map(std::num::NonZeroUsize::new) {
             None => Threads::Auto,
             Some(Some(n)) => Threads::Fixed(n),
@@ -283,7 +280,7 @@ fn simulate<'py>(
                 ));
             }
         };
-        let config = RunConfig {
+        let mut config = RunConfig {
             output_interval,
             threads,
             stepping: if jacobi {
@@ -292,13 +289,15 @@ fn simulate<'py>(
                 Stepping::Ordered
             },
             integration: integration(interfaces, &solver, rtol, atol)?,
-            isolate,
-            isolate_groups,
-            call_timeout,
-            worker: worker_program(worker),
-            interrupt: signal_fd.map(|_| &SIGNALLED),
             ..run_config(path, stop, step, parameter_sets, params)
         };
+        isolating(
+            &mut config,
+            (isolate, isolate_groups),
+            call_timeout,
+            worker,
+            signal_fd,
+        )?;
         gathered(py, &config, outputs)
     })
 }
@@ -328,15 +327,29 @@ fn watch_signals(fd: i32) -> PyResult<()> {
     Ok(())
 }
 
-/// How isolated components' workers start: `worker` is the program and its first arguments
-/// (the Python package gives its interpreter and `teleop_fmi._worker`).
-fn worker_program(worker: Vec<String>) -> Option<cosim::isolate::WorkerProgram> {
+/// Sets `config` to run the components `isolate` names, and the groups it names, in workers
+/// started as `worker` says (the program, then its first arguments: the package gives its
+/// interpreter and `_WORKER`), its waits for them ending at a signal on `signal_fd`.
+fn isolating(
+    config: &mut RunConfig,
+    (isolate, isolate_groups): (Vec<String>, Vec<String>),
+    call_timeout: Option<f64>,
+    worker: Vec<String>,
+    signal_fd: Option<i32>,
+) -> PyResult<()> {
+    if let Some(fd) = signal_fd {
+        watch_signals(fd)?;
+        config.interrupt = Some(&SIGNALLED);
+    }
     let mut words = worker.into_iter();
-    let program = words.next()?;
-    Some(cosim::isolate::WorkerProgram {
+    config.worker = words.next().map(|program| cosim::isolate::WorkerProgram {
         program: program.into(),
         args: words.collect(),
-    })
+    });
+    config.isolate = isolate;
+    config.isolate_groups = isolate_groups;
+    config.call_timeout = call_timeout;
+    Ok(())
 }
 
 /// Serves an isolated component's calls: the body of a worker process (`_WORKER` in
@@ -474,7 +487,7 @@ fn columns_of<'py>(
 
 /// One FMU, recorded as FMPy's `simulate_fmu` records it; returns what `simulate` returns.
 #[pyfunction]
-#[pyo3(signature = (path, stop=None, step=None, params=Vec::new(), output_interval=None, outputs=Vec::new(), interfaces=Vec::new(), solver="bdf".to_string(), rtol=None, atol=None))]
+#[pyo3(signature = (path, stop=None, step=None, params=Vec::new(), output_interval=None, outputs=Vec::new(), interfaces=Vec::new(), solver="bdf".to_string(), rtol=None, atol=None, isolate=false, call_timeout=None, worker=Vec::new(), signal_fd=None))]
 #[allow(clippy::too_many_arguments)]
 fn simulate_single<'py>(
     py: Python<'py>,
@@ -488,6 +501,10 @@ fn simulate_single<'py>(
     solver: String,
     rtol: Option<f64>,
     atol: Option<f64>,
+    isolate: bool,
+    call_timeout: Option<f64>,
+    worker: Vec<String>,
+    signal_fd: Option<i32>,
 ) -> PyResult<(Vec<String>, Vec<&'static str>, Bound<'py, PyList>)> {
     guarded(|| {
         if !cosim::setup::is_fmu(&path) {
@@ -506,6 +523,18 @@ fn simulate_single<'py>(
             ..run_config(path, stop, step, Vec::new(), params)
         };
         config.overrides.standard_outputs.push(component);
+        let isolate = if isolate {
+            vec!["all".to_string()]
+        } else {
+            Vec::new()
+        };
+        isolating(
+            &mut config,
+            (isolate, Vec::new()),
+            call_timeout,
+            worker,
+            signal_fd,
+        )?;
         gathered(py, &config, outputs)
     })
 }

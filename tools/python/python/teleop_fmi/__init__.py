@@ -174,7 +174,7 @@ def _interfaces(interfaces):
 
 def simulate_fmu(filename, stop_time=None, step_size=None, start_values=None, output_interval=None,
                  outputs=None, fmi_type=None, solver="bdf", relative_tolerance=None,
-                 absolute_tolerance=None):
+                 absolute_tolerance=None, isolate=False, call_timeout=None):
     """Simulates one FMU (an .fmu or an unpacked folder): FMI 2.0 or FMI 3.0 Co-Simulation, or
     FMI 2.0 Model Exchange integrated with CVODE, as FMPy's simulate_fmu does: start values set
     before initialization, then a row of the outputs read after initialization and after every
@@ -187,6 +187,9 @@ def simulate_fmu(filename, stop_time=None, step_size=None, start_values=None, ou
         FMU has it.
     solver, relative_tolerance, absolute_tolerance: the Model Exchange solver, as for
         simulate_ssp (FMPy's default relative tolerance, 1e-5, unless the FMU gives one).
+    isolate: True runs the FMU in a worker process, so that its crash, abort, exit or (with
+        call_timeout, or Ctrl-C) hang raises teleop_fmi.Error and this process lives on.
+    call_timeout: seconds an isolated call may take before its worker is stopped.
     Returns a structured array with "time" and one field per output, named as in the FMU.
     """
     component = pathlib.Path(filename).stem
@@ -195,9 +198,11 @@ def simulate_fmu(filename, stop_time=None, step_size=None, start_values=None, ou
     types = {None: [], "CoSimulation": [f"{component}=cs"], "ModelExchange": [f"{component}=me"]}
     if fmi_type not in types:
         raise Error(f"fmi_type must be 'CoSimulation' or 'ModelExchange', not {fmi_type!r}")
-    names, kinds, columns = _simulate_single(os.fspath(filename), stop_time, step_size, settings,
-                                             output_interval, patterns, types[fmi_type], solver,
-                                             relative_tolerance, absolute_tolerance)
+    with _signals_seen(isolate) as signal_fd:
+        names, kinds, columns = _simulate_single(os.fspath(filename), stop_time, step_size, settings,
+                                                 output_interval, patterns, types[fmi_type], solver,
+                                                 relative_tolerance, absolute_tolerance, bool(isolate),
+                                                 call_timeout, _WORKER, signal_fd)
     return _result(names, kinds, columns, strip=f"{component}.")
 
 

@@ -42,6 +42,8 @@ def simulate_fmu(
     solver: str = ...,
     relative_tolerance: Optional[float] = ...,
     absolute_tolerance: Optional[float] = ...,
+    isolate: bool = ...,
+    call_timeout: Optional[float] = ...,
 ) -> np.ndarray: ...
 def info(filename: PathLike) -> dict: ...
 def sweep(
