@@ -136,15 +136,10 @@ pub enum Command {
     #[cfg(unix)]
     #[command(hide = true)]
     Worker {
-        /// How to treat libpython.
-        #[arg(long, value_enum, default_value = "auto")]
-        python: Python,
-        /// Print every message the FMU logs.
-        #[arg(long)]
-        verbose: bool,
-        /// The Model Exchange solver.
-        #[command(flatten)]
-        solver: SolverArgs,
+        /// The flags its master gives it (`--python`, `--verbose`, `--solver`, `--rtol`,
+        /// `--atol`), read by `cosim::isolate::worker_options`.
+        #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
+        flags: Vec<String>,
     },
 }
 

@@ -82,15 +82,8 @@ fn dispatch(command: &Command) -> cosim::error::Result<Finish> {
             Ok(Finish::Done)
         }
         #[cfg(unix)]
-        Command::Worker {
-            python,
-            verbose,
-            solver,
-        } => {
-            let options = fmi_import::Options {
-                solver: solver.solver(),
-                ..cosim::options::import_options((*python).into(), *verbose)
-            };
+        Command::Worker { flags } => {
+            let options = cosim::isolate::worker_options(flags).map_err(cosim::error::Error::Invalid)?;
             cosim::isolate::worker::serve(options).map(|()| Finish::Done)
         }
     }

@@ -130,6 +130,13 @@ impl Method {
             Method::Adams => "adams",
         }
     }
+
+    /// The method `--solver` calls `name` (`None` for any other name).
+    pub fn named(name: &str) -> Option<Method> {
+        [Method::Bdf, Method::Adams]
+            .into_iter()
+            .find(|m| m.name() == name)
+    }
 }
 
 /// The system CVODE integrates, lent to it for one call.

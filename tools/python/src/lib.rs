@@ -228,16 +228,12 @@ fn integration(
     rtol: Option<f64>,
     atol: Option<f64>,
 ) -> PyResult<Integration> {
-    let method = match solver {
-        "bdf" => fmi_import::Method::Bdf,
-        "adams" => fmi_import::Method::Adams,
-        other => {
-            return Err(error(format!(
-                "solver must be 'bdf' (stiff) or 'adams' (non-stiff), not {:?}",
-                fmi_import::text::cap(other)
-            )));
-        }
-    };
+    let method = fmi_import::Method::named(solver).ok_or_else(|| {
+        error(format!(
+            "solver must be 'bdf' (stiff) or 'adams' (non-stiff), not {:?}",
+            fmi_import::text::cap(solver)
+        ))
+    })?;
     Ok(Integration {
         interfaces,
         solver: fmi_import::me::Solver { method, rtol, atol },
@@ -357,7 +353,7 @@ fn isolating(
 /// worker` (`--python`, `--verbose`, `--solver`, `--rtol`, `--atol`). Returns the exit code.
 #[pyfunction]
 fn _serve_worker(py: Python<'_>, flags: Vec<String>) -> i32 {
-    let served = worker_options(&flags).and_then(|options| py.detach(|| serve(options)));
+    let served = cosim::isolate::worker_options(&flags).and_then(|options| py.detach(|| serve(options)));
     match served {
         Ok(()) => 0,
         Err(e) => {
@@ -375,50 +371,6 @@ fn serve(options: fmi_import::Options) -> Result<(), String> {
 #[cfg(not(unix))]
 fn serve(_: fmi_import::Options) -> Result<(), String> {
     Err("teleop_fmi worker: isolation needs a Unix system".into())
-}
-
-/// The import options a worker's `flags` ask for.
-fn worker_options(flags: &[String]) -> Result<fmi_import::Options, String> {
-    let (mut python, mut verbose) = (fmi_import::PythonPreload::Automatic, false);
-    let (mut method, mut rtol, mut atol) = (fmi_import::Method::Bdf, None, None);
-    let mut rest = flags.iter();
-    let number = |flag: &str, value: Option<&String>| {
-        value
-            .and_then(|v| v.parse::<f64>().ok())
-            .ok_or_else(|| format!("teleop_fmi worker: {flag} needs a number"))
-    };
-    while let Some(flag) = rest.next() {
-        match flag.as_str() {
-            "--verbose" => verbose = true,
-            "--python" => {
-                python = match rest.next().map(String::as_str) {
-                    Some("auto") => fmi_import::PythonPreload::Automatic,
-                    Some("always") => fmi_import::PythonPreload::Always,
-                    Some("never") => fmi_import::PythonPreload::Never,
-                    _ => return Err("teleop_fmi worker: --python takes auto, always or never".into()),
-                }
-            }
-            "--solver" => {
-                method = match rest.next().map(String::as_str) {
-                    Some("bdf") => fmi_import::Method::Bdf,
-                    Some("adams") => fmi_import::Method::Adams,
-                    _ => return Err("teleop_fmi worker: --solver takes bdf or adams".into()),
-                }
-            }
-            "--rtol" => rtol = Some(number("--rtol", rest.next())?),
-            "--atol" => atol = Some(number("--atol", rest.next())?),
-            other => {
-                return Err(format!(
-                    "teleop_fmi worker: unknown flag {:?} (simulate_ssp(isolate=...) starts it, not a user)",
-                    fmi_import::text::cap(other)
-                ));
-            }
-        }
-    }
-    Ok(fmi_import::Options {
-        solver: fmi_import::me::Solver { method, rtol, atol },
-        ..cosim::options::import_options(python, verbose)
-    })
 }
 
 /// Runs `config` with the GIL released, keeping the columns matching `outputs`.

@@ -10,7 +10,7 @@ use std::process::{Child, Command, ExitStatus, Stdio};
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
-use fmi_import::{Error, ErrorKind, PythonPreload, Result, Status};
+use fmi_import::{Error, ErrorKind, Result, Status};
 use shm_link::{Link, Waited};
 
 use super::protocol::{Request, send};
@@ -86,27 +86,10 @@ impl Connection {
                 command
             }
         };
-        let python = match isolation.python {
-            PythonPreload::Automatic => "auto",
-            PythonPreload::Always => "always",
-            PythonPreload::Never => "never",
-        };
         command
-            .arg("--python")
-            .arg(python)
+            .args(isolation.worker_flags())
             .env(MASTER_PID, std::process::id().to_string())
             .stdin(Stdio::from(OwnedFd::from(theirs)));
-        if isolation.verbose {
-            command.arg("--verbose");
-        }
-        let solver = &isolation.solver;
-        command.arg("--solver").arg(solver.method.name());
-        if let Some(rtol) = solver.rtol {
-            command.arg("--rtol").arg(rtol.to_string());
-        }
-        if let Some(atol) = solver.atol {
-            command.arg("--atol").arg(atol.to_string());
-        }
         let mut child = command.spawn().map_err(|e| failed(e.to_string()))?;
         // The command holds the worker's end of the socket: without dropping it, a worker that
         // dies would never be seen to close it.

@@ -42,6 +42,66 @@ pub struct WorkerProgram {
     pub args: Vec<String>,
 }
 
+/// What `--python` of a worker calls each way of treating libpython.
+const PYTHON_PRELOADS: [(&str, PythonPreload); 3] = [
+    ("auto", PythonPreload::Automatic),
+    ("always", PythonPreload::Always),
+    ("never", PythonPreload::Never),
+];
+
+/// The import options a worker's `flags` ask for: those [`Isolation::worker_flags`] writes
+/// (`cosim worker`, and the Python package's worker, read them here).
+pub fn worker_options(flags: &[String]) -> std::result::Result<fmi_import::Options, String> {
+    let (python, verbose, solver) = read_worker_flags(flags)?;
+    Ok(fmi_import::Options {
+        solver,
+        ..crate::options::import_options(python, verbose)
+    })
+}
+
+/// How to treat libpython, whether to print every FMU message and the Model Exchange solver,
+/// as a worker's `flags` say.
+fn read_worker_flags(
+    flags: &[String],
+) -> std::result::Result<(PythonPreload, bool, fmi_import::me::Solver), String> {
+    let (mut python, mut verbose) = (PythonPreload::Automatic, false);
+    let mut solver = fmi_import::me::Solver::default();
+    let mut rest = flags.iter();
+    let number = |flag: &str, value: Option<&String>| {
+        value
+            .and_then(|v| v.parse::<f64>().ok())
+            .ok_or_else(|| format!("worker: {flag} needs a number"))
+    };
+    while let Some(flag) = rest.next() {
+        match flag.as_str() {
+            "--verbose" => verbose = true,
+            "--python" => {
+                let name = rest.next().map(String::as_str);
+                python = PYTHON_PRELOADS
+                    .iter()
+                    .find(|(n, _)| Some(*n) == name)
+                    .map(|(_, p)| *p)
+                    .ok_or("worker: --python takes auto, always or never")?;
+            }
+            "--solver" => {
+                solver.method = rest
+                    .next()
+                    .and_then(|name| fmi_import::Method::named(name))
+                    .ok_or("worker: --solver takes bdf or adams")?;
+            }
+            "--rtol" => solver.rtol = Some(number("--rtol", rest.next())?),
+            "--atol" => solver.atol = Some(number("--atol", rest.next())?),
+            other => {
+                return Err(format!(
+                    "worker: unknown flag {:?} (a master starts its workers, not a user)",
+                    fmi_import::text::cap(other)
+                ));
+            }
+        }
+    }
+    Ok((python, verbose, solver))
+}
+
 /// Which components run isolated, and how long one of their calls may take.
 #[derive(Clone)]
 pub struct Isolation {
@@ -83,6 +143,27 @@ impl Default for Isolation {
 }
 
 impl Isolation {
+    /// The flags its workers start with, which [`worker_options`] reads back: how they treat
+    /// libpython, whether they print every FMU message, how they integrate Model Exchange.
+    #[cfg_attr(not(unix), allow(dead_code))]
+    fn worker_flags(&self) -> Vec<String> {
+        let python = PYTHON_PRELOADS.iter().find(|(_, p)| *p == self.python);
+        let mut flags = vec![
+            "--python".to_string(),
+            python.map_or("auto", |(n, _)| n).to_string(),
+        ];
+        if self.verbose {
+            flags.push("--verbose".into());
+        }
+        flags.extend(["--solver".to_string(), self.solver.method.name().to_string()]);
+        for (flag, value) in [("--rtol", self.solver.rtol), ("--atol", self.solver.atol)] {
+            if let Some(value) = value {
+                flags.extend([flag.to_string(), value.to_string()]);
+            }
+        }
+        flags
+    }
+
     /// Whether component `name` runs in a worker.
     pub fn applies_to(&self, name: &str) -> bool {
         self.group_of(name).is_some() || self.components.iter().any(|c| c == "all" || c == name)
@@ -502,4 +583,42 @@ impl Drop for Proxy {
 /// could break half-way: a broken exchange marks the worker gone).
 fn lock(worker: &Mutex<Connection>) -> MutexGuard<'_, Connection> {
     worker.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_worker_reads_back_the_flags_its_master_writes() {
+        let isolation = Isolation {
+            python: PythonPreload::Never,
+            verbose: true,
+            solver: fmi_import::me::Solver {
+                method: fmi_import::Method::Adams,
+                rtol: Some(1e-7),
+                atol: Some(2.5e-9),
+            },
+            ..Isolation::default()
+        };
+        let read = read_worker_flags(&isolation.worker_flags()).unwrap();
+        assert_eq!(read, (PythonPreload::Never, true, isolation.solver));
+        let defaults = read_worker_flags(&Isolation::default().worker_flags()).unwrap();
+        assert_eq!(
+            defaults,
+            (PythonPreload::Automatic, false, fmi_import::me::Solver::default())
+        );
+    }
+
+    #[test]
+    fn a_worker_refuses_flags_no_master_writes() {
+        let refused = |flags: &[&str]| {
+            let flags: Vec<String> = flags.iter().map(|f| f.to_string()).collect();
+            read_worker_flags(&flags).unwrap_err()
+        };
+        assert!(refused(&["--python", "sometimes"]).contains("--python takes auto, always or never"));
+        assert!(refused(&["--solver", "rk4"]).contains("--solver takes bdf or adams"));
+        assert!(refused(&["--rtol"]).contains("--rtol needs a number"));
+        assert!(refused(&["--threads", "2"]).contains("unknown flag \"--threads\""));
+    }
 }

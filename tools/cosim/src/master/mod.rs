@@ -780,7 +780,6 @@ fn cores() -> usize {
 
 /// For each member, the members whose output of the same step it reads.
 fn fresh_sources(members: &[Member], stepping: Stepping) -> Vec<Vec<usize>> {
-    let owner = |kind: Kind, slot: usize| owner(members, kind, slot);
     members
         .iter()
         .map(|m| {
@@ -791,7 +790,7 @@ fn fresh_sources(members: &[Member], stepping: Stepping) -> Vec<Vec<usize>> {
                         .get(kind)
                         .iter()
                         .filter(|input| stepping.reads_current(input))
-                        .filter_map(move |input| owner(kind, input.slot))
+                        .filter_map(move |input| owner(members, kind, input.slot))
                 })
                 .collect();
             sources.sort_unstable();
