@@ -88,7 +88,8 @@ pub enum Command {
         #[command(flatten)]
         run: RunArgs,
         /// What to vary: `component.variable[,component.variable]=start:stop:step` (stop
-        /// included) or `=v1,v2,...`; e.g. `fwd_delay.delay,bwd_delay.delay=0:5:0.5`. Given
+        /// included, stepped in decimal: `0:0.3:0.1` ends at 0.3) or `=v1,v2,...`; e.g.
+        /// `fwd_delay.delay,bwd_delay.delay=0:5:0.5`. Given
         /// more than once (up to six times), the cases are the grid of all; two axes draw a
         /// heatmap per metric, more are in the CSV, the table and the report.
         #[arg(long, required = true, allow_hyphen_values = true)]

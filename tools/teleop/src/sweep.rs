@@ -58,13 +58,26 @@ pub fn parse_vary(text: &str) -> Result<Vary> {
                 "the range {start}:{stop}:{step} is empty (need stop >= start and step > 0)"
             )));
         }
-        let count = ((stop - start) / step + 1e-9).floor() + 1.0;
-        if count > MAX_VALUES as f64 {
-            return Err(fail(format!(
-                "{count} values is more than the {MAX_VALUES} an axis may have"
-            )));
+        match DecimalRange::of(&parts) {
+            Some(range) => {
+                if range.count > MAX_VALUES as i128 {
+                    return Err(fail(format!(
+                        "{} values is more than the {MAX_VALUES} an axis may have",
+                        range.count
+                    )));
+                }
+                range.values()
+            }
+            None => {
+                let count = ((stop - start) / step + 1e-9).floor() + 1.0;
+                if count > MAX_VALUES as f64 {
+                    return Err(fail(format!(
+                        "{count} values is more than the {MAX_VALUES} an axis may have"
+                    )));
+                }
+                (0..count as usize).map(|k| start + k as f64 * step).collect()
+            }
         }
-        (0..count as usize).map(|k| start + k as f64 * step).collect()
     } else {
         let listed: Vec<&str> = spec.split(',').filter(|s| !s.trim().is_empty()).collect();
         if listed.len() > MAX_VALUES {
@@ -79,6 +92,73 @@ pub fn parse_vary(text: &str) -> Result<Vary> {
         return Err(fail("no values".into()));
     }
     Ok(Vary { names, values })
+}
+
+/// A range `start:stop:step` written in decimal, stepped in decimal: `0:0.3:0.1` gives the
+/// numbers nearest 0.1, 0.2 and 0.3, not `3 * 0.1` = 0.30000000000000004, and ends where the
+/// text says it does. Each bound is its digits scaled by a common power of ten.
+struct DecimalRange {
+    start: i128,
+    step: i128,
+    count: i128,
+    exponent: i32,
+}
+
+impl DecimalRange {
+    /// The range of `[start, stop, step]`; `None` for numbers too long or too far apart in
+    /// magnitude to scale exactly (such a range is stepped in binary).
+    fn of(parts: &[&str]) -> Option<DecimalRange> {
+        let [start, stop, step] = [parts[0], parts[1], parts[2]].map(decimal);
+        let [start, stop, step] = [start?, stop?, step?];
+        let exponent = start.1.min(stop.1).min(step.1);
+        let scaled = |(digits, power): (i128, i32)| {
+            10i128
+                .checked_pow(u32::try_from(power - exponent).ok()?)
+                .and_then(|scale| digits.checked_mul(scale))
+        };
+        let [start, stop, step] = [scaled(start)?, scaled(stop)?, scaled(step)?];
+        if step <= 0 || stop < start {
+            return None;
+        }
+        Some(DecimalRange {
+            start,
+            step,
+            count: (stop - start) / step + 1,
+            exponent,
+        })
+    }
+
+    /// Each value as the `f64` nearest its decimal.
+    fn values(&self) -> Vec<f64> {
+        (0..self.count)
+            .map(|k| {
+                let digits = self.start + k * self.step;
+                format!("{digits}e{}", self.exponent).parse().unwrap_or(f64::NAN)
+            })
+            .collect()
+    }
+}
+
+/// A number's digits and the power of ten they are scaled by (`-0.05` is -5 and -2), or
+/// `None` for anything but plain decimal notation of at most 30 digits.
+fn decimal(text: &str) -> Option<(i128, i32)> {
+    let text = text.trim();
+    let (mantissa, power) = match text.find(['e', 'E']) {
+        Some(at) => (&text[..at], text[at + 1..].parse::<i32>().ok()?),
+        None => (text, 0),
+    };
+    let (negative, unsigned) = match mantissa.strip_prefix('-') {
+        Some(rest) => (true, rest),
+        None => (false, mantissa.strip_prefix('+').unwrap_or(mantissa)),
+    };
+    let (whole, fraction) = unsigned.split_once('.').unwrap_or((unsigned, ""));
+    let digits = format!("{whole}{fraction}");
+    if digits.is_empty() || digits.len() > 30 || !digits.bytes().all(|b| b.is_ascii_digit()) {
+        return None;
+    }
+    let magnitude: i128 = digits.parse().ok()?;
+    let power = power.checked_sub(i32::try_from(fraction.len()).ok()?)?;
+    Some((if negative { -magnitude } else { magnitude }, power))
 }
 
 /// The cases of a sweep: the grid of its axes, each point run over the seeds.
@@ -570,4 +650,38 @@ pub fn failures<'a>(design: &Design, points: &'a [Point]) -> Vec<(String, &'a Er
             Some((at.join(", "), why))
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_range_steps_in_decimal_and_ends_where_it_is_written_to() {
+        let vary = parse_vary("fwd_delay.delay=0:0.3:0.1").expect("a range");
+        assert_eq!(vary.values, [0.0, 0.1, 0.2, 0.3]);
+        let delays = parse_vary("d.delay=0:4.95:0.05").expect("a range").values;
+        assert_eq!(delays.len(), 100);
+        let nearest = |k: usize| format!("{}e-2", 5 * k).parse::<f64>().expect("a number");
+        assert!(delays.iter().enumerate().all(|(k, &v)| v == nearest(k)));
+        assert_eq!(delays[3], 0.15);
+        assert_eq!(
+            parse_vary("a.b=-1e-3:2E-3:0.5e-3").expect("a range").values,
+            [-0.001, -0.0005, 0.0, 0.0005, 0.001, 0.0015, 0.002]
+        );
+        // A stop between two steps is not reached.
+        assert_eq!(
+            parse_vary("a.b=1:2:0.3").expect("a range").values,
+            [1.0, 1.3, 1.6, 1.9]
+        );
+    }
+
+    #[test]
+    fn a_range_beyond_exact_scaling_is_stepped_in_binary() {
+        let vary = parse_vary("a.b=1e-300:1e300:1e299").expect("a range");
+        assert_eq!(vary.values.len(), 11);
+        assert!(parse_vary("a.b=0:1:0.00001").is_err(), "100 001 values");
+        assert!(parse_vary("a.b=0:1:-0.1").is_err());
+        assert!(parse_vary("a.b=0:x:0.1").is_err());
+    }
 }
