@@ -139,3 +139,70 @@ def test_simulate_fmu_isolated_stops_a_hang_at_the_call_timeout(crasher):
         teleop_fmi.simulate_fmu(crasher, stop_time=1.0, step_size=0.1, start_values={"mode": 4}, isolate=True,
                                 call_timeout=0.5)
     assert no_python_workers_left()
+
+
+@pytest.fixture(scope="module")
+def teleoperation_with_crasher(tmp_path_factory, crasher):
+    """The paper's system with a crasher FMU beside it, unconnected, that misbehaves at 0.5 s
+    as its `mode` says: a sweep case of each mode."""
+    import zipfile
+    path = tmp_path_factory.mktemp("python-isolation-sweep") / "with_crasher.ssp"
+    with zipfile.ZipFile(SSP) as src, zipfile.ZipFile(path, "w") as dst:
+        for entry in src.infolist():
+            data = src.read(entry)
+            if entry.filename == "SystemStructure.ssd":
+                component = ('<ssd:Component name="crasher" type="application/x-fmu-sharedlibrary" '
+                             'source="resources/crasher.fmu"/>')
+                data = data.decode().replace("</ssd:Elements>", component + "</ssd:Elements>", 1).encode()
+            dst.writestr(entry, data)
+        dst.write(crasher, "resources/crasher.fmu")
+    return path
+
+
+CRASH_CASES = [{"crasher.mode": 0}, {"crasher.mode": 1}, {"crasher.mode": 3}, {"crasher.mode": 0, "fwd_delay.delay": 0.5}]
+
+
+@pytest.mark.parametrize("isolation", [{"isolate": "crasher"}, {"isolate": "all"},
+                                       {"isolate_groups": [["crasher", "slave_arm"]]}],
+                         ids=["crasher", "all", "group"])
+def test_a_sweep_with_isolation_records_a_crash_as_its_case_and_runs_the_others(isolation,
+                                                                               teleoperation_with_crasher):
+    """On local threads (one prepared system) and case by case (as a process pool or Dask runs
+    them), a crash or exit of the isolated FMU is its case's error; the other cases' metrics
+    are the in-process ones."""
+    quiet = [CRASH_CASES[0], CRASH_CASES[3]]
+    alone = teleop_fmi.sweep(teleoperation_with_crasher, quiet, stop_time=3.0)
+    assert all(r["error"] is None for r in alone)
+    for records in (teleop_fmi.sweep(teleoperation_with_crasher, CRASH_CASES, stop_time=3.0, **isolation),
+                    [teleop_fmi._run_case(teleoperation_with_crasher, case, dict(stop_time=3.0, **isolation))
+                     for case in CRASH_CASES]):
+        assert [r["parameters"] for r in records] == CRASH_CASES
+        assert [records[0], records[3]] == alone
+        assert records[1]["metrics"] is None and "crasher crashed (SIGSEGV) in fmi2DoStep" in records[1]["error"]
+        assert records[2]["metrics"] is None and "crasher exited with status 3 in fmi2DoStep" in records[2]["error"]
+    assert no_python_workers_left()
+
+
+def test_a_sweep_case_whose_isolated_fmu_hangs_ends_at_the_call_timeout(teleoperation_with_crasher):
+    records = teleop_fmi.sweep(teleoperation_with_crasher, [{"crasher.mode": 4}, {"crasher.mode": 0}],
+                               stop_time=3.0, isolate="crasher", call_timeout=0.5)
+    assert "crasher did not return from fmi2DoStep within 0.5 s (call_timeout)" in records[0]["error"]
+    assert records[1]["error"] is None
+    assert no_python_workers_left()
+
+
+def test_ctrl_c_stops_a_sweep_whose_isolated_fmu_hangs_at_once(teleoperation_with_crasher):
+    """The hung case's wait for its worker ends at the sweep's cancel, not at the far later
+    call timeout."""
+    import threading
+    timer = threading.Timer(1.0, os.kill, (os.getpid(), signal.SIGINT))
+    timer.start()
+    started = time.monotonic()
+    with pytest.raises(KeyboardInterrupt) as raised:
+        teleop_fmi.sweep(teleoperation_with_crasher, [{"crasher.mode": 4}] * 2, stop_time=3.0,
+                         isolate="crasher", call_timeout=8)
+    assert time.monotonic() - started < 5
+    assert raised.value.records == [None, None]
+    assert no_python_workers_left()
+    again = teleop_fmi.sweep(teleoperation_with_crasher, [{"crasher.mode": 0}], stop_time=3.0, isolate="crasher")
+    assert again[0]["error"] is None

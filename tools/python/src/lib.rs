@@ -6,7 +6,7 @@
 
 use std::path::PathBuf;
 use std::sync::Mutex;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 use cosim::grid::StepSizes;
 use cosim::master::{End, Threads, Watch};
@@ -44,8 +44,9 @@ fn guarded<T>(body: impl FnOnce() -> PyResult<T>) -> PyResult<T> {
     })
 }
 
-/// Set by `cancel()`: every run of this process stops at its next check (a sweep's Ctrl-C).
-static CANCELLED: AtomicBool = AtomicBool::new(false);
+/// Set by `cancel()` to SIGINT's number (0 for none): every run of this process stops at its
+/// next check, and an isolated run's wait for its worker at once (a sweep's Ctrl-C).
+static CANCELLED: AtomicUsize = AtomicUsize::new(0);
 
 /// Most bytes of results a run may hold in memory.
 const MAX_GATHERED_BYTES: u64 = 1 << 30;
@@ -197,7 +198,7 @@ fn step_master_detached(
     let end = py.detach(|| {
         let mut master = make().map_err(|e| e.to_string())?;
         let mut check = |_, _| {
-            if signals.arrived() || CANCELLED.load(Ordering::Relaxed) {
+            if signals.arrived() || CANCELLED.load(Ordering::Relaxed) != 0 {
                 flag.store(2, Ordering::Relaxed);
             }
         };
@@ -325,7 +326,8 @@ fn watch_signals(fd: i32) -> PyResult<()> {
 
 /// Sets `config` to run the components `isolate` names, and the groups it names, in workers
 /// started as `worker` says (the program, then its first arguments: the package gives its
-/// interpreter and `_WORKER`), its waits for them ending at a signal on `signal_fd`.
+/// interpreter and `_WORKER`), its waits for them ending at a signal on `signal_fd`, or
+/// without one at `cancel()`.
 fn isolating(
     config: &mut RunConfig,
     (isolate, isolate_groups): (Vec<String>, Vec<String>),
@@ -333,10 +335,13 @@ fn isolating(
     worker: Vec<String>,
     signal_fd: Option<i32>,
 ) -> PyResult<()> {
-    if let Some(fd) = signal_fd {
-        watch_signals(fd)?;
-        config.interrupt = Some(&SIGNALLED);
-    }
+    config.interrupt = match signal_fd {
+        Some(fd) => {
+            watch_signals(fd)?;
+            Some(&SIGNALLED)
+        }
+        None => Some(&CANCELLED),
+    };
     let mut words = worker.into_iter();
     config.worker = words.next().map(|program| cosim::isolate::WorkerProgram {
         program: program.into(),
@@ -498,7 +503,8 @@ fn bytes_of<T: Copy, const N: usize>(values: &[T], bytes: fn(T) -> [u8; N]) -> V
 /// The metrics of the teleoperation system's run (`cosim demo`'s metrics.json), as a dict of
 /// `name: [joint 1, joint 2]`.
 #[pyfunction]
-#[pyo3(signature = (path, stop=None, step=None, parameter_sets=Vec::new(), params=Vec::new()))]
+#[pyo3(signature = (path, stop=None, step=None, parameter_sets=Vec::new(), params=Vec::new(), isolate=Vec::new(), isolate_groups=Vec::new(), call_timeout=None, worker=Vec::new(), signal_fd=None))]
+#[allow(clippy::too_many_arguments)]
 fn metrics<'py>(
     py: Python<'py>,
     path: PathBuf,
@@ -506,9 +512,21 @@ fn metrics<'py>(
     step: Option<f64>,
     parameter_sets: Vec<PathBuf>,
     params: Vec<String>,
+    isolate: Vec<String>,
+    isolate_groups: Vec<String>,
+    call_timeout: Option<f64>,
+    worker: Vec<String>,
+    signal_fd: Option<i32>,
 ) -> PyResult<Bound<'py, PyDict>> {
     guarded(|| {
-        let config = run_config(path, stop, step, parameter_sets, params);
+        let mut config = run_config(path, stop, step, parameter_sets, params);
+        isolating(
+            &mut config,
+            (isolate, isolate_groups),
+            call_timeout,
+            worker,
+            signal_fd,
+        )?;
         let prepared = py.detach(|| prepare(&config)).map_err(error)?;
         let delay = teleop::forward_delay(&prepared.checked).map_err(error)?;
         let mut sink = MetricsSink::new(prepared.grid.step, delay);
@@ -527,8 +545,11 @@ struct PreparedSystem {
 
 #[pymethods]
 impl PreparedSystem {
+    /// The system at `path`, its components isolated as `metrics` takes them (its waits for
+    /// the workers ending at `cancel()`).
     #[new]
-    #[pyo3(signature = (path, stop=None, step=None, parameter_sets=Vec::new(), params=Vec::new()))]
+    #[pyo3(signature = (path, stop=None, step=None, parameter_sets=Vec::new(), params=Vec::new(), isolate=Vec::new(), isolate_groups=Vec::new(), call_timeout=None, worker=Vec::new()))]
+    #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
         path: PathBuf,
@@ -536,9 +557,14 @@ impl PreparedSystem {
         step: Option<f64>,
         parameter_sets: Vec<PathBuf>,
         params: Vec<String>,
+        isolate: Vec<String>,
+        isolate_groups: Vec<String>,
+        call_timeout: Option<f64>,
+        worker: Vec<String>,
     ) -> PyResult<Self> {
         guarded(|| {
-            let config = run_config(path, stop, step, parameter_sets, params);
+            let mut config = run_config(path, stop, step, parameter_sets, params);
+            isolating(&mut config, (isolate, isolate_groups), call_timeout, worker, None)?;
             let prepared = py.detach(|| prepare(&config)).map_err(error)?;
             teleop::forward_delay(&prepared.checked).map_err(error)?;
             Ok(PreparedSystem { prepared })
@@ -645,7 +671,7 @@ fn metric_names() -> Vec<&'static str> {
 #[pyfunction]
 #[pyo3(signature = (uncancel=false))]
 fn cancel(uncancel: bool) {
-    CANCELLED.store(!uncancel, Ordering::Relaxed);
+    CANCELLED.store(if uncancel { 0 } else { 2 }, Ordering::Relaxed);
 }
 
 #[pymodule]

@@ -218,11 +218,15 @@ def info(filename):
 
 
 def _base_settings(simulate_args):
-    """(stop, step, parameter sets, settings) of a sweep's keyword arguments."""
+    """(stop, step, parameter sets, settings, isolation) of a sweep's keyword arguments, the
+    isolation as the native calls' keywords."""
     args = dict(simulate_args)
     sets, settings = _parameter_set(args.pop("parameter_set", None))
     settings += [f"{name}={_text(value)}" for name, value in (args.pop("parameters", None) or {}).items()]
-    return args.pop("stop_time", None), args.pop("step_size", None), sets, settings
+    isolated, groups = _isolation(args.pop("isolate", None), args.pop("isolate_groups", None))
+    isolation = {"isolate": isolated, "isolate_groups": groups, "call_timeout": args.pop("call_timeout", None),
+                 "worker": _WORKER}
+    return args.pop("stop_time", None), args.pop("step_size", None), sets, settings, isolation
 
 
 def _case_settings(case):
@@ -243,9 +247,14 @@ def _record(case, metrics_of, names):
 def _run_case(filename, case, simulate_args, names=None):
     """One sweep case, the system prepared for it alone: its record (a module-level function,
     so that process pools and Dask workers can run it)."""
-    stop, step, sets, settings = _base_settings(simulate_args)
-    return _record(case, lambda: _metrics(os.fspath(filename), stop, step, sets, settings + _case_settings(case)),
-                   names)
+    stop, step, sets, settings, isolation = _base_settings(simulate_args)
+
+    def metrics_of():
+        with _signals_seen(isolation["isolate"] or isolation["isolate_groups"]) as signal_fd:
+            return _metrics(os.fspath(filename), stop, step, sets, settings + _case_settings(case),
+                            signal_fd=signal_fd, **isolation)
+
+    return _record(case, metrics_of, names)
 
 
 def _run_prepared_case(system, case, names=None):
@@ -265,12 +274,14 @@ def sweep(filename, cases, metrics=None, executor=None, **simulate_args):
         returning futures with `result()`). On threads (None, or a ThreadPoolExecutor) the
         system is prepared once and its FMUs shared by the cases; elsewhere each case prepares
         its own.
-    simulate_args: stop_time, step_size, parameter_set, parameters, as simulate_ssp takes
-        (another keyword is a TypeError, an unknown metric a ValueError, before any case runs).
+    simulate_args: stop_time, step_size, parameter_set, parameters, isolate, isolate_groups
+        and call_timeout, as simulate_ssp takes them (another keyword is a TypeError, an unknown
+        metric a ValueError, before any case runs). An isolated FMU's crash, abort, exit or
+        hang is its case's error; the other cases run on.
 
-    Ctrl-C cancels the cases still to run, stops the running local ones at their next check,
-    and raises KeyboardInterrupt with the records finished by then as its `records` (None for
-    the others).
+    Ctrl-C cancels the cases still to run, stops the running local ones at their next check
+    (an isolated call that hangs at once), and raises KeyboardInterrupt with the records
+    finished by then as its `records` (None for the others).
     """
     unknown = sorted(set(simulate_args) - _SWEEP_ARGS)
     if unknown:
@@ -286,9 +297,9 @@ def sweep(filename, cases, metrics=None, executor=None, **simulate_args):
         futures = [executor.submit(_run_case, os.fspath(filename), c, simulate_args, metrics) for c in cases]
         return _results(futures)
     # Threads share one prepared system: its FMUs unpacked and loaded once, not per case.
-    stop, step, sets, settings = _base_settings(simulate_args)
+    stop, step, sets, settings, isolation = _base_settings(simulate_args)
     try:
-        system = _PreparedSystem(os.fspath(filename), stop, step, sets, settings)
+        system = _PreparedSystem(os.fspath(filename), stop, step, sets, settings, **isolation)
     except Error as e:
         return [{"parameters": dict(c), "metrics": None, "error": str(e)} for c in cases]
     own = executor is None
@@ -307,7 +318,7 @@ def sweep(filename, cases, metrics=None, executor=None, **simulate_args):
         _cancel(uncancel=True)
 
 
-_SWEEP_ARGS = {"stop_time", "step_size", "parameter_set", "parameters"}
+_SWEEP_ARGS = {"stop_time", "step_size", "parameter_set", "parameters", "isolate", "isolate_groups", "call_timeout"}
 
 
 def _results(futures, on_interrupt=None):
