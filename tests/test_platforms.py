@@ -415,6 +415,7 @@ def test_cosim_exe_under_wine_refuses_what_needs_unix_in_words(windows_cosim, tm
         assert refused.returncode == 1, refused.stderr[-2000:]
         lines = [line for line in refused.stderr.splitlines() if line.startswith("error:")]
         assert len(lines) == 1 and "Unix sockets and shared memory" in lines[0] and "Windows" in lines[0], lines
+        assert "isolation (--isolate, --isolate-group)" in lines[0], lines  # the flags, as the user typed them
     me = run("run", windows_path(fmu_path("TwoLinkArm")), "--interface", "me", "--stop", "0.1",
              "--out", windows_path(tmp_path / "me"))
     assert me.returncode == 1 and "sundials_cvode.dll" in me.stderr, me.stderr[-2000:]

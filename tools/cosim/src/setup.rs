@@ -526,7 +526,7 @@ fn isolation(args: &RunConfig, system: &System) -> Result<Isolation> {
         components: args.isolate.clone(),
         groups,
         call_timeout,
-        timeout_option: options.call_timeout,
+        names: *options,
         worker: args.worker.clone(),
         python: args.python,
         verbose: args.verbose,

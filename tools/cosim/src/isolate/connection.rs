@@ -109,7 +109,7 @@ impl Connection {
             child,
             link,
             timeout: isolation.call_timeout,
-            timeout_option: isolation.timeout_option,
+            timeout_option: isolation.names.call_timeout,
             interrupt: isolation.interrupt,
             gone: None,
             replies: Vec::new(),

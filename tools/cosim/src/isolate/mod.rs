@@ -23,6 +23,7 @@ use std::sync::atomic::AtomicUsize;
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::Duration;
 
+use crate::setup::OptionNames;
 use fmi_import::{Error, ErrorKind, Fmu, PythonPreload, Result};
 
 use connection::Connection;
@@ -111,8 +112,8 @@ pub struct Isolation {
     pub groups: Vec<Vec<String>>,
     /// A call that takes longer stops the worker and the run.
     pub call_timeout: Option<Duration>,
-    /// How messages name the call timeout's option.
-    pub timeout_option: &'static str,
+    /// How messages name the isolation options (the caller's words: flags, or keywords).
+    pub names: OptionNames,
     /// How a worker is started (`None`: this program's `worker` command).
     pub worker: Option<WorkerProgram>,
     /// How the worker treats libpython.
@@ -132,7 +133,7 @@ impl Default for Isolation {
             components: Vec::new(),
             groups: Vec::new(),
             call_timeout: None,
-            timeout_option: "--call-timeout",
+            names: OptionNames::FIELDS,
             worker: None,
             python: PythonPreload::default(),
             verbose: false,

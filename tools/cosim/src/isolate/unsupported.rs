@@ -22,11 +22,13 @@ pub(super) struct Connection {
 
 impl Connection {
     /// Refuses: isolation needs Unix here.
-    pub(super) fn spawn(name: &str, _isolation: &Isolation) -> Result<Connection> {
+    pub(super) fn spawn(name: &str, isolation: &Isolation) -> Result<Connection> {
+        let names = &isolation.names;
         Err(Error::new(
             ErrorKind::Usage,
             format!(
-                "{name}: isolation (--isolate, --isolate-group) runs FMUs in worker processes linked by Unix sockets and shared memory, which this Windows build does not have; run without it, or on Linux"
+                "{name}: isolation ({}, {}) runs FMUs in worker processes linked by Unix sockets and shared memory, which this Windows build does not have; run without it, or on Linux",
+                names.isolate, names.isolate_group
             ),
         ))
     }
