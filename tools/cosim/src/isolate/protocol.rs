@@ -58,6 +58,10 @@ pub enum Request<'a> {
 }
 
 impl Request<'_> {
+    /// The [`Request::code`] of `fmi2GetReal`, which a worker also notes for the reads a
+    /// linked setter makes.
+    pub const GET_REAL: u8 = 4;
+
     /// The FMI function it stands for, to name in messages.
     pub fn function(&self) -> &'static str {
         FUNCTIONS[self.code() as usize]
@@ -70,7 +74,7 @@ impl Request<'_> {
             Request::SetupExperiment { .. } => 1,
             Request::EnterInitializationMode => 2,
             Request::ExitInitializationMode => 3,
-            Request::GetReal(_) => 4,
+            Request::GetReal(_) => Request::GET_REAL,
             Request::GetInteger(_) => 5,
             Request::GetBoolean(_) => 6,
             Request::GetString(_) => 7,
@@ -121,9 +125,10 @@ pub struct Link {
     pub linear: Option<(f64, f64)>,
 }
 
-/// What a worker notes before it answers a request: the instance and the function.
-pub fn note(index: u32, request: &Request<'_>) -> u32 {
-    (index << 8) | u32::from(request.code())
+/// What a worker notes before it calls an instance's function: the instance and the
+/// function's [`Request::code`].
+pub fn note(index: u32, code: u8) -> u32 {
+    (index << 8) | u32::from(code)
 }
 
 /// The instance and the function a [`note`] names, if it is one.

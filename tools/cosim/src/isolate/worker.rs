@@ -62,7 +62,7 @@ pub fn serve(options: fmi_import::Options) -> Result<()> {
                 break;
             };
             exit |= matches!(request, Request::Exit);
-            link.note(crate::isolate::protocol::note(index, &request));
+            link.note(crate::isolate::protocol::note(index, request.code()));
             let answer = worker
                 .answer(index as usize, request, &|what| link.note(what))
                 .unwrap_or_else(|e| Reply::Failed((&e).into()));
@@ -173,7 +173,7 @@ impl Worker {
         note: &dyn Fn(u32),
     ) -> fmi_import::Result<Reply> {
         let done = |_| Reply::Done;
-        let noted = protocol::note(index as u32, &request);
+        let noted = protocol::note(index as u32, request.code());
         Ok(match request {
             Request::Instantiate {
                 name,
@@ -209,7 +209,7 @@ impl Worker {
                 let mut values = values.into_owned();
                 for link in links.iter() {
                     let mut x = [0.0];
-                    note(protocol::note(link.from, &Request::GetReal(Cow::Borrowed(&[]))));
+                    note(protocol::note(link.from, Request::GET_REAL));
                     self.instance(link.from as usize)?.get_real(&[link.vr], &mut x)?;
                     let slot = values.get_mut(link.at as usize).ok_or_else(|| {
                         fmi_import::Error::new(
