@@ -13,7 +13,7 @@ use std::time::{Duration, Instant};
 use fmi_import::{Error, ErrorKind, Result, Status};
 use shm_link::{Link, Waited};
 
-use super::protocol::{Request, send};
+use super::protocol::{Reply, Request, frame_length, receive, send};
 use super::{FREE_GRACE, Isolation, MASTER_PID};
 
 /// How often a wait for a worker looks at the interrupt flag and whether the worker is alive.
@@ -209,11 +209,7 @@ impl Connection {
     /// The worker answered `name`'s `function` with something that is not the replies asked
     /// for: it is stopped.
     pub(super) fn garbled(&mut self, name: &str, function: &str) -> Error {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-        let why = format!("{name}: its worker answered {function} with a malformed reply; it was stopped");
-        self.gone = Some(why.clone());
-        Error::new(ErrorKind::Call(Status::Fatal), why)
+        garbled(&mut self.child, &mut self.gone, name, function)
     }
 
     /// How the worker ended, given a second to end if it has not yet (then it is killed).
@@ -241,17 +237,49 @@ impl Connection {
     }
 
     /// The next reply of the last batch, which answers `name`'s `function`.
-    pub(super) fn reply(&mut self, name: &str, function: &'static str) -> Result<super::Reply> {
+    pub(super) fn reply(&mut self, name: &str, function: &'static str) -> Result<Reply<'_>> {
         let mut rest = &self.replies[self.next_reply.min(self.replies.len())..];
         let before = rest.len();
-        match super::protocol::receive::<super::Reply>(&mut rest) {
+        match receive::<Reply>(&mut rest) {
             Ok(Some(reply)) => {
                 self.next_reply += before - rest.len();
                 Ok(reply)
             }
-            Ok(None) | Err(_) => Err(self.garbled(name, function)),
+            Ok(None) | Err(_) => Err(garbled(&mut self.child, &mut self.gone, name, function)),
         }
     }
+
+    /// The next `count` frames of the last batch (the replies to the reads of `name`'s step,
+    /// the call `function`), copied as they are into `frames`, where each ends into `ends`.
+    pub(super) fn take_frames(
+        &mut self,
+        count: u32,
+        name: &str,
+        function: &str,
+        frames: &mut Vec<u8>,
+        ends: &mut Vec<usize>,
+    ) -> Result<()> {
+        for _ in 0..count {
+            let rest = &self.replies[self.next_reply.min(self.replies.len())..];
+            let Ok(length) = frame_length(rest) else {
+                return Err(self.garbled(name, function));
+            };
+            frames.extend_from_slice(&rest[..length]);
+            ends.push(frames.len());
+            self.next_reply += length;
+        }
+        Ok(())
+    }
+}
+
+/// Stops the worker `child` that answered `name`'s `function` with something that is not the
+/// replies asked for, and says so (kept in `gone` for every later call).
+fn garbled(child: &mut Child, gone: &mut Option<String>, name: &str, function: &str) -> Error {
+    let _ = child.kill();
+    let _ = child.wait();
+    let why = format!("{name}: its worker answered {function} with a malformed reply; it was stopped");
+    *gone = Some(why.clone());
+    Error::new(ErrorKind::Call(Status::Fatal), why)
 }
 
 impl Drop for Connection {

@@ -31,7 +31,7 @@ use connection::Connection;
 /// How long a worker gets to free its instances and exit before it is killed.
 const FREE_GRACE: Duration = Duration::from_secs(5);
 pub use protocol::Link;
-use protocol::{Read, ReadKind, Reply, Request, send};
+use protocol::{Array, Read, ReadKind, Reply, Request, receive, send};
 
 /// How a worker process is started: `program`, then `args`, then the worker's own flags
 /// (`--python`, `--verbose`, `--solver`, `--rtol`, `--atol`).
@@ -220,9 +220,12 @@ pub struct Proxy {
 /// (only when they change: the worker keeps them), answered with it, and taken in order.
 #[derive(Default)]
 struct Foreseen {
-    /// The reads sent with the last step, and their replies.
+    /// The reads sent with the last step.
     reads: Vec<Read>,
-    replies: Vec<Reply>,
+    /// The frames of their replies, as they came after the step, and where each ends (kept
+    /// from step to step, so that taking them allocates nothing).
+    replies: Vec<u8>,
+    ends: Vec<usize>,
     /// How many of them were asked for since, in order.
     matched: usize,
     /// The reads made since the step once they left `reads` (otherwise `reads[..matched]`).
@@ -293,14 +296,14 @@ impl Proxy {
 
     /// One request and its reply, after the replies to what was posted; a failed call comes
     /// back as the FMU's error, a dead or silent worker as a Fatal error saying what happened.
-    fn call(&mut self, request: &Request<'_>) -> Result<Reply> {
+    fn call(&mut self, request: &Request<'_>) -> Result<Reply<'static>> {
         self.foreseen.recording = false;
         self.queue(request)?;
         self.flush(request.function())
     }
 
     /// Publishes the batch, the last request of which is `function`, and reads the replies.
-    fn flush(&mut self, function: &'static str) -> Result<Reply> {
+    fn flush(&mut self, function: &'static str) -> Result<Reply<'static>> {
         let worker = self.worker.clone();
         let mut connection = lock(&worker);
         if !connection.pending.is_empty() {
@@ -317,17 +320,31 @@ impl Proxy {
     }
 
     /// This instance's replies in the connection's batch: those to what was posted, then the
-    /// one to `function`.
-    fn replies(&mut self, connection: &mut Connection, function: &'static str) -> Result<Reply> {
+    /// one to `function` (after a step, with the replies to its reads kept as they came).
+    fn replies(&mut self, connection: &mut Connection, function: &'static str) -> Result<Reply<'static>> {
         let mut first_failure = None;
-        for posted in std::mem::take(&mut self.posted) {
-            if let Reply::Failed(e) = connection.reply(&self.name, posted)?
+        // Taken and given back emptied, so that posting the next step's setters allocates nothing.
+        let mut posted = std::mem::take(&mut self.posted);
+        for &function in &posted {
+            if let Reply::Failed(e) = connection.reply(&self.name, function)?
                 && first_failure.is_none()
             {
                 first_failure = Some(e);
             }
         }
-        let reply = connection.reply(&self.name, function)?;
+        posted.clear();
+        self.posted = posted;
+        let reply = connection.reply(&self.name, function)?.into_owned();
+        if let Reply::Stepped(reads) = reply {
+            let foreseen = &mut self.foreseen;
+            connection.take_frames(
+                reads,
+                &self.name,
+                function,
+                &mut foreseen.replies,
+                &mut foreseen.ends,
+            )?;
+        }
         match (first_failure, reply) {
             (Some(e), _) | (None, Reply::Failed(e)) => Err(e.into()),
             (None, reply) => Ok(reply),
@@ -338,7 +355,7 @@ impl Proxy {
         self.call(request).map(drop)
     }
 
-    fn unexpected(&self, reply: Reply) -> Error {
+    fn unexpected(&self, reply: &Reply<'_>) -> Error {
         Error::new(
             ErrorKind::Usage,
             format!("{}: its worker answered out of turn ({reply:?})", self.name),
@@ -360,84 +377,69 @@ impl Proxy {
         self.done(&Request::ExitInitializationMode)
     }
 
-    /// A read whose reply `values` picks, copied into `out` if it has the right length.
-    fn read_into<T: Copy>(
-        &mut self,
-        kind: ReadKind,
-        vrs: &[u32],
-        out: &mut [T],
-        values: fn(&Reply) -> Option<&[T]>,
-    ) -> Result<()> {
-        let reply = self.read(kind, vrs)?;
-        match values(&reply) {
-            Some(values) if values.len() == out.len() => {
-                out.copy_from_slice(values);
-                Ok(())
-            }
-            _ => Err(self.unexpected(reply)),
-        }
-    }
-
     /// `fmi2GetReal` in the worker.
     pub fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> Result<()> {
-        self.read_into(ReadKind::Real, vrs, out, |r| match r {
-            Reply::Reals(v) => Some(v),
+        self.read(ReadKind::Real, vrs, |r| match r {
+            Reply::Reals(values) => values.copy_to(out).then_some(()),
             _ => None,
         })
     }
 
     /// `fmi2GetInteger` in the worker.
     pub fn get_integer(&mut self, vrs: &[u32], out: &mut [i32]) -> Result<()> {
-        self.read_into(ReadKind::Integer, vrs, out, |r| match r {
-            Reply::Integers(v) => Some(v),
+        self.read(ReadKind::Integer, vrs, |r| match r {
+            Reply::Integers(values) => values.copy_to(out).then_some(()),
             _ => None,
         })
     }
 
     /// `fmi2GetBoolean` in the worker.
     pub fn get_boolean(&mut self, vrs: &[u32], out: &mut [bool]) -> Result<()> {
-        self.read_into(ReadKind::Boolean, vrs, out, |r| match r {
-            Reply::Booleans(v) => Some(v),
+        self.read(ReadKind::Boolean, vrs, |r| match r {
+            Reply::Booleans(values) if values.len() == out.len() => {
+                out.copy_from_slice(values);
+                Some(())
+            }
             _ => None,
         })
     }
 
     /// `fmi2GetString` in the worker.
     pub fn get_string(&mut self, vrs: &[u32]) -> Result<Vec<String>> {
-        match self.read(ReadKind::String, vrs)? {
-            Reply::Strings(values) if values.len() == vrs.len() => Ok(values),
-            other => Err(self.unexpected(other)),
-        }
+        self.read(ReadKind::String, vrs, |r| match r {
+            Reply::Strings(values) if values.len() == vrs.len() => Some(values.clone()),
+            _ => None,
+        })
     }
 
     /// `fmi2SetReal`, posted.
     pub fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Result<()> {
-        self.post(&Request::SetReal(Cow::Borrowed(vrs), Cow::Borrowed(values)))
+        self.post(&Request::SetReal(Array::of(vrs), Array::of(values)))
     }
 
     /// `fmi2SetReal`, posted, with the values `links` name read in the worker when it comes.
     pub fn set_real_linked(&mut self, vrs: &[u32], values: &[f64], links: &[Link]) -> Result<()> {
         self.post(&Request::SetRealLinked(
-            Cow::Borrowed(vrs),
-            Cow::Borrowed(values),
+            Array::of(vrs),
+            Array::of(values),
             Cow::Borrowed(links),
         ))
     }
 
     /// `fmi2SetInteger`, posted.
     pub fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> Result<()> {
-        self.post(&Request::SetInteger(Cow::Borrowed(vrs), Cow::Borrowed(values)))
+        self.post(&Request::SetInteger(Array::of(vrs), Array::of(values)))
     }
 
     /// `fmi2SetBoolean`, posted.
     pub fn set_boolean(&mut self, vrs: &[u32], values: &[bool]) -> Result<()> {
-        self.post(&Request::SetBoolean(Cow::Borrowed(vrs), Cow::Borrowed(values)))
+        self.post(&Request::SetBoolean(Array::of(vrs), Cow::Borrowed(values)))
     }
 
     /// `fmi2SetString`, posted.
     pub fn set_string(&mut self, vrs: &[u32], values: &[&str]) -> Result<()> {
         let texts = values.iter().map(|&s| Cow::Borrowed(s)).collect();
-        self.post(&Request::SetString(Cow::Borrowed(vrs), texts))
+        self.post(&Request::SetString(Array::of(vrs), texts))
     }
 
     /// `fmi2DoStep` in the worker, with the reads the master made after the previous step.
@@ -470,11 +472,14 @@ impl Proxy {
         let worker = self.worker.clone();
         let reply = {
             let mut connection = lock(&worker);
-            let pending = std::mem::take(&mut connection.pending);
+            let mut pending = std::mem::take(&mut connection.pending);
             let exchanged = match pending.is_empty() {
                 true => connection.check_alive(),
                 false => connection.exchange(&pending, &self.name, "fmi2DoStep"),
             };
+            // Given back emptied: the next step's batch fills the same buffer.
+            pending.clear();
+            connection.pending = pending;
             exchanged.and_then(|()| self.replies(&mut connection, "fmi2DoStep"))
         };
         self.stepped(reply)
@@ -500,39 +505,48 @@ impl Proxy {
             h,
             then: changed.then_some(Cow::Borrowed(&reads)),
         });
-        self.foreseen = Foreseen {
-            reads,
-            ..Foreseen::default()
-        };
+        let foreseen = &mut self.foreseen;
+        foreseen.reads = reads;
+        foreseen.replies.clear();
+        foreseen.ends.clear();
+        foreseen.matched = 0;
+        foreseen.recording = false;
         queued
     }
 
-    /// Takes the replies to the reads that came with a step.
-    fn stepped(&mut self, reply: Result<Reply>) -> Result<()> {
+    /// After a step: its reads' replies came with it.
+    fn stepped(&mut self, reply: Result<Reply<'_>>) -> Result<()> {
         match reply? {
-            Reply::Stepped(replies) => {
-                self.foreseen.replies = replies;
+            Reply::Stepped(_) => {
                 self.foreseen.recording = true;
                 Ok(())
             }
-            other => Err(self.unexpected(other)),
+            other => Err(self.unexpected(&other)),
         }
     }
 
-    /// A read after a step: from the replies that came with the step if it was foreseen,
-    /// otherwise one round trip (and remembered for the next step).
-    fn read(&mut self, kind: ReadKind, vrs: &[u32]) -> Result<Reply> {
+    /// A read after a step, its reply handed to `take` (`None`: not the reply asked for): from
+    /// the replies that came with the step if it was foreseen, otherwise one round trip (and
+    /// remembered for the next step).
+    fn read<R>(
+        &mut self,
+        kind: ReadKind,
+        vrs: &[u32],
+        take: impl FnOnce(&Reply<'_>) -> Option<R>,
+    ) -> Result<R> {
         let foreseen = &mut self.foreseen;
         let next = foreseen.matched;
         if foreseen.recording
             && foreseen.diverged.is_none()
-            && next < foreseen.reads.len().min(foreseen.replies.len())
+            && next < foreseen.reads.len().min(foreseen.ends.len())
             && foreseen.reads[next].is(kind, vrs)
         {
             foreseen.matched += 1;
-            return match std::mem::replace(&mut foreseen.replies[next], Reply::Done) {
-                Reply::Failed(e) => Err(e.into()),
-                reply => Ok(reply),
+            let start = if next == 0 { 0 } else { foreseen.ends[next - 1] };
+            let mut frame = &self.foreseen.replies[start..self.foreseen.ends[next]];
+            return match receive::<Reply>(&mut frame) {
+                Ok(Some(reply)) => self.taken(reply, take),
+                _ => Err(lock(&self.worker).garbled(&self.name, kind.function())),
             };
         }
         let recording = foreseen.recording;
@@ -545,14 +559,23 @@ impl Proxy {
             self.foreseen.recording = true;
             self.foreseen.diverged.get_or_insert_with(Vec::new).push(read);
         }
-        Ok(reply)
+        self.taken(reply, take)
+    }
+
+    /// What `take` makes of a read's `reply`: the FMU's error if the call failed, the worker
+    /// answering out of turn if it is not the reply asked for.
+    fn taken<R>(&self, reply: Reply<'_>, take: impl FnOnce(&Reply<'_>) -> Option<R>) -> Result<R> {
+        match reply {
+            Reply::Failed(e) => Err(e.into()),
+            reply => take(&reply).ok_or_else(|| self.unexpected(&reply)),
+        }
     }
 
     /// `fmi2GetRealStatus` in the worker.
     pub fn get_real_status(&mut self, kind: i32) -> Result<f64> {
         match self.call(&Request::GetRealStatus(kind))? {
             Reply::Real(value) => Ok(value),
-            other => Err(self.unexpected(other)),
+            other => Err(self.unexpected(&other)),
         }
     }
 
@@ -560,7 +583,7 @@ impl Proxy {
     pub fn get_boolean_status(&mut self, kind: i32) -> Result<bool> {
         match self.call(&Request::GetBooleanStatus(kind))? {
             Reply::Boolean(value) => Ok(value),
-            other => Err(self.unexpected(other)),
+            other => Err(self.unexpected(&other)),
         }
     }
 }

@@ -5,9 +5,10 @@
 
 use std::borrow::Cow;
 use std::io;
+use std::marker::PhantomData;
 
 use fmi_import::{ErrorKind, Status};
-use serde::{Deserialize, Serialize};
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 /// The largest message either side accepts (a garbled length prefix allocates nothing huge).
 const MAX_MESSAGE: u32 = 256 << 20;
@@ -29,20 +30,24 @@ pub enum Request<'a> {
     },
     EnterInitializationMode,
     ExitInitializationMode,
-    GetReal(Cow<'a, [u32]>),
-    GetInteger(Cow<'a, [u32]>),
-    GetBoolean(Cow<'a, [u32]>),
-    GetString(Cow<'a, [u32]>),
-    SetReal(Cow<'a, [u32]>, Cow<'a, [f64]>),
-    SetInteger(Cow<'a, [u32]>, Cow<'a, [i32]>),
-    SetBoolean(Cow<'a, [u32]>, Cow<'a, [bool]>),
-    SetString(Cow<'a, [u32]>, Vec<Cow<'a, str>>),
+    GetReal(#[serde(borrow)] Array<'a, u32>),
+    GetInteger(#[serde(borrow)] Array<'a, u32>),
+    GetBoolean(#[serde(borrow)] Array<'a, u32>),
+    GetString(#[serde(borrow)] Array<'a, u32>),
+    SetReal(#[serde(borrow)] Array<'a, u32>, #[serde(borrow)] Array<'a, f64>),
+    SetInteger(#[serde(borrow)] Array<'a, u32>, #[serde(borrow)] Array<'a, i32>),
+    SetBoolean(#[serde(borrow)] Array<'a, u32>, Cow<'a, [bool]>),
+    SetString(#[serde(borrow)] Array<'a, u32>, Vec<Cow<'a, str>>),
     /// `fmi2SetReal` of values some of which the worker reads first from its other instances'
     /// outputs ([`Link`]): a group's members whose inputs are fed by each other within a step
     /// then step in one round trip.
-    SetRealLinked(Cow<'a, [u32]>, Cow<'a, [f64]>, Cow<'a, [Link]>),
+    SetRealLinked(
+        #[serde(borrow)] Array<'a, u32>,
+        #[serde(borrow)] Array<'a, f64>,
+        Cow<'a, [Link]>,
+    ),
     /// `fmi2DoStep`, then, if it succeeds, the reads the master made after the previous step,
-    /// answered in one [`Reply::Stepped`]: `then` when they changed, else those of the last
+    /// answered after its [`Reply::Stepped`]: `then` when they changed, else those of the last
     /// step (the worker keeps them).
     DoStep {
         t: f64,
@@ -139,6 +144,95 @@ pub fn noted(note: u32) -> (usize, Option<&'static str>) {
     )
 }
 
+/// An array of values on the wire as their bytes in this machine's order (master and worker
+/// are one program on one machine): written straight from the caller's slice, and read back
+/// into a buffer the reader keeps, not value by value into a new one.
+#[derive(Debug, Clone)]
+pub struct Array<'a, T> {
+    bytes: Cow<'a, [u8]>,
+    kind: PhantomData<T>,
+}
+
+impl<'a, T: bytemuck::Pod> Array<'a, T> {
+    /// The array of `values`, borrowed.
+    pub fn of(values: &'a [T]) -> Array<'a, T> {
+        Array {
+            bytes: Cow::Borrowed(bytemuck::cast_slice(values)),
+            kind: PhantomData,
+        }
+    }
+
+    /// How many values it holds; `None` if its bytes are not a whole number of them (it came
+    /// from the other side, which may be anything).
+    pub fn len(&self) -> Option<usize> {
+        let size = std::mem::size_of::<T>();
+        self.bytes
+            .len()
+            .is_multiple_of(size)
+            .then(|| self.bytes.len() / size)
+    }
+
+    /// Its values in `out` (all `out` holds); `false` if its bytes are no whole number of them.
+    #[must_use]
+    pub fn read_into(&self, out: &mut Vec<T>) -> bool {
+        let Some(n) = self.len() else {
+            return false;
+        };
+        out.clear();
+        out.resize(n, T::zeroed());
+        bytemuck::cast_slice_mut::<T, u8>(out).copy_from_slice(&self.bytes);
+        true
+    }
+
+    /// Its values copied into `out`; `false` if they are not exactly as many.
+    #[must_use]
+    pub fn copy_to(&self, out: &mut [T]) -> bool {
+        let out: &mut [u8] = bytemuck::cast_slice_mut(out);
+        if out.len() != self.bytes.len() {
+            return false;
+        }
+        out.copy_from_slice(&self.bytes);
+        true
+    }
+
+    /// The same array, owning its bytes.
+    pub fn into_owned(self) -> Array<'static, T> {
+        Array {
+            bytes: Cow::Owned(self.bytes.into_owned()),
+            kind: PhantomData,
+        }
+    }
+}
+
+impl<T> Serialize for Array<'_, T> {
+    fn serialize<S: Serializer>(&self, serializer: S) -> std::result::Result<S::Ok, S::Error> {
+        serializer.serialize_bytes(&self.bytes)
+    }
+}
+
+impl<'de: 'a, 'a, T> Deserialize<'de> for Array<'a, T> {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> std::result::Result<Self, D::Error> {
+        struct Bytes<'a>(PhantomData<&'a ()>);
+        impl<'de: 'a, 'a> serde::de::Visitor<'de> for Bytes<'a> {
+            type Value = Cow<'a, [u8]>;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("the bytes of an array")
+            }
+            fn visit_borrowed_bytes<E>(self, bytes: &'de [u8]) -> std::result::Result<Self::Value, E> {
+                Ok(Cow::Borrowed(bytes))
+            }
+            fn visit_bytes<E>(self, bytes: &[u8]) -> std::result::Result<Self::Value, E> {
+                Ok(Cow::Owned(bytes.to_vec()))
+            }
+        }
+        let bytes = deserializer.deserialize_bytes(Bytes(PhantomData))?;
+        Ok(Array {
+            bytes,
+            kind: PhantomData,
+        })
+    }
+}
+
 /// A read of outputs, as the master asks it after a step.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum Read {
@@ -157,6 +251,18 @@ pub enum ReadKind {
     String,
 }
 
+impl ReadKind {
+    /// The FMI function that reads it.
+    pub fn function(self) -> &'static str {
+        match self {
+            ReadKind::Real => "fmi2GetReal",
+            ReadKind::Integer => "fmi2GetInteger",
+            ReadKind::Boolean => "fmi2GetBoolean",
+            ReadKind::String => "fmi2GetString",
+        }
+    }
+}
+
 impl Read {
     /// The read of `vrs` of type `kind`.
     pub fn new(kind: ReadKind, vrs: &[u32]) -> Read {
@@ -169,41 +275,62 @@ impl Read {
         }
     }
 
-    /// Whether it reads `vrs` of type `kind`.
-    pub fn is(&self, kind: ReadKind, vrs: &[u32]) -> bool {
-        let (own, mine) = match self {
+    /// What it reads: the type and the value references.
+    pub fn parts(&self) -> (ReadKind, &[u32]) {
+        match self {
             Read::Real(v) => (ReadKind::Real, v),
             Read::Integer(v) => (ReadKind::Integer, v),
             Read::Boolean(v) => (ReadKind::Boolean, v),
             Read::String(v) => (ReadKind::String, v),
-        };
-        own == kind && mine == vrs
+        }
+    }
+
+    /// Whether it reads `vrs` of type `kind`.
+    pub fn is(&self, kind: ReadKind, vrs: &[u32]) -> bool {
+        self.parts() == (kind, vrs)
     }
 
     /// The request that makes it alone.
     pub fn request(&self) -> Request<'_> {
         match self {
-            Read::Real(vrs) => Request::GetReal(Cow::Borrowed(vrs)),
-            Read::Integer(vrs) => Request::GetInteger(Cow::Borrowed(vrs)),
-            Read::Boolean(vrs) => Request::GetBoolean(Cow::Borrowed(vrs)),
-            Read::String(vrs) => Request::GetString(Cow::Borrowed(vrs)),
+            Read::Real(vrs) => Request::GetReal(Array::of(vrs)),
+            Read::Integer(vrs) => Request::GetInteger(Array::of(vrs)),
+            Read::Boolean(vrs) => Request::GetBoolean(Array::of(vrs)),
+            Read::String(vrs) => Request::GetString(Array::of(vrs)),
         }
     }
 }
 
-/// What the call gave back.
+/// What the call gave back; borrowed when received.
 #[derive(Debug, Serialize, Deserialize)]
-pub enum Reply {
+pub enum Reply<'a> {
     Done,
-    Reals(Vec<f64>),
-    Integers(Vec<i32>),
+    Reals(#[serde(borrow)] Array<'a, f64>),
+    Integers(#[serde(borrow)] Array<'a, i32>),
     Booleans(Vec<bool>),
     Strings(Vec<String>),
     Real(f64),
     Boolean(bool),
-    /// A step done and the replies to its reads, in order.
-    Stepped(Vec<Reply>),
+    /// A step done; the replies to its reads follow, as many frames as it says, in order.
+    Stepped(u32),
     Failed(WireError),
+}
+
+impl Reply<'_> {
+    /// The same reply, owning its values.
+    pub fn into_owned(self) -> Reply<'static> {
+        match self {
+            Reply::Done => Reply::Done,
+            Reply::Reals(values) => Reply::Reals(values.into_owned()),
+            Reply::Integers(values) => Reply::Integers(values.into_owned()),
+            Reply::Booleans(values) => Reply::Booleans(values),
+            Reply::Strings(values) => Reply::Strings(values),
+            Reply::Real(value) => Reply::Real(value),
+            Reply::Boolean(value) => Reply::Boolean(value),
+            Reply::Stepped(reads) => Reply::Stepped(reads),
+            Reply::Failed(e) => Reply::Failed(e),
+        }
+    }
 }
 
 /// An `fmi_import::Error` on the wire.
@@ -268,11 +395,9 @@ pub fn send<T: Serialize>(batch: &mut Vec<u8>, message: &T) -> io::Result<()> {
     Ok(())
 }
 
-/// Decodes the frame at the start of `rest` and moves past it; `Ok(None)` at its end.
-pub fn receive<'b, T: Deserialize<'b>>(rest: &mut &'b [u8]) -> io::Result<Option<T>> {
-    if rest.is_empty() {
-        return Ok(None);
-    }
+/// The length of the frame at the start of `rest`, its length prefix included (refused if
+/// cut or over the limit).
+pub fn frame_length(rest: &[u8]) -> io::Result<usize> {
     let garbled = |why: String| io::Error::new(io::ErrorKind::InvalidData, why);
     let (length, after) = rest
         .split_first_chunk::<4>()
@@ -283,11 +408,19 @@ pub fn receive<'b, T: Deserialize<'b>>(rest: &mut &'b [u8]) -> io::Result<Option
             "a message of {length} bytes is over the limit or cut"
         )));
     }
-    let (frame, after) = after.split_at(length as usize);
+    Ok(4 + length as usize)
+}
+
+/// Decodes the frame at the start of `rest` and moves past it; `Ok(None)` at its end.
+pub fn receive<'b, T: Deserialize<'b>>(rest: &mut &'b [u8]) -> io::Result<Option<T>> {
+    if rest.is_empty() {
+        return Ok(None);
+    }
+    let (frame, after) = rest.split_at(frame_length(rest)?);
     *rest = after;
-    postcard::from_bytes(frame)
+    postcard::from_bytes(&frame[4..])
         .map(Some)
-        .map_err(|e| garbled(e.to_string()))
+        .map_err(|e| io::Error::new(io::ErrorKind::InvalidData, e.to_string()))
 }
 
 #[cfg(test)]
@@ -301,7 +434,7 @@ mod tests {
         send(&mut wire, &Request::Free).unwrap();
         send(
             &mut wire,
-            &Request::SetReal(Cow::Borrowed(&[1, 2, 3, 4]), Cow::Borrowed(&reals)),
+            &Request::SetReal(Array::of(&[1, 2, 3, 4]), Array::of(&reals)),
         )
         .unwrap();
         let mut rest = wire.as_slice();
@@ -311,8 +444,33 @@ mod tests {
         let Request::SetReal(vrs, values) = back else {
             panic!("{back:?}")
         };
-        assert_eq!(&*vrs, &[1, 2, 3, 4]);
-        assert!(values.iter().zip(&reals).all(|(a, b)| a.to_bits() == b.to_bits()));
+        let (mut vrs_back, mut values_back) = (vec![9], Vec::new());
+        assert!(vrs.read_into(&mut vrs_back) && values.read_into(&mut values_back));
+        assert_eq!(vrs_back, [1, 2, 3, 4]);
+        assert!(
+            values_back
+                .iter()
+                .zip(&reals)
+                .all(|(a, b)| a.to_bits() == b.to_bits())
+        );
+        let mut four = [0.0; 4];
+        assert!(values.copy_to(&mut four) && !values.copy_to(&mut [0.0; 3]));
+    }
+
+    #[test]
+    fn an_array_of_a_broken_number_of_bytes_is_refused() {
+        let mut wire = Vec::new();
+        send(&mut wire, &Reply::Integers(Array::of(&[1, 2]))).unwrap();
+        // The bytes' length (8) is the first byte after the frame's prefix and the variant.
+        wire[5] = 7;
+        wire.truncate(wire.len() - 1);
+        let length = (wire.len() - 4) as u32;
+        wire[..4].copy_from_slice(&length.to_le_bytes());
+        let Some(Reply::Integers(cut)) = receive(&mut wire.as_slice()).unwrap() else {
+            panic!("not an array")
+        };
+        assert_eq!(cut.len(), None);
+        assert!(!cut.read_into(&mut Vec::new()) && !cut.copy_to(&mut [0; 2]));
     }
 
     #[test]

@@ -11,7 +11,7 @@ use std::path::Path;
 use fmi_import::{Fmu, Instance};
 
 use crate::error::{Error, Result};
-use crate::isolate::protocol::{self, Read, Reply, Request, receive, send};
+use crate::isolate::protocol::{self, Read, ReadKind, Reply, Request, receive, send};
 use crate::plan::Transform;
 
 /// Makes the kernel kill this worker when its master dies (however it dies), and ends at
@@ -43,6 +43,7 @@ pub fn serve(options: fmi_import::Options) -> Result<()> {
         options,
         fmus: Vec::new(),
         instances: Vec::new(),
+        scratch: Scratch::default(),
     };
     let (mut batch, mut replies) = (Vec::new(), Vec::new());
     let lost = |e: std::io::Error| Error::Invalid(format!("cosim worker: the master is gone ({e})"));
@@ -63,10 +64,9 @@ pub fn serve(options: fmi_import::Options) -> Result<()> {
             };
             exit |= matches!(request, Request::Exit);
             link.note(crate::isolate::protocol::note(index, request.code()));
-            let answer = worker
-                .answer(index as usize, request, &|what| link.note(what))
-                .unwrap_or_else(|e| Reply::Failed((&e).into()));
-            send(&mut replies, &answer).map_err(lost)?;
+            worker
+                .answer(index as usize, request, &|what| link.note(what), &mut replies)
+                .map_err(lost)?;
         }
         link.publish(&replies).map_err(lost)?;
         if exit {
@@ -105,6 +105,24 @@ struct Worker {
     // Instances before FMUs: they are freed first.
     instances: Vec<Option<Served>>,
     fmus: Vec<((Vec<u8>, bool), Fmu)>,
+    scratch: Scratch,
+}
+
+/// Buffers kept from call to call, so that a step allocates nothing: the value references and
+/// values of a request, and the values read for a reply.
+#[derive(Default)]
+struct Scratch {
+    vrs: Vec<u32>,
+    reals: Vec<f64>,
+    integers: Vec<i32>,
+    out: Outputs,
+}
+
+/// The values read for a reply.
+#[derive(Default)]
+struct Outputs {
+    reals: Vec<f64>,
+    integers: Vec<i32>,
 }
 
 /// One instance, and the reads its master makes after each of its steps.
@@ -113,23 +131,31 @@ struct Served {
     reads: Vec<Read>,
 }
 
+fn usage(why: String) -> fmi_import::Error {
+    fmi_import::Error::new(fmi_import::ErrorKind::Usage, why)
+}
+
+fn served(instances: &mut [Option<Served>], index: usize) -> fmi_import::Result<&mut Served> {
+    instances
+        .get_mut(index)
+        .and_then(Option::as_mut)
+        .ok_or_else(|| usage(format!("the worker has no instance {index}")))
+}
+
+fn instance(instances: &mut [Option<Served>], index: usize) -> fmi_import::Result<&mut Instance> {
+    served(instances, index).map(|served| &mut served.instance)
+}
+
+/// The values of `array` in `out`, or why not (the master sent a broken array).
+fn decode<T: bytemuck::Pod>(array: &protocol::Array<'_, T>, out: &mut Vec<T>) -> fmi_import::Result<()> {
+    if array.read_into(out) {
+        Ok(())
+    } else {
+        Err(usage("an array of a broken number of bytes".into()))
+    }
+}
+
 impl Worker {
-    fn served(&mut self, index: usize) -> fmi_import::Result<&mut Served> {
-        self.instances
-            .get_mut(index)
-            .and_then(Option::as_mut)
-            .ok_or_else(|| {
-                fmi_import::Error::new(
-                    fmi_import::ErrorKind::Usage,
-                    format!("the worker has no instance {index}"),
-                )
-            })
-    }
-
-    fn instance(&mut self, index: usize) -> fmi_import::Result<&mut Instance> {
-        self.served(index).map(|served| &mut served.instance)
-    }
-
     /// Opens (once) the FMU at `root` and instantiates it as `name` at the next index.
     fn instantiate(
         &mut self,
@@ -164,58 +190,137 @@ impl Worker {
         Ok(())
     }
 
-    /// The reply to `request` for instance `index`; `note` tells the master of any other call
-    /// it makes on the way (a linked setter's reads), so that a crash there names that call.
+    /// Answers `request` for instance `index` in `replies`: one reply, or for a step its
+    /// status and then one reply per read; `note` tells the master of any other call it makes
+    /// on the way (a linked setter's reads), so that a crash there names that call.
     fn answer(
         &mut self,
         index: usize,
         request: Request<'_>,
         note: &dyn Fn(u32),
-    ) -> fmi_import::Result<Reply> {
+        replies: &mut Vec<u8>,
+    ) -> std::io::Result<()> {
+        if let Request::DoStep { t, h, then } = request {
+            return self.step(index, t, h, then, replies);
+        }
+        let reply = self
+            .reply(index, request, note)
+            .unwrap_or_else(|e| Reply::Failed((&e).into()));
+        send(replies, &reply)
+    }
+
+    /// `fmi2DoStep` of instance `index`, then the reads its master makes after it (`then`
+    /// when they changed), each reply a frame of its own after [`Reply::Stepped`].
+    fn step(
+        &mut self,
+        index: usize,
+        t: f64,
+        h: f64,
+        then: Option<Cow<'_, [Read]>>,
+        replies: &mut Vec<u8>,
+    ) -> std::io::Result<()> {
+        let out = &mut self.scratch.out;
+        let served = match served(&mut self.instances, index) {
+            Ok(served) => served,
+            Err(e) => return send(replies, &Reply::Failed((&e).into())),
+        };
+        if let Some(then) = then {
+            served.reads = then.into_owned();
+        }
+        if let Err(e) = served.instance.do_step(t, h, false) {
+            return send(replies, &Reply::Failed((&e).into()));
+        }
+        send(replies, &Reply::Stepped(served.reads.len() as u32))?;
+        for r in &served.reads {
+            let (kind, vrs) = r.parts();
+            let reply =
+                read(&mut served.instance, kind, vrs, out).unwrap_or_else(|e| Reply::Failed((&e).into()));
+            send(replies, &reply)?;
+        }
+        Ok(())
+    }
+
+    /// The reply to any request but a step.
+    fn reply(
+        &mut self,
+        index: usize,
+        request: Request<'_>,
+        note: &dyn Fn(u32),
+    ) -> fmi_import::Result<Reply<'_>> {
         let done = |_| Reply::Done;
         let noted = protocol::note(index as u32, request.code());
-        Ok(match request {
-            Request::Instantiate {
-                name,
-                root,
-                shown,
-                model_exchange,
-            } => {
-                if index != self.instances.len() {
-                    return Err(fmi_import::Error::new(
-                        fmi_import::ErrorKind::Usage,
-                        format!("instance {index} asked for out of order"),
-                    ));
-                }
-                self.instantiate(&name, &root, &shown, model_exchange)?;
-                Reply::Done
+        if let Request::Instantiate {
+            name,
+            root,
+            shown,
+            model_exchange,
+        } = &request
+        {
+            if index != self.instances.len() {
+                return Err(usage(format!("instance {index} asked for out of order")));
             }
-            Request::SetupExperiment { start, stop } => self
-                .instance(index)?
+            self.instantiate(name, root, shown, *model_exchange)?;
+            return Ok(Reply::Done);
+        }
+        let instances = &mut self.instances;
+        let Scratch {
+            vrs,
+            reals,
+            integers,
+            out,
+        } = &mut self.scratch;
+        Ok(match request {
+            Request::Instantiate { .. } | Request::DoStep { .. } => {
+                return Err(usage(format!("{} out of place", request.function())));
+            }
+            Request::GetReal(wanted) => {
+                decode(&wanted, vrs)?;
+                return read(instance(instances, index)?, ReadKind::Real, vrs, out);
+            }
+            Request::GetInteger(wanted) => {
+                decode(&wanted, vrs)?;
+                return read(instance(instances, index)?, ReadKind::Integer, vrs, out);
+            }
+            Request::GetBoolean(wanted) => {
+                decode(&wanted, vrs)?;
+                return read(instance(instances, index)?, ReadKind::Boolean, vrs, out);
+            }
+            Request::GetString(wanted) => {
+                decode(&wanted, vrs)?;
+                return read(instance(instances, index)?, ReadKind::String, vrs, out);
+            }
+            Request::SetupExperiment { start, stop } => instance(instances, index)?
                 .setup_experiment(None, start, stop)
                 .map(done)?,
-            Request::EnterInitializationMode => {
-                self.instance(index)?.enter_initialization_mode().map(done)?
+            Request::EnterInitializationMode => instance(instances, index)?
+                .enter_initialization_mode()
+                .map(done)?,
+            Request::ExitInitializationMode => {
+                instance(instances, index)?.exit_initialization_mode().map(done)?
             }
-            Request::ExitInitializationMode => self.instance(index)?.exit_initialization_mode().map(done)?,
-            Request::GetReal(vrs) => read(self.instance(index)?, &Read::Real(vrs.into_owned()))?,
-            Request::GetInteger(vrs) => read(self.instance(index)?, &Read::Integer(vrs.into_owned()))?,
-            Request::GetBoolean(vrs) => read(self.instance(index)?, &Read::Boolean(vrs.into_owned()))?,
-            Request::GetString(vrs) => read(self.instance(index)?, &Read::String(vrs.into_owned()))?,
-            Request::SetReal(vrs, values) => self.instance(index)?.set_real(&vrs, &values).map(done)?,
-            Request::SetInteger(vrs, values) => self.instance(index)?.set_integer(&vrs, &values).map(done)?,
-            Request::SetBoolean(vrs, values) => self.instance(index)?.set_boolean(&vrs, &values).map(done)?,
-            Request::SetRealLinked(vrs, values, links) => {
-                let mut values = values.into_owned();
+            Request::SetReal(to, values) => {
+                decode(&to, vrs)?;
+                decode(&values, reals)?;
+                instance(instances, index)?.set_real(vrs, reals).map(done)?
+            }
+            Request::SetInteger(to, values) => {
+                decode(&to, vrs)?;
+                decode(&values, integers)?;
+                instance(instances, index)?.set_integer(vrs, integers).map(done)?
+            }
+            Request::SetBoolean(to, values) => {
+                decode(&to, vrs)?;
+                instance(instances, index)?.set_boolean(vrs, &values).map(done)?
+            }
+            Request::SetRealLinked(to, values, links) => {
+                decode(&to, vrs)?;
+                decode(&values, reals)?;
                 for link in links.iter() {
                     let mut x = [0.0];
                     note(protocol::note(link.from, Request::GET_REAL));
-                    self.instance(link.from as usize)?.get_real(&[link.vr], &mut x)?;
-                    let slot = values.get_mut(link.at as usize).ok_or_else(|| {
-                        fmi_import::Error::new(
-                            fmi_import::ErrorKind::Usage,
-                            format!("a linked value at {} of {} values", link.at, vrs.len()),
-                        )
+                    instance(instances, link.from as usize)?.get_real(&[link.vr], &mut x)?;
+                    let slot = reals.get_mut(link.at as usize).ok_or_else(|| {
+                        usage(format!("a linked value at {} of {} values", link.at, vrs.len()))
                     })?;
                     // The master's own arithmetic, so that the bits agree.
                     *slot = match link.linear {
@@ -224,61 +329,56 @@ impl Worker {
                     };
                 }
                 note(noted);
-                self.instance(index)?.set_real(&vrs, &values).map(done)?
+                instance(instances, index)?.set_real(vrs, reals).map(done)?
             }
-            Request::SetString(vrs, values) => {
+            Request::SetString(to, values) => {
+                decode(&to, vrs)?;
                 let texts: Vec<&str> = values.iter().map(Cow::as_ref).collect();
-                self.instance(index)?.set_string(&vrs, &texts).map(done)?
+                instance(instances, index)?.set_string(vrs, &texts).map(done)?
             }
-            Request::DoStep { t, h, then } => {
-                let served = self.served(index)?;
-                if let Some(then) = then {
-                    served.reads = then.into_owned();
-                }
-                served.instance.do_step(t, h, false)?;
-                let replies = served
-                    .reads
-                    .iter()
-                    .map(|r| read(&mut served.instance, r).unwrap_or_else(|e| Reply::Failed((&e).into())))
-                    .collect();
-                Reply::Stepped(replies)
-            }
-            Request::GetRealStatus(kind) => Reply::Real(self.instance(index)?.get_real_status(kind)?),
+            Request::GetRealStatus(kind) => Reply::Real(instance(instances, index)?.get_real_status(kind)?),
             Request::GetBooleanStatus(kind) => {
-                Reply::Boolean(self.instance(index)?.get_boolean_status(kind)?)
+                Reply::Boolean(instance(instances, index)?.get_boolean_status(kind)?)
             }
             Request::Free => {
-                if let Some(slot) = self.instances.get_mut(index) {
+                if let Some(slot) = instances.get_mut(index) {
                     *slot = None;
                 }
                 Reply::Done
             }
             Request::Exit => {
-                self.instances.clear();
+                instances.clear();
                 Reply::Done
             }
         })
     }
 }
 
-/// The values `read` asks of `instance`.
-fn read(instance: &mut Instance, read: &Read) -> fmi_import::Result<Reply> {
-    Ok(match read {
-        Read::Real(vrs) => {
-            let mut out = vec![0.0; vrs.len()];
-            instance.get_real(vrs, &mut out)?;
-            Reply::Reals(out)
+/// The values of `vrs` of type `kind` that `instance` gives, as a reply borrowing `out`.
+fn read<'o>(
+    instance: &mut Instance,
+    kind: ReadKind,
+    vrs: &[u32],
+    out: &'o mut Outputs,
+) -> fmi_import::Result<Reply<'o>> {
+    Ok(match kind {
+        ReadKind::Real => {
+            out.reals.clear();
+            out.reals.resize(vrs.len(), 0.0);
+            instance.get_real(vrs, &mut out.reals)?;
+            Reply::Reals(protocol::Array::of(&out.reals))
         }
-        Read::Integer(vrs) => {
-            let mut out = vec![0; vrs.len()];
-            instance.get_integer(vrs, &mut out)?;
-            Reply::Integers(out)
+        ReadKind::Integer => {
+            out.integers.clear();
+            out.integers.resize(vrs.len(), 0);
+            instance.get_integer(vrs, &mut out.integers)?;
+            Reply::Integers(protocol::Array::of(&out.integers))
         }
-        Read::Boolean(vrs) => {
-            let mut out = vec![false; vrs.len()];
-            instance.get_boolean(vrs, &mut out)?;
-            Reply::Booleans(out)
+        ReadKind::Boolean => {
+            let mut values = vec![false; vrs.len()];
+            instance.get_boolean(vrs, &mut values)?;
+            Reply::Booleans(values)
         }
-        Read::String(vrs) => Reply::Strings(instance.get_string(vrs)?),
+        ReadKind::String => Reply::Strings(instance.get_string(vrs)?),
     })
 }
