@@ -613,6 +613,105 @@ fn lock(worker: &Mutex<Connection>) -> MutexGuard<'_, Connection> {
 mod tests {
     use super::*;
 
+    use std::path::Path;
+
+    /// This test's name, by which its binary runs it again as a hostile worker.
+    #[cfg(unix)]
+    const HOSTILE: &str = "isolate::tests::a_worker_s_malformed_replies_are_errors_that_stop_it";
+
+    /// The frame of a reply written by hand: what no honest worker would send.
+    #[cfg(unix)]
+    fn raw_frame(batch: &mut Vec<u8>, bytes: &[u8]) {
+        batch.extend_from_slice(&(bytes.len() as u32).to_le_bytes());
+        batch.extend_from_slice(bytes);
+    }
+
+    /// A worker that answers its instantiation, setters and freeing as an honest one does, and
+    /// the rest as `mode` says: `short-array` a Real read with 7 bytes for one value, `no-reads`
+    /// a step with a promise of 1 000 read replies and none, `noise` anything with a frame
+    /// longer than the batch.
+    #[cfg(unix)]
+    fn serve_hostile(mode: &str) {
+        use std::os::fd::AsFd;
+        let socket = std::io::stdin().as_fd().try_clone_to_owned().expect("a socket");
+        let mut link = shm_link::Link::accept(std::os::unix::net::UnixStream::from(socket)).expect("a link");
+        let (mut batch, mut replies) = (Vec::new(), Vec::new());
+        while let Ok(shm_link::Waited::Arrived) = link.wait(Duration::from_secs(10)) {
+            link.take(&mut batch).expect("a batch");
+            replies.clear();
+            let mut rest = batch.as_slice();
+            let mut exit = false;
+            while let Ok(Some((_, request))) = receive::<(u32, Request)>(&mut rest) {
+                exit |= matches!(request, Request::Exit);
+                match (mode, request) {
+                    (
+                        _,
+                        Request::Instantiate { .. } | Request::SetReal(..) | Request::Free | Request::Exit,
+                    ) => send(&mut replies, &Reply::Done).expect("a reply"),
+                    ("short-array", _) => raw_frame(&mut replies, &[1, 7, 1, 2, 3, 4, 5, 6, 7]),
+                    ("no-reads", _) => send(&mut replies, &Reply::Stepped(1000)).expect("a reply"),
+                    _ => replies.extend_from_slice(&[0xff, 0xff, 0xff, 0x0f, 9, 9]),
+                }
+            }
+            link.publish(&replies).expect("published");
+            if exit {
+                return;
+            }
+        }
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn a_worker_s_malformed_replies_are_errors_that_stop_it() {
+        let mut args = std::env::args();
+        if let Some(mode) = args.find(|a| a == "--").and_then(|_| args.next()) {
+            serve_hostile(&mode);
+            std::process::exit(0);
+        }
+        let folder = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/fixtures/crasher");
+        let fmu = Fmu::described_as(
+            fmi_import::Source::Path(&folder),
+            "crasher.fmu",
+            &fmi_import::Options::default(),
+        )
+        .expect("the crasher's description");
+        let program = std::env::current_exe().expect("this test's binary");
+        let worker = |mode: &str| Isolation {
+            components: vec!["all".into()],
+            call_timeout: Some(Duration::from_secs(20)),
+            worker: Some(WorkerProgram {
+                program: program.clone(),
+                args: [HOSTILE, "--exact", "-q", "--", mode].map(String::from).to_vec(),
+            }),
+            ..Isolation::default()
+        };
+        let mut out = [0.0];
+        for (mode, expected) in [
+            ("short-array", "its worker answered out of turn"),
+            (
+                "noise",
+                "its worker answered fmi2GetReal with a malformed reply; it was stopped",
+            ),
+        ] {
+            let mut proxy =
+                Proxy::spawn(&fmu, "h", &worker(mode), &mut Workers::default()).expect("a worker");
+            let error = proxy.get_real(&[0], &mut out).expect_err("a malformed reply");
+            assert!(error.message().contains(expected), "{mode}: {error}");
+        }
+        let mut proxy =
+            Proxy::spawn(&fmu, "h", &worker("no-reads"), &mut Workers::default()).expect("a worker");
+        proxy.set_real(&[1], &[0.5]).expect("posted");
+        let error = proxy.do_step(0.0, 0.1).expect_err("a step without its reads");
+        assert!(
+            error
+                .message()
+                .contains("answered fmi2DoStep with a malformed reply; it was stopped"),
+            "{error}"
+        );
+        let later = proxy.get_real(&[0], &mut out).expect_err("a stopped worker");
+        assert!(later.message().contains("malformed reply"), "{later}");
+    }
+
     #[test]
     fn a_worker_reads_back_the_flags_its_master_writes() {
         let isolation = Isolation {

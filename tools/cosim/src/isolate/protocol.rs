@@ -1,7 +1,8 @@
 //! What the master and an isolated FMU's worker say to each other: batches of length-prefixed
 //! postcard frames, each request tagged with the index of the instance it is for (a worker may
-//! hold a group's), one reply per request, in order. Values keep their bits, so an
-//! isolated run equals the in-process one exactly.
+//! hold a group's), one reply per request, in order (a step's followed by one per read it
+//! carries). Values keep their bits (arrays cross as their bytes), so an isolated run equals
+//! the in-process one exactly.
 
 use std::borrow::Cow;
 use std::io;
