@@ -613,6 +613,7 @@ fn lock(worker: &Mutex<Connection>) -> MutexGuard<'_, Connection> {
 mod tests {
     use super::*;
 
+    #[cfg(unix)]
     use std::path::Path;
 
     /// This test's name, by which its binary runs it again as a hostile worker.

@@ -49,7 +49,24 @@ impl Connection {
     }
 
     /// Unreachable: no connection exists.
-    pub(super) fn reply(&mut self, _name: &str, _function: &'static str) -> Result<super::Reply> {
+    pub(super) fn reply(&mut self, _name: &str, _function: &'static str) -> Result<super::Reply<'_>> {
+        match self.never {}
+    }
+
+    /// Unreachable: no connection exists.
+    pub(super) fn take_frames(
+        &mut self,
+        _count: u32,
+        _name: &str,
+        _function: &str,
+        _frames: &mut Vec<u8>,
+        _ends: &mut Vec<usize>,
+    ) -> Result<()> {
+        match self.never {}
+    }
+
+    /// Unreachable: no connection exists.
+    pub(super) fn garbled(&mut self, _name: &str, _function: &str) -> Error {
         match self.never {}
     }
 }
