@@ -131,10 +131,12 @@ struct Served {
     reads: Vec<Read>,
 }
 
+/// A request the worker cannot make sense of.
 fn usage(why: String) -> fmi_import::Error {
     fmi_import::Error::new(fmi_import::ErrorKind::Usage, why)
 }
 
+/// Instance `index`, unless it was never made or is freed.
 fn served(instances: &mut [Option<Served>], index: usize) -> fmi_import::Result<&mut Served> {
     instances
         .get_mut(index)
@@ -142,6 +144,7 @@ fn served(instances: &mut [Option<Served>], index: usize) -> fmi_import::Result<
         .ok_or_else(|| usage(format!("the worker has no instance {index}")))
 }
 
+/// The FMU instance of [`served`].
 fn instance(instances: &mut [Option<Served>], index: usize) -> fmi_import::Result<&mut Instance> {
     served(instances, index).map(|served| &mut served.instance)
 }
