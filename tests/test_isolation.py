@@ -21,6 +21,7 @@ def fixtures(tmp_path_factory):
         "crasher": build_fixture(root, "crasher", "crasher.c"),
         "typed": build_fixture(root, "typed", "typed.c"),
         "stopper": build_fixture(root, "stopper", "stopper.c", "stopper.xml", "stopper"),
+        "failing": build_fixture(root, "failing", "failing.c"),
     }
 
 
@@ -255,6 +256,44 @@ def test_a_crash_in_a_group_ends_the_run_in_one_line_naming_the_component(mode, 
     message = one_error(done)
     assert f"at t = 0.5: {words}; the 5 rows up to then are in" in message, message
     assert [r[0] for r in read_rows(tmp_path / "out" / "Pair.csv")[1]] == ["0", "0.1", "0.2", "0.3", "0.4"]
+    assert list(tmp.iterdir()) == [] and no_workers_left()
+
+
+def failing_then_crasher(tmp_path, fixtures):
+    """`a`, failing its step from 0.05 s, then `b`, a crasher that exits in that same step:
+    unconnected, so one segment, whose steps a group sends in one batch."""
+    import zipfile
+    components = "".join(
+        f'<ssd:Component name="{n}" type="application/x-fmu-sharedlibrary" source="resources/{f}.fmu"/>'
+        for n, f in [("a", "failing"), ("b", "crasher")])
+    ssd = f"""<?xml version="1.0" encoding="UTF-8"?>
+<ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" version="1.0" name="Pair">
+  <ssd:System name="Pair"><ssd:Elements>{components}</ssd:Elements></ssd:System>
+</ssd:SystemStructureDescription>"""
+    path = tmp_path / "failing_then_crasher.ssp"
+    with zipfile.ZipFile(path, "w") as z:
+        z.writestr("SystemStructure.ssd", ssd)
+        for f in ("failing", "crasher"):
+            z.write(fixtures[f], f"resources/{f}.fmu")
+    return path
+
+
+@pytest.mark.parametrize("isolation", [[], ["--isolate", "all"], ["--isolate-group", "all"]],
+                         ids=["in process", "each alone", "one group"])
+def test_after_a_failed_step_no_member_after_it_steps_whichever_the_isolation(isolation, fixtures, tmp_path,
+                                                                              sandbox):
+    """The run ends at `a`'s failure with `a`'s message: `b`, which would exit in that step, is
+    not stepped, in this process as in a group's batch (its worker skips what follows a failed
+    step) or in a worker of its own."""
+    tmp, env = sandbox
+    ssp = failing_then_crasher(tmp_path, fixtures)
+    # One thread: `auto` would step one member at a time while it times the first 50 steps.
+    done = cosim("run", ssp, "--step", "0.01", "--stop", "0.2", "--param", "b.mode=3", "--param", "b.crash_at=0.055",
+                 "--threads", "1", *isolation, "--out", tmp_path / "out", env=env, check=False)
+    message = one_error(done)
+    assert "at t = 0.05: a: fmi2DoStep returned Error" in message, message
+    assert "exited" not in message, message
+    assert len(read_rows(tmp_path / "out" / "Pair.csv")[1]) == 5
     assert list(tmp.iterdir()) == [] and no_workers_left()
 
 

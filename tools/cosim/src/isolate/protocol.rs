@@ -68,6 +68,24 @@ impl Request<'_> {
     /// linked setter makes.
     pub const GET_REAL: u8 = 4;
 
+    /// Whether it sets, steps or reads values (not an instance's making, setting up, mode
+    /// changes, status or freeing).
+    pub fn moves_values(&self) -> bool {
+        matches!(
+            self,
+            Request::GetReal(_)
+                | Request::GetInteger(_)
+                | Request::GetBoolean(_)
+                | Request::GetString(_)
+                | Request::SetReal(..)
+                | Request::SetInteger(..)
+                | Request::SetBoolean(..)
+                | Request::SetString(..)
+                | Request::SetRealLinked(..)
+                | Request::DoStep { .. }
+        )
+    }
+
     /// The FMI function it stands for, to name in messages.
     pub fn function(&self) -> &'static str {
         FUNCTIONS[self.code() as usize]

@@ -56,15 +56,21 @@ pub fn serve(options: fmi_import::Options) -> Result<()> {
         }
         link.take(&mut batch).map_err(lost)?;
         let mut rest = batch.as_slice();
-        let mut exit = false;
+        let (mut exit, mut step_failed) = (false, false);
         replies.clear();
         while !rest.is_empty() {
             let Some((index, request)) = receive::<(u32, Request)>(&mut rest).map_err(lost)? else {
                 break;
             };
             exit |= matches!(request, Request::Exit);
+            // After a failed step the run ends: the group's members after it in the batch are
+            // not stepped (nor set, nor read), as they would not be in the master's process.
+            if step_failed && request.moves_values() {
+                send(&mut replies, &Reply::Failed((&not_made()).into())).map_err(lost)?;
+                continue;
+            }
             link.note(crate::isolate::protocol::note(index, request.code()));
-            worker
+            step_failed |= worker
                 .answer(index as usize, request, &|what| link.note(what), &mut replies)
                 .map_err(lost)?;
         }
@@ -131,6 +137,11 @@ struct Served {
     reads: Vec<Read>,
 }
 
+/// Why a call after a failed step of the same batch was not made.
+fn not_made() -> fmi_import::Error {
+    usage("not made: a step before it in its worker's batch failed".into())
+}
+
 /// A request the worker cannot make sense of.
 fn usage(why: String) -> fmi_import::Error {
     fmi_import::Error::new(fmi_import::ErrorKind::Usage, why)
@@ -195,25 +206,27 @@ impl Worker {
 
     /// Answers `request` for instance `index` in `replies`: one reply, or for a step its
     /// status and then one reply per read; `note` tells the master of any other call it makes
-    /// on the way (a linked setter's reads), so that a crash there names that call.
+    /// on the way (a linked setter's reads), so that a crash there names that call. Whether
+    /// it was a step that failed.
     fn answer(
         &mut self,
         index: usize,
         request: Request<'_>,
         note: &dyn Fn(u32),
         replies: &mut Vec<u8>,
-    ) -> std::io::Result<()> {
+    ) -> std::io::Result<bool> {
         if let Request::DoStep { t, h, then } = request {
             return self.step(index, t, h, then, replies);
         }
         let reply = self
             .reply(index, request, note)
             .unwrap_or_else(|e| Reply::Failed((&e).into()));
-        send(replies, &reply)
+        send(replies, &reply).map(|()| false)
     }
 
     /// `fmi2DoStep` of instance `index`, then the reads its master makes after it (`then`
-    /// when they changed), each reply a frame of its own after [`Reply::Stepped`].
+    /// when they changed), each reply a frame of its own after [`Reply::Stepped`]; whether the
+    /// step failed.
     fn step(
         &mut self,
         index: usize,
@@ -221,17 +234,17 @@ impl Worker {
         h: f64,
         then: Option<Cow<'_, [Read]>>,
         replies: &mut Vec<u8>,
-    ) -> std::io::Result<()> {
+    ) -> std::io::Result<bool> {
         let out = &mut self.scratch.out;
         let served = match served(&mut self.instances, index) {
             Ok(served) => served,
-            Err(e) => return send(replies, &Reply::Failed((&e).into())),
+            Err(e) => return send(replies, &Reply::Failed((&e).into())).map(|()| true),
         };
         if let Some(then) = then {
             served.reads = then.into_owned();
         }
         if let Err(e) = served.instance.do_step(t, h, false) {
-            return send(replies, &Reply::Failed((&e).into()));
+            return send(replies, &Reply::Failed((&e).into())).map(|()| true);
         }
         send(replies, &Reply::Stepped(served.reads.len() as u32))?;
         for r in &served.reads {
@@ -240,7 +253,7 @@ impl Worker {
                 read(&mut served.instance, kind, vrs, out).unwrap_or_else(|e| Reply::Failed((&e).into()));
             send(replies, &reply)?;
         }
-        Ok(())
+        Ok(false)
     }
 
     /// The reply to any request but a step.
