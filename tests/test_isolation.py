@@ -209,21 +209,26 @@ def test_a_master_killed_mid_run_leaves_no_worker_and_no_shared_memory(tmp_path,
     assert shared_memory() <= before
 
 
-def crasher_pair(tmp_path, fixtures):
-    """Two crasher FMUs, `a` and `b`, unconnected (their default step is 0.1 s)."""
+def unconnected_pair(path, a, b):
+    """A system `Pair` of the FMUs `a` and `b` (paths), as the components `a` and `b`, unconnected."""
     import zipfile
     components = "".join(
-        f'<ssd:Component name="{n}" type="application/x-fmu-sharedlibrary" source="resources/crasher.fmu"/>'
-        for n in "ab")
+        f'<ssd:Component name="{n}" type="application/x-fmu-sharedlibrary" source="resources/{fmu.name}"/>'
+        for n, fmu in [("a", a), ("b", b)])
     ssd = f"""<?xml version="1.0" encoding="UTF-8"?>
 <ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" version="1.0" name="Pair">
   <ssd:System name="Pair"><ssd:Elements>{components}</ssd:Elements></ssd:System>
 </ssd:SystemStructureDescription>"""
-    path = tmp_path / "pair.ssp"
     with zipfile.ZipFile(path, "w") as z:
         z.writestr("SystemStructure.ssd", ssd)
-        z.write(fixtures["crasher"], "resources/crasher.fmu")
+        for fmu in dict.fromkeys([a, b]):
+            z.write(fmu, f"resources/{fmu.name}")
     return path
+
+
+def crasher_pair(tmp_path, fixtures):
+    """Two crasher FMUs, `a` and `b`, unconnected (their default step is 0.1 s)."""
+    return unconnected_pair(tmp_path / "pair.ssp", fixtures["crasher"], fixtures["crasher"])
 
 
 @pytest.mark.parametrize("stepping", [[], ["--jacobi"]], ids=["ordered", "jacobi"])
@@ -262,20 +267,7 @@ def test_a_crash_in_a_group_ends_the_run_in_one_line_naming_the_component(mode, 
 def failing_then_crasher(tmp_path, fixtures):
     """`a`, failing its step from 0.05 s, then `b`, a crasher that exits in that same step:
     unconnected, so one segment, whose steps a group sends in one batch."""
-    import zipfile
-    components = "".join(
-        f'<ssd:Component name="{n}" type="application/x-fmu-sharedlibrary" source="resources/{f}.fmu"/>'
-        for n, f in [("a", "failing"), ("b", "crasher")])
-    ssd = f"""<?xml version="1.0" encoding="UTF-8"?>
-<ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" version="1.0" name="Pair">
-  <ssd:System name="Pair"><ssd:Elements>{components}</ssd:Elements></ssd:System>
-</ssd:SystemStructureDescription>"""
-    path = tmp_path / "failing_then_crasher.ssp"
-    with zipfile.ZipFile(path, "w") as z:
-        z.writestr("SystemStructure.ssd", ssd)
-        for f in ("failing", "crasher"):
-            z.write(fixtures[f], f"resources/{f}.fmu")
-    return path
+    return unconnected_pair(tmp_path / "failing_then_crasher.ssp", fixtures["failing"], fixtures["crasher"])
 
 
 @pytest.mark.parametrize("isolation", [[], ["--isolate", "all"], ["--isolate-group", "all"]],

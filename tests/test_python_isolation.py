@@ -15,6 +15,7 @@ import teleop_fmi
 from conftest import MODELS, build_fixture, fmu_path
 from system import SSP
 from test_isolation import crasher_pair
+from test_untrusted import edited_ssp
 
 
 @pytest.fixture(scope="module")
@@ -145,18 +146,10 @@ def test_simulate_fmu_isolated_stops_a_hang_at_the_call_timeout(crasher):
 def teleoperation_with_crasher(tmp_path_factory, crasher):
     """The paper's system with a crasher FMU beside it, unconnected, that misbehaves at 0.5 s
     as its `mode` says: a sweep case of each mode."""
-    import zipfile
-    path = tmp_path_factory.mktemp("python-isolation-sweep") / "with_crasher.ssp"
-    with zipfile.ZipFile(SSP) as src, zipfile.ZipFile(path, "w") as dst:
-        for entry in src.infolist():
-            data = src.read(entry)
-            if entry.filename == "SystemStructure.ssd":
-                component = ('<ssd:Component name="crasher" type="application/x-fmu-sharedlibrary" '
-                             'source="resources/crasher.fmu"/>')
-                data = data.decode().replace("</ssd:Elements>", component + "</ssd:Elements>", 1).encode()
-            dst.writestr(entry, data)
-        dst.write(crasher, "resources/crasher.fmu")
-    return path
+    component = b'<ssd:Component name="crasher" type="application/x-fmu-sharedlibrary" source="resources/crasher.fmu"/>'
+    return edited_ssp(tmp_path_factory.mktemp("python-isolation-sweep") / "with_crasher.ssp",
+                      lambda ssd: ssd.replace(b"</ssd:Elements>", component + b"</ssd:Elements>", 1),
+                      {"resources/crasher.fmu": crasher.read_bytes()})
 
 
 CRASH_CASES = [{"crasher.mode": 0}, {"crasher.mode": 1}, {"crasher.mode": 3}, {"crasher.mode": 0, "fwd_delay.delay": 0.5}]

@@ -49,34 +49,28 @@ pub fn parse_vary(text: &str) -> Result<Vary> {
     };
     let values = if spec.contains(':') {
         let parts: Vec<&str> = spec.split(':').collect();
-        let [start, stop, step] = parts[..] else {
+        let [start_text, stop_text, step_text] = parts[..] else {
             return Err(fail("a range is start:stop:step".into()));
         };
-        let (start, stop, step) = (number(start)?, number(stop)?, number(step)?);
+        let (start, stop, step) = (number(start_text)?, number(stop_text)?, number(step_text)?);
         if step <= 0.0 || stop < start {
             return Err(fail(format!(
                 "the range {start}:{stop}:{step} is empty (need stop >= start and step > 0)"
             )));
         }
-        match DecimalRange::of(&parts) {
-            Some(range) => {
-                if range.count > MAX_VALUES as i128 {
-                    return Err(fail(format!(
-                        "{} values is more than the {MAX_VALUES} an axis may have",
-                        range.count
-                    )));
-                }
-                range.values()
-            }
-            None => {
-                let count = ((stop - start) / step + 1e-9).floor() + 1.0;
-                if count > MAX_VALUES as f64 {
-                    return Err(fail(format!(
-                        "{count} values is more than the {MAX_VALUES} an axis may have"
-                    )));
-                }
-                (0..count as usize).map(|k| start + k as f64 * step).collect()
-            }
+        let decimal = DecimalRange::of([start_text, stop_text, step_text]);
+        let count = decimal.as_ref().map_or_else(
+            || ((stop - start) / step + 1e-9).floor() + 1.0,
+            |range| range.count as f64,
+        );
+        if count > MAX_VALUES as f64 {
+            return Err(fail(format!(
+                "{count} values is more than the {MAX_VALUES} an axis may have"
+            )));
+        }
+        match decimal {
+            Some(range) => range.values(),
+            None => (0..count as usize).map(|k| start + k as f64 * step).collect(),
         }
     } else {
         let listed: Vec<&str> = spec.split(',').filter(|s| !s.trim().is_empty()).collect();
@@ -107,8 +101,8 @@ struct DecimalRange {
 impl DecimalRange {
     /// The range of `[start, stop, step]`; `None` for numbers too long or too far apart in
     /// magnitude to scale exactly (such a range is stepped in binary).
-    fn of(parts: &[&str]) -> Option<DecimalRange> {
-        let [start, stop, step] = [parts[0], parts[1], parts[2]].map(decimal);
+    fn of(texts: [&str; 3]) -> Option<DecimalRange> {
+        let [start, stop, step] = texts.map(decimal);
         let [start, stop, step] = [start?, stop?, step?];
         let exponent = start.1.min(stop.1).min(step.1);
         let scaled = |(digits, power): (i128, i32)| {

@@ -86,6 +86,17 @@ impl Request<'_> {
         )
     }
 
+    /// What it reads, if it is a getter: the type and the value references.
+    pub fn read(&self) -> Option<(ReadKind, &Array<'_, u32>)> {
+        match self {
+            Request::GetReal(vrs) => Some((ReadKind::Real, vrs)),
+            Request::GetInteger(vrs) => Some((ReadKind::Integer, vrs)),
+            Request::GetBoolean(vrs) => Some((ReadKind::Boolean, vrs)),
+            Request::GetString(vrs) => Some((ReadKind::String, vrs)),
+            _ => None,
+        }
+    }
+
     /// The FMI function it stands for, to name in messages.
     pub fn function(&self) -> &'static str {
         FUNCTIONS[self.code() as usize]
@@ -271,14 +282,19 @@ pub enum ReadKind {
 }
 
 impl ReadKind {
+    /// The request that reads `vrs` of this type.
+    pub fn request(self, vrs: Array<'_, u32>) -> Request<'_> {
+        match self {
+            ReadKind::Real => Request::GetReal(vrs),
+            ReadKind::Integer => Request::GetInteger(vrs),
+            ReadKind::Boolean => Request::GetBoolean(vrs),
+            ReadKind::String => Request::GetString(vrs),
+        }
+    }
+
     /// The FMI function that reads it.
     pub fn function(self) -> &'static str {
-        match self {
-            ReadKind::Real => "fmi2GetReal",
-            ReadKind::Integer => "fmi2GetInteger",
-            ReadKind::Boolean => "fmi2GetBoolean",
-            ReadKind::String => "fmi2GetString",
-        }
+        self.request(Array::of(&[])).function()
     }
 }
 
@@ -311,12 +327,8 @@ impl Read {
 
     /// The request that makes it alone.
     pub fn request(&self) -> Request<'_> {
-        match self {
-            Read::Real(vrs) => Request::GetReal(Array::of(vrs)),
-            Read::Integer(vrs) => Request::GetInteger(Array::of(vrs)),
-            Read::Boolean(vrs) => Request::GetBoolean(Array::of(vrs)),
-            Read::String(vrs) => Request::GetString(Array::of(vrs)),
-        }
+        let (kind, vrs) = self.parts();
+        kind.request(Array::of(vrs))
     }
 }
 

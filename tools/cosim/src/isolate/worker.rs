@@ -285,25 +285,19 @@ impl Worker {
             integers,
             out,
         } = &mut self.scratch;
+        if let Some((kind, wanted)) = request.read() {
+            decode(wanted, vrs)?;
+            return read(instance(instances, index)?, kind, vrs, out);
+        }
         Ok(match request {
-            Request::Instantiate { .. } | Request::DoStep { .. } => {
+            // Steps and instantiations are answered before, and so are the getters above.
+            Request::Instantiate { .. }
+            | Request::DoStep { .. }
+            | Request::GetReal(_)
+            | Request::GetInteger(_)
+            | Request::GetBoolean(_)
+            | Request::GetString(_) => {
                 return Err(usage(format!("{} out of place", request.function())));
-            }
-            Request::GetReal(wanted) => {
-                decode(&wanted, vrs)?;
-                return read(instance(instances, index)?, ReadKind::Real, vrs, out);
-            }
-            Request::GetInteger(wanted) => {
-                decode(&wanted, vrs)?;
-                return read(instance(instances, index)?, ReadKind::Integer, vrs, out);
-            }
-            Request::GetBoolean(wanted) => {
-                decode(&wanted, vrs)?;
-                return read(instance(instances, index)?, ReadKind::Boolean, vrs, out);
-            }
-            Request::GetString(wanted) => {
-                decode(&wanted, vrs)?;
-                return read(instance(instances, index)?, ReadKind::String, vrs, out);
             }
             Request::SetupExperiment { start, stop } => instance(instances, index)?
                 .setup_experiment(None, start, stop)
