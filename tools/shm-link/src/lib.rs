@@ -3,7 +3,8 @@
 //! it when the last of them exits, however it exits), one buffer per direction. A batch is
 //! published by bumping a counter; the other side spins on it for a bounded time, then sleeps
 //! on it as a futex, which the publisher wakes only if it sleeps. A batch too large for its
-//! buffer goes over the Unix socket the two also share (kept for set-up and liveness).
+//! buffer goes over the Unix socket the two also share (kept for set-up and liveness). A
+//! worker sleeps on its bell (see `bells`), which the worker answering before it rings.
 //!
 //! Nothing read from the region is trusted: a worker can write anything into it, at any time.
 //! Every access is an atomic load or store (no data race, whatever the other side does), a
@@ -13,16 +14,21 @@
 //! Unix only (memfd, futex, `SCM_RIGHTS`): the crate is empty elsewhere.
 #![cfg(unix)]
 
-use std::ffi::c_void;
+mod bells;
+mod mapping;
+
 use std::io::{self, Read, Write};
 use std::mem::MaybeUninit;
 use std::os::fd::{AsFd, OwnedFd};
 use std::os::unix::net::UnixStream;
-use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicU32, AtomicU64, AtomicUsize, Ordering};
+use std::sync::{Arc, OnceLock};
 use std::time::{Duration, Instant};
 
+use bells::{Bells, NONE};
+use mapping::Mapping;
+
 use rustix::fs::{MemfdFlags, fstat, ftruncate, memfd_create};
-use rustix::mm::{MapFlags, ProtFlags, mmap, munmap};
 use rustix::net::{
     RecvAncillaryBuffer, RecvAncillaryMessage, RecvFlags, SendAncillaryBuffer, SendAncillaryMessage,
     SendFlags, recvmsg, sendmsg,
@@ -61,6 +67,8 @@ struct Header {
     /// What the worker is doing, as it last noted (see [`Link::note`]).
     note: Note,
     magic: AtomicU32,
+    /// The worker's slot among its master's bells, or `NONE`.
+    bell: AtomicU32,
 }
 
 /// A word the worker writes and the master reads only after something went wrong, in a cache
@@ -95,7 +103,27 @@ impl End {
             End::Worker => Duration::from_micros(20),
         }
     }
+
+    /// The longest wait after which this end still spins next time. The master keeps
+    /// spinning for answers a few times slower than its spin (waking up from the futex adds
+    /// tens of microseconds on a virtual machine). A worker spins only while its spin catches
+    /// the next batch: among several workers taking turns, one whose next request comes only
+    /// after the others' would spin for nothing on the core the next worker needs.
+    fn spins_after(self) -> Duration {
+        match self {
+            End::Master => 4 * self.max_spin(),
+            End::Worker => self.max_spin(),
+        }
+    }
 }
+
+/// After how many waits without spinning an end tries spinning again, in case the other side
+/// got faster.
+const PROBE_EVERY: u32 = 64;
+
+/// How long a worker woken by its bell with no batch yet spins for the batch the master is
+/// about to publish (a microsecond or two after the answer that rang it).
+const NUDGED_SPIN: Duration = Duration::from_micros(20);
 
 /// What a wait for the other side's batch found.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -108,68 +136,85 @@ pub enum Waited {
 
 /// One end of the link: the mapping, the socket beside it, and how long it spins.
 pub struct Link {
-    base: *mut c_void,
+    mapping: Mapping,
     end: End,
     socket: UnixStream,
     /// The count of batches this end has taken.
     taken: u32,
     /// How long the next wait spins before it sleeps.
     spin: Duration,
+    /// The waits since this end last spun.
+    unspun: u32,
+    /// The master's bells and the worker's slot among them, if it has one.
+    bells: Option<(Arc<Bells>, u32)>,
 }
-
-// SAFETY: the mapping belongs to the Link alone (no other handle in this process) and is only
-// ever accessed through atomics.
-unsafe impl Send for Link {}
 
 impl Link {
     /// The master's end: a new region, whose file `socket` carries to the worker.
     pub fn create(socket: UnixStream) -> io::Result<Link> {
         let fd = memfd_create("cosim-link", MemfdFlags::CLOEXEC)?;
         ftruncate(&fd, SIZE as u64)?;
-        let link = Link::map(&fd, End::Master, socket)?;
-        send_fd(&link.socket, &fd)?;
+        let mut link = Link::map(&fd, End::Master, socket)?;
+        link.bells = bells::take_slot();
+        let header = link.header();
+        match &link.bells {
+            Some((bells, slot)) => {
+                header.bell.store(*slot, Ordering::Relaxed);
+                send_fds(&link.socket, &[&fd, &bells.fd])?;
+            }
+            None => {
+                header.bell.store(NONE, Ordering::Relaxed);
+                send_fds(&link.socket, &[&fd])?;
+            }
+        }
         link.header().magic.store(MAGIC, Ordering::Release);
         Ok(link)
     }
 
-    /// The worker's end: the region whose file comes first on `socket`.
+    /// The worker's end: the region whose file comes first on `socket` (and the bells, whose
+    /// file may follow it).
     pub fn accept(socket: UnixStream) -> io::Result<Link> {
-        let fd = receive_fd(&socket)?;
+        let mut fds = receive_fds(&socket)?.into_iter();
+        let fd = fds.next().ok_or_else(|| {
+            io::Error::new(io::ErrorKind::InvalidData, "no shared region came on the socket")
+        })?;
         if fstat(&fd)?.st_size != SIZE as i64 {
             return Err(io::Error::new(
                 io::ErrorKind::InvalidData,
                 "the shared region has the wrong size",
             ));
         }
-        let link = Link::map(&fd, End::Worker, socket)?;
+        let mut link = Link::map(&fd, End::Worker, socket)?;
         if link.header().magic.load(Ordering::Acquire) != MAGIC {
             return Err(io::Error::new(
                 io::ErrorKind::InvalidData,
                 "the shared region is not a cosim link",
             ));
         }
+        let slot = link.header().bell.load(Ordering::Relaxed);
+        link.bells = match (fds.next(), slot) {
+            (None, NONE) => None,
+            (Some(fd), slot) if slot < bells::SLOTS => Some((Arc::new(Bells::map(fd)?), slot)),
+            _ => {
+                return Err(io::Error::new(
+                    io::ErrorKind::InvalidData,
+                    "the bells came without a slot, or a slot without them",
+                ));
+            }
+        };
         Ok(link)
     }
 
     fn map(fd: &OwnedFd, end: End, socket: UnixStream) -> io::Result<Link> {
-        // SAFETY: a fresh shared mapping of a file of SIZE bytes, at an address the kernel
-        // chooses; it aliases nothing in this process and is unmapped only by Drop.
-        let base = unsafe {
-            mmap(
-                std::ptr::null_mut(),
-                SIZE,
-                ProtFlags::READ | ProtFlags::WRITE,
-                MapFlags::SHARED,
-                fd,
-                0,
-            )?
-        };
+        let mapping = Mapping::of(fd, SIZE)?;
         Ok(Link {
-            base,
+            mapping,
             end,
             socket,
             taken: 0,
             spin: end.max_spin(),
+            unspun: 0,
+            bells: None,
         })
     }
 
@@ -181,14 +226,15 @@ impl Link {
     fn header(&self) -> &Header {
         // SAFETY: the mapping is page-aligned, at least a Header long, lives as long as self,
         // and all-zero bytes (or anything another process writes) are valid atomics.
-        unsafe { &*(self.base as *const Header) }
+        unsafe { &*(self.mapping.base() as *const Header) }
     }
 
     fn buffer(&self, direction: usize) -> &[AtomicU64] {
         // SAFETY: as for the header: direction 0 or 1 picks one of the two word arrays that
         // follow it inside the mapping.
         unsafe {
-            let words = (self.base as *const AtomicU64).add(HEADER_WORDS + direction * BUFFER_WORDS);
+            let words =
+                (self.mapping.base() as *const AtomicU64).add(HEADER_WORDS + direction * BUFFER_WORDS);
             std::slice::from_raw_parts(words, BUFFER_WORDS)
         }
     }
@@ -204,6 +250,9 @@ impl Link {
             ));
         }
         let on_the_socket = batch.len() > CAPACITY;
+        if let (End::Master, Some((bells, slot))) = (self.end, &self.bells) {
+            bells::calling(bells, *slot);
+        }
         let header = self.header();
         if on_the_socket {
             header.lanes[direction]
@@ -230,7 +279,20 @@ impl Link {
         }
         header.lanes[direction].published.fetch_add(1, Ordering::SeqCst);
         if header.lanes[direction].sleeping.load(Ordering::SeqCst) != 0 {
-            futex::wake(&header.lanes[direction].published, futex::Flags::empty(), 1)?;
+            match self.own_bell() {
+                Some(bell) if self.end == End::Master => bell.ring()?,
+                _ => {
+                    futex::wake(&header.lanes[direction].published, futex::Flags::empty(), 1)?;
+                }
+            }
+        }
+        if self.end == End::Worker
+            && let Some((bells, slot)) = &self.bells
+            && let Some(next) = bells.bell(*slot).map(|bell| bell.next())
+            && next != *slot
+            && let Some(bell) = bells.bell(next)
+        {
+            bell.nudge();
         }
         if on_the_socket {
             let mut socket = &self.socket;
@@ -251,26 +313,43 @@ impl Link {
         if arrived(self.taken) {
             return Ok(Waited::Arrived);
         }
-        let spin = self.spin.min(slice);
-        'spinning: while start.elapsed() < spin {
-            for _ in 0..64 {
-                if arrived(self.taken) {
-                    break 'spinning;
-                }
-                std::hint::spin_loop();
-            }
-        }
-        if arrived(self.taken) {
+        let spinner = Spinner::enter();
+        let spin = match spinner {
+            Some(_) => self.spin.min(slice),
+            None => Duration::ZERO,
+        };
+        if spin_until(|| arrived(self.taken), spin) {
             return Ok(Waited::Arrived);
         }
+        drop(spinner);
+        // The master sleeps on its lane; a worker on its bell, if it has one.
+        let bell = match self.end {
+            End::Worker => self.own_bell(),
+            End::Master => None,
+        };
         header.lanes[direction].sleeping.store(1, Ordering::SeqCst);
         let result = loop {
+            // Read before the check, so that a ring after the check is not slept through.
+            let seen = bell.map(|bell| bell.before_sleep());
             if published.load(Ordering::SeqCst) != self.taken {
                 break Ok(Waited::Arrived);
             }
             let left = slice.saturating_sub(start.elapsed());
             if left.is_zero() {
                 break Ok(Waited::TimedOut);
+            }
+            if let (Some(bell), Some(seen)) = (bell, seen) {
+                if let Err(e) = bell.sleep(seen, left) {
+                    break Err(e);
+                }
+                // Nudged by the worker before this one, the master publishes in a moment:
+                // awake, so that the master need not ring.
+                header.lanes[direction].sleeping.store(0, Ordering::SeqCst);
+                if spin_until(|| arrived(self.taken), NUDGED_SPIN.min(left)) {
+                    break Ok(Waited::Arrived);
+                }
+                header.lanes[direction].sleeping.store(1, Ordering::SeqCst);
+                continue;
             }
             let timeout = rustix::time::Timespec {
                 tv_sec: left.as_secs() as _,
@@ -283,15 +362,20 @@ impl Link {
             }
         };
         header.lanes[direction].sleeping.store(0, Ordering::SeqCst);
-        // Spin next time only if this answer came about as fast as spinning covers (waking up
-        // from the futex adds tens of microseconds on a virtual machine).
-        let waited = start.elapsed();
-        self.spin = if waited <= 4 * self.end.max_spin() {
+        self.unspun = if spin.is_zero() { self.unspun + 1 } else { 0 };
+        let fast = start.elapsed() <= self.end.spins_after();
+        self.spin = if fast || self.unspun >= PROBE_EVERY {
             self.end.max_spin()
         } else {
             Duration::ZERO
         };
         result
+    }
+
+    /// The bell of this link's worker, if it has one.
+    fn own_bell(&self) -> Option<&bells::Bell> {
+        let (bells, slot) = self.bells.as_ref()?;
+        bells.bell(*slot)
     }
 
     /// Notes what this end (the worker) is about to do, for the other end to read with
@@ -343,20 +427,68 @@ impl Link {
     }
 }
 
-impl Drop for Link {
-    fn drop(&mut self) {
-        // SAFETY: the mapping made in `map`, of SIZE bytes; nothing borrows it any more.
-        let _ = unsafe { munmap(self.base, SIZE) };
+/// One of this process's threads spinning in [`Link::wait`]. At most one fewer than the cores
+/// spin at once: one more (say, the master's threads stepping isolated FMUs in parallel) would
+/// take the core that the other side needs to answer.
+struct Spinner(&'static AtomicUsize);
+
+impl Spinner {
+    /// A place among this process's spinners, if one is free.
+    fn enter() -> Option<Spinner> {
+        static SPINNING: AtomicUsize = AtomicUsize::new(0);
+        static MOST: OnceLock<usize> = OnceLock::new();
+        let most = *MOST.get_or_init(|| std::thread::available_parallelism().map_or(1, |n| n.get()) - 1);
+        Spinner::enter_among(&SPINNING, most)
+    }
+
+    fn enter_among(spinning: &'static AtomicUsize, most: usize) -> Option<Spinner> {
+        let took = spinning.fetch_update(Ordering::AcqRel, Ordering::Acquire, |n| {
+            (n < most).then_some(n + 1)
+        });
+        // Not `then_some`: its Spinner, made even when unused, would leave on drop.
+        if took.is_ok() {
+            Some(Spinner(spinning))
+        } else {
+            None
+        }
     }
 }
 
-/// Sends `fd` over `socket` (with one byte, as a message with rights must carry some).
-fn send_fd(socket: &UnixStream, fd: &OwnedFd) -> io::Result<()> {
-    let mut space = [MaybeUninit::uninit(); rustix::cmsg_space!(ScmRights(1))];
+impl Drop for Spinner {
+    fn drop(&mut self) {
+        self.0.fetch_sub(1, Ordering::AcqRel);
+    }
+}
+
+/// Spins until `arrived` or for `time`; whether it arrived.
+fn spin_until(arrived: impl Fn() -> bool, time: Duration) -> bool {
+    let start = Instant::now();
+    while start.elapsed() < time {
+        for _ in 0..64 {
+            if arrived() {
+                return true;
+            }
+            std::hint::spin_loop();
+        }
+    }
+    arrived()
+}
+
+impl Drop for Link {
+    fn drop(&mut self) {
+        if let (End::Master, Some((_, slot))) = (self.end, &self.bells) {
+            bells::give_back(*slot);
+        }
+    }
+}
+
+/// Sends `fds` over `socket` (with one byte, as a message with rights must carry some).
+fn send_fds(socket: &UnixStream, fds: &[&OwnedFd]) -> io::Result<()> {
+    let mut space = [MaybeUninit::uninit(); rustix::cmsg_space!(ScmRights(2))];
     let mut control = SendAncillaryBuffer::new(&mut space);
-    let fds = [fd.as_fd()];
+    let fds: Vec<_> = fds.iter().map(|fd| fd.as_fd()).collect();
     if !control.push(SendAncillaryMessage::ScmRights(&fds)) {
-        return Err(io::Error::other("no room for the shared region's file"));
+        return Err(io::Error::other("no room for the shared regions' files"));
     }
     sendmsg(
         socket,
@@ -367,9 +499,9 @@ fn send_fd(socket: &UnixStream, fd: &OwnedFd) -> io::Result<()> {
     Ok(())
 }
 
-/// The file sent by [`send_fd`].
-fn receive_fd(socket: &UnixStream) -> io::Result<OwnedFd> {
-    let mut space = [MaybeUninit::uninit(); rustix::cmsg_space!(ScmRights(1))];
+/// The files sent by [`send_fds`] (at most two: the link's region, then the bells).
+fn receive_fds(socket: &UnixStream) -> io::Result<Vec<OwnedFd>> {
+    let mut space = [MaybeUninit::uninit(); rustix::cmsg_space!(ScmRights(2))];
     let mut control = RecvAncillaryBuffer::new(&mut space);
     let mut byte = [0; 1];
     recvmsg(
@@ -378,17 +510,14 @@ fn receive_fd(socket: &UnixStream) -> io::Result<OwnedFd> {
         &mut control,
         RecvFlags::CMSG_CLOEXEC,
     )?;
+    let mut received = Vec::new();
     for message in control.drain() {
-        if let RecvAncillaryMessage::ScmRights(mut fds) = message
-            && let Some(fd) = fds.next()
-        {
-            return Ok(fd);
+        if let RecvAncillaryMessage::ScmRights(fds) = message {
+            received.extend(fds);
         }
     }
-    Err(io::Error::new(
-        io::ErrorKind::InvalidData,
-        "no shared region came on the socket",
-    ))
+    received.truncate(2);
+    Ok(received)
 }
 
 #[cfg(test)]
@@ -443,6 +572,120 @@ mod tests {
         master.take(&mut out).unwrap();
         assert_eq!(out, b"ping");
         replier.join().unwrap();
+    }
+
+    #[test]
+    fn a_worker_learns_whom_to_nudge_and_a_nudge_is_not_a_batch() {
+        let ((mut master_a, mut worker_a), (mut master_b, mut worker_b)) = (pair(), pair());
+        let (slot_a, slot_b) = (
+            master_a.bells.as_ref().unwrap().1,
+            master_b.bells.as_ref().unwrap().1,
+        );
+        assert_eq!(
+            worker_b.bells.as_ref().unwrap().1,
+            slot_b,
+            "the worker knows its slot"
+        );
+        master_a.publish(b"a").unwrap();
+        master_b.publish(b"b").unwrap();
+        let (bells, _) = worker_a.bells.as_ref().unwrap();
+        assert_eq!(bells.bell(slot_a).unwrap().next(), slot_b, "b was called after a");
+        // Both workers have taken their batch; b now sleeps until its next one.
+        let mut out = Vec::new();
+        for worker in [&mut worker_a, &mut worker_b] {
+            assert_eq!(worker.wait(Duration::from_secs(10)).unwrap(), Waited::Arrived);
+            worker.take(&mut out).unwrap();
+        }
+        let sleeper = std::thread::spawn(move || {
+            let start = Instant::now();
+            let waited = worker_b.wait(Duration::from_secs(10)).unwrap();
+            worker_b.take(&mut out).unwrap();
+            (waited, out, start.elapsed())
+        });
+        std::thread::sleep(Duration::from_millis(50));
+        // a's answer nudges b, which must not take it for a batch.
+        worker_a.publish(b"answer").unwrap();
+        std::thread::sleep(Duration::from_millis(50));
+        assert!(!sleeper.is_finished(), "a nudge ended the wait");
+        master_b.publish(b"second").unwrap();
+        let (waited, out, took) = sleeper.join().unwrap();
+        assert_eq!((waited, out.as_slice()), (Waited::Arrived, &b"second"[..]));
+        assert!(took >= Duration::from_millis(100));
+        assert_eq!(master_a.wait(Duration::from_secs(10)).unwrap(), Waited::Arrived);
+    }
+
+    #[test]
+    fn bells_scribbled_on_by_a_worker_lose_no_batch() {
+        let (mut master, mut worker) = pair();
+        let (bells, _) = worker.bells.clone().unwrap();
+        let stop = Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let scribbler = {
+            let stop = Arc::clone(&stop);
+            std::thread::spawn(move || {
+                let mut x = 12345u32;
+                while !stop.load(Ordering::Relaxed) {
+                    x = x.wrapping_mul(1_103_515_245).wrapping_add(12345);
+                    let bell = bells.bell(x % bells::SLOTS).unwrap();
+                    bell.ring.store(x, Ordering::Relaxed);
+                    bell.asleep.store(x & 1, Ordering::Relaxed);
+                    bell.next.store(x.rotate_left(7), Ordering::Relaxed);
+                    bell.nudge();
+                }
+            })
+        };
+        let echo = std::thread::spawn(move || {
+            let mut batch = Vec::new();
+            loop {
+                assert_eq!(worker.wait(Duration::from_secs(10)).unwrap(), Waited::Arrived);
+                worker.take(&mut batch).unwrap();
+                if batch.is_empty() {
+                    return;
+                }
+                worker.publish(&batch).unwrap();
+                // Now and then the worker sleeps before its next batch.
+                if batch[0] % 16 == 0 {
+                    std::thread::sleep(Duration::from_micros(300));
+                }
+            }
+        });
+        let mut reply = Vec::new();
+        for i in 0..2000u32 {
+            if i % 32 == 0 {
+                std::thread::sleep(Duration::from_micros(500));
+            }
+            let batch = i.to_le_bytes();
+            master.publish(&batch).unwrap();
+            assert_eq!(master.wait(Duration::from_secs(10)).unwrap(), Waited::Arrived);
+            master.take(&mut reply).unwrap();
+            assert_eq!(reply, batch);
+        }
+        master.publish(&[]).unwrap();
+        echo.join().unwrap();
+        stop.store(true, Ordering::Relaxed);
+        scribbler.join().unwrap();
+    }
+
+    #[test]
+    fn no_more_threads_spin_at_once_than_one_fewer_than_the_cores() {
+        static SPINNING: AtomicUsize = AtomicUsize::new(0);
+        let mut spinners: Vec<Spinner> = (0..3).map_while(|_| Spinner::enter_among(&SPINNING, 3)).collect();
+        assert_eq!(spinners.len(), 3);
+        assert!(Spinner::enter_among(&SPINNING, 3).is_none(), "a fourth spins");
+        assert!(
+            Spinner::enter_among(&SPINNING, 3).is_none(),
+            "a refusal freed a place"
+        );
+        spinners.pop();
+        assert!(
+            Spinner::enter_among(&SPINNING, 3).is_some(),
+            "a place left is not free"
+        );
+        drop(spinners);
+        assert_eq!(SPINNING.load(Ordering::Relaxed), 0);
+        assert!(
+            Spinner::enter_among(&SPINNING, 0).is_none(),
+            "one core, yet a spinner"
+        );
     }
 
     #[test]

@@ -1,0 +1,172 @@
+//! The bells: one small region that a master and all its workers map, a word per worker that
+//! the worker sleeps on. Any of them can ring another's. The worker that has just answered
+//! rings the one the master called after it last time, on its own core and before it sleeps
+//! itself, so that among workers taking turns on a core the core never idles between them:
+//! waking an idle core takes an interrupt between processors, the dearest part of a round trip
+//! on a virtual machine.
+//!
+//! Nothing in the region is trusted. The batches and whether a worker sleeps stay in each
+//! link's own region, so a bell rung for nothing, a wrong `next` or a scribbled word costs a
+//! sleeper a spurious wake-up and a short spin, never a lost wake-up or a wrong value.
+
+use std::cell::Cell;
+use std::io;
+use std::os::fd::OwnedFd;
+use std::sync::atomic::{AtomicU32, Ordering};
+use std::sync::{Arc, Mutex, OnceLock};
+use std::time::Duration;
+
+use rustix::fs::{MemfdFlags, fstat, ftruncate, memfd_create};
+use rustix::thread::futex;
+
+use crate::mapping::Mapping;
+
+/// How many workers one master's bells serve at once; later ones go without.
+pub(crate) const SLOTS: u32 = 1024;
+/// No slot.
+pub(crate) const NONE: u32 = u32::MAX;
+const SIZE: usize = SLOTS as usize * std::mem::size_of::<Bell>();
+
+/// One worker's bell, in a cache line of its own.
+#[repr(C, align(64))]
+pub(crate) struct Bell {
+    /// The word the worker sleeps on: changed by the master when it publishes a batch.
+    pub(crate) ring: AtomicU32,
+    /// Whether the worker sleeps on it (a hint for its siblings, which may be wrong).
+    pub(crate) asleep: AtomicU32,
+    /// The slot of the worker the master called after this one, last time.
+    pub(crate) next: AtomicU32,
+}
+
+/// A mapping of the bells' region.
+pub(crate) struct Bells {
+    mapping: Mapping,
+    /// The region's file, kept by the master to hand to each new worker.
+    pub(crate) fd: OwnedFd,
+}
+
+impl Bells {
+    fn create() -> io::Result<Bells> {
+        let fd = memfd_create("cosim-bells", MemfdFlags::CLOEXEC)?;
+        ftruncate(&fd, SIZE as u64)?;
+        Bells::map(fd)
+    }
+
+    /// The bells whose file the master sent (a worker's end).
+    pub(crate) fn map(fd: OwnedFd) -> io::Result<Bells> {
+        if fstat(&fd)?.st_size != SIZE as i64 {
+            return Err(io::Error::new(
+                io::ErrorKind::InvalidData,
+                "the bells' region has the wrong size",
+            ));
+        }
+        let mapping = Mapping::of(&fd, SIZE)?;
+        Ok(Bells { mapping, fd })
+    }
+
+    /// The bell of `slot`, if there is one (a slot read from shared memory may be anything).
+    pub(crate) fn bell(&self, slot: u32) -> Option<&Bell> {
+        if slot >= SLOTS {
+            return None;
+        }
+        // SAFETY: slot < SLOTS bells fit in the SIZE bytes mapped, all-zero bytes (or anything
+        // another process writes) are valid atomics, and the mapping lives as long as self.
+        Some(unsafe { &*(self.mapping.base() as *const Bell).add(slot as usize) })
+    }
+}
+
+impl Bell {
+    /// Wakes the worker for a batch just published (the master's end).
+    pub(crate) fn ring(&self) -> io::Result<()> {
+        self.ring.fetch_add(1, Ordering::SeqCst);
+        futex::wake(&self.ring, futex::Flags::empty(), 1)?;
+        Ok(())
+    }
+
+    /// Wakes the worker if it seems to sleep, with no batch for it yet (a sibling's end).
+    pub(crate) fn nudge(&self) {
+        if self.asleep.load(Ordering::Relaxed) != 0 {
+            let _ = futex::wake(&self.ring, futex::Flags::empty(), 1);
+        }
+    }
+
+    /// The word to read before checking for a batch, and to sleep on if there is none.
+    pub(crate) fn before_sleep(&self) -> u32 {
+        self.ring.load(Ordering::SeqCst)
+    }
+
+    /// Sleeps until rung, nudged or `timeout`, unless the bell rang since `seen` was read.
+    pub(crate) fn sleep(&self, seen: u32, timeout: Duration) -> io::Result<()> {
+        let timeout = rustix::time::Timespec {
+            tv_sec: timeout.as_secs() as _,
+            tv_nsec: timeout.subsec_nanos() as _,
+        };
+        self.asleep.store(1, Ordering::Relaxed);
+        let slept = futex::wait(&self.ring, futex::Flags::empty(), seen, Some(&timeout));
+        self.asleep.store(0, Ordering::Relaxed);
+        match slept {
+            Ok(())
+            | Err(rustix::io::Errno::AGAIN | rustix::io::Errno::INTR | rustix::io::Errno::TIMEDOUT) => Ok(()),
+            Err(e) => Err(e.into()),
+        }
+    }
+
+    /// The slot to nudge after answering.
+    pub(crate) fn next(&self) -> u32 {
+        self.next.load(Ordering::Relaxed)
+    }
+}
+
+/// The master's bells and their free slots: made by its first link, shared by every later one.
+struct Pool {
+    bells: Arc<Bells>,
+    free: Mutex<Vec<u32>>,
+}
+
+fn pool() -> Option<&'static Pool> {
+    static POOL: OnceLock<Option<Pool>> = OnceLock::new();
+    POOL.get_or_init(|| {
+        // Without bells (no memfd), links still work, each worker woken by its master only.
+        Bells::create().ok().map(|bells| Pool {
+            bells: Arc::new(bells),
+            free: Mutex::new((0..SLOTS).rev().collect()),
+        })
+    })
+    .as_ref()
+}
+
+/// A slot of the master's bells, with the bells, for a new link; none when all are taken.
+pub(crate) fn take_slot() -> Option<(Arc<Bells>, u32)> {
+    let pool = pool()?;
+    let slot = pool.free.lock().ok()?.pop()?;
+    let bells = Arc::clone(&pool.bells);
+    if let Some(bell) = bells.bell(slot) {
+        bell.next.store(NONE, Ordering::Relaxed);
+    }
+    Some((bells, slot))
+}
+
+/// Gives back a slot of the master's bells when its link is dropped.
+pub(crate) fn give_back(slot: u32) {
+    if let Some(pool) = pool()
+        && let Ok(mut free) = pool.free.lock()
+    {
+        free.push(slot);
+    }
+}
+
+thread_local! {
+    /// The slot of the worker this thread of the master last published to.
+    static LAST_CALLED: Cell<u32> = const { Cell::new(NONE) };
+}
+
+/// Notes that this thread publishes to `slot` now: the worker it last published to will ring
+/// this one's bell after its next answer (the master's calls repeat from step to step).
+pub(crate) fn calling(bells: &Bells, slot: u32) {
+    let last = LAST_CALLED.replace(slot);
+    if last != slot
+        && let Some(bell) = bells.bell(last)
+    {
+        bell.next.store(slot, Ordering::Relaxed);
+    }
+}
