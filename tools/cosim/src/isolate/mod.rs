@@ -335,7 +335,10 @@ impl Proxy {
         posted.clear();
         self.posted = posted;
         let reply = connection.reply(&self.name, function)?.into_owned();
-        if let Reply::Stepped(reads) = reply {
+        // Only a step's reply has frames after it (any other that says so is out of turn).
+        if let Reply::Stepped(reads) = reply
+            && function == Request::DO_STEP
+        {
             let foreseen = &mut self.foreseen;
             connection.take_frames(
                 reads,
@@ -445,7 +448,7 @@ impl Proxy {
     /// `fmi2DoStep` in the worker, with the reads the master made after the previous step.
     pub fn do_step(&mut self, t: f64, h: f64) -> Result<()> {
         self.queue_step(t, h)?;
-        let reply = self.flush("fmi2DoStep");
+        let reply = self.flush(Request::DO_STEP);
         self.stepped(reply)
     }
 
@@ -475,12 +478,12 @@ impl Proxy {
             let mut pending = std::mem::take(&mut connection.pending);
             let exchanged = match pending.is_empty() {
                 true => connection.check_alive(),
-                false => connection.exchange(&pending, &self.name, "fmi2DoStep"),
+                false => connection.exchange(&pending, &self.name, Request::DO_STEP),
             };
             // Given back emptied: the next step's batch fills the same buffer.
             pending.clear();
             connection.pending = pending;
-            exchanged.and_then(|()| self.replies(&mut connection, "fmi2DoStep"))
+            exchanged.and_then(|()| self.replies(&mut connection, Request::DO_STEP))
         };
         self.stepped(reply)
     }
@@ -629,7 +632,7 @@ mod tests {
 
     /// A worker that answers its instantiation, setters and freeing as an honest one does, and
     /// the rest as `mode` says: `short-array` a Real read with 7 bytes for one value, `no-reads`
-    /// a step with a promise of 1 000 read replies and none, `noise` anything with a frame
+    /// anything with a step's promise of 1 000 read replies and none, `noise` anything with a frame
     /// longer than the batch.
     #[cfg(unix)]
     fn serve_hostile(mode: &str) {
@@ -699,6 +702,16 @@ mod tests {
             let error = proxy.get_real(&[0], &mut out).expect_err("a malformed reply");
             assert!(error.message().contains(expected), "{mode}: {error}");
         }
+        // A step's reply to a read is out of turn; no frames are taken for it.
+        let mut proxy =
+            Proxy::spawn(&fmu, "h", &worker("no-reads"), &mut Workers::default()).expect("a worker");
+        let error = proxy
+            .get_real(&[0], &mut out)
+            .expect_err("a step's reply to a read");
+        assert!(
+            error.message().contains("its worker answered out of turn"),
+            "{error}"
+        );
         let mut proxy =
             Proxy::spawn(&fmu, "h", &worker("no-reads"), &mut Workers::default()).expect("a worker");
         proxy.set_real(&[1], &[0.5]).expect("posted");

@@ -67,6 +67,8 @@ impl Request<'_> {
     /// The [`Request::code`] of `fmi2GetReal`, which a worker also notes for the reads a
     /// linked setter makes.
     pub const GET_REAL: u8 = 4;
+    /// The name of `fmi2DoStep`, the one request whose reply brings frames after it.
+    pub const DO_STEP: &'static str = FUNCTIONS[12];
 
     /// Whether it sets, steps or reads values (not an instance's making, setting up, mode
     /// changes, status or freeing).
