@@ -13,7 +13,7 @@ use std::cell::Cell;
 use std::io;
 use std::os::fd::OwnedFd;
 use std::sync::atomic::{AtomicU32, Ordering};
-use std::sync::{Arc, Mutex, OnceLock};
+use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use rustix::fs::{MemfdFlags, fstat, ftruncate, memfd_create};
@@ -76,10 +76,12 @@ impl Bells {
 }
 
 impl Bell {
-    /// Wakes the worker for a batch just published (the master's end).
+    /// Wakes the worker for a batch just published (the master's end). Everyone asleep on the
+    /// bell is woken, not one: should another process sleep on it too (a hostile worker, or the
+    /// worker of a forked copy of the master), the one it is for is never left asleep.
     pub(crate) fn ring(&self) -> io::Result<()> {
         self.ring.fetch_add(1, Ordering::SeqCst);
-        futex::wake(&self.ring, futex::Flags::empty(), 1)?;
+        futex::wake(&self.ring, futex::Flags::empty(), u32::MAX)?;
         Ok(())
     }
 
@@ -119,40 +121,46 @@ impl Bell {
 
 /// The master's bells and their free slots: made by its first link, shared by every later one.
 struct Pool {
+    /// The process that made them: a forked child makes its own.
+    pid: u32,
     bells: Arc<Bells>,
-    free: Mutex<Vec<u32>>,
+    free: Vec<u32>,
 }
 
-fn pool() -> Option<&'static Pool> {
-    static POOL: OnceLock<Option<Pool>> = OnceLock::new();
-    POOL.get_or_init(|| {
-        // Without bells (no memfd), links still work, each worker woken by its master only.
-        Bells::create().ok().map(|bells| Pool {
+static POOL: Mutex<Option<Pool>> = Mutex::new(None);
+
+/// `work` on this process's bells, made if there are none yet; `None` without them (no memfd:
+/// links still work, each worker woken by its master only).
+fn with_pool<R>(work: impl FnOnce(&mut Pool) -> R) -> Option<R> {
+    let mut pool = POOL.lock().ok()?;
+    let pid = std::process::id();
+    if pool.as_ref().is_none_or(|pool| pool.pid != pid) {
+        *pool = Bells::create().ok().map(|bells| Pool {
+            pid,
             bells: Arc::new(bells),
-            free: Mutex::new((0..SLOTS).rev().collect()),
-        })
-    })
-    .as_ref()
+            free: (0..SLOTS).rev().collect(),
+        });
+    }
+    pool.as_mut().map(work)
 }
 
 /// A slot of the master's bells, with the bells, for a new link; none when all are taken.
 pub(crate) fn take_slot() -> Option<(Arc<Bells>, u32)> {
-    let pool = pool()?;
-    let slot = pool.free.lock().ok()?.pop()?;
-    let bells = Arc::clone(&pool.bells);
+    let (bells, slot) = with_pool(|pool| Some((Arc::clone(&pool.bells), pool.free.pop()?)))??;
     if let Some(bell) = bells.bell(slot) {
         bell.next.store(NONE, Ordering::Relaxed);
     }
     Some((bells, slot))
 }
 
-/// Gives back a slot of the master's bells when its link is dropped.
-pub(crate) fn give_back(slot: u32) {
-    if let Some(pool) = pool()
-        && let Ok(mut free) = pool.free.lock()
-    {
-        free.push(slot);
-    }
+/// Gives back a slot of `bells` when its link is dropped (unless they are no longer this
+/// process's: a link inherited across a fork).
+pub(crate) fn give_back(bells: &Arc<Bells>, slot: u32) {
+    with_pool(|pool| {
+        if Arc::ptr_eq(&pool.bells, bells) {
+            pool.free.push(slot);
+        }
+    });
 }
 
 thread_local! {

@@ -476,8 +476,8 @@ fn spin_until(arrived: impl Fn() -> bool, time: Duration) -> bool {
 
 impl Drop for Link {
     fn drop(&mut self) {
-        if let (End::Master, Some((_, slot))) = (self.end, &self.bells) {
-            bells::give_back(*slot);
+        if let (End::Master, Some((bells, slot))) = (self.end, &self.bells) {
+            bells::give_back(bells, *slot);
         }
     }
 }
@@ -612,6 +612,31 @@ mod tests {
         assert_eq!((waited, out.as_slice()), (Waited::Arrived, &b"second"[..]));
         assert!(took >= Duration::from_millis(100));
         assert_eq!(master_a.wait(Duration::from_secs(10)).unwrap(), Waited::Arrived);
+    }
+
+    #[test]
+    fn a_ring_wakes_everyone_asleep_on_the_bell() {
+        let (master, worker) = pair();
+        let (bells, slot) = worker.bells.clone().unwrap();
+        let sleepers: Vec<_> = (0..2)
+            .map(|_| {
+                let bells = Arc::clone(&bells);
+                std::thread::spawn(move || {
+                    let bell = bells.bell(slot).unwrap();
+                    let (seen, start) = (bell.before_sleep(), Instant::now());
+                    bell.sleep(seen, Duration::from_secs(10)).unwrap();
+                    start.elapsed()
+                })
+            })
+            .collect();
+        std::thread::sleep(Duration::from_millis(100));
+        master.own_bell().unwrap().ring().unwrap();
+        for sleeper in sleepers {
+            assert!(
+                sleeper.join().unwrap() < Duration::from_secs(5),
+                "a sleeper was left asleep"
+            );
+        }
     }
 
     #[test]
