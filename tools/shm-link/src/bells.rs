@@ -78,10 +78,11 @@ impl Bells {
 impl Bell {
     /// Wakes the worker for a batch just published (the master's end). Everyone asleep on the
     /// bell is woken, not one: should another process sleep on it too (a hostile worker, or the
-    /// worker of a forked copy of the master), the one it is for is never left asleep.
+    /// worker of a forked copy of the master), the one it is for is never left asleep. (The
+    /// kernel reads the count as an `int`: `u32::MAX` would be -1 and wake one.)
     pub(crate) fn ring(&self) -> io::Result<()> {
         self.ring.fetch_add(1, Ordering::SeqCst);
-        futex::wake(&self.ring, futex::Flags::empty(), u32::MAX)?;
+        futex::wake(&self.ring, futex::Flags::empty(), i32::MAX as u32)?;
         Ok(())
     }
 

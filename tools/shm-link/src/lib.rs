@@ -618,17 +618,22 @@ mod tests {
     fn a_ring_wakes_everyone_asleep_on_the_bell() {
         let (master, worker) = pair();
         let (bells, slot) = worker.bells.clone().unwrap();
+        // Each reads the bell before the ring, as a worker does: one that only gets to sleep
+        // after it finds the bell changed and does not sleep.
+        let ready = Arc::new(std::sync::Barrier::new(3));
         let sleepers: Vec<_> = (0..2)
             .map(|_| {
-                let bells = Arc::clone(&bells);
+                let (bells, ready) = (Arc::clone(&bells), Arc::clone(&ready));
                 std::thread::spawn(move || {
                     let bell = bells.bell(slot).unwrap();
                     let (seen, start) = (bell.before_sleep(), Instant::now());
+                    ready.wait();
                     bell.sleep(seen, Duration::from_secs(10)).unwrap();
                     start.elapsed()
                 })
             })
             .collect();
+        ready.wait();
         std::thread::sleep(Duration::from_millis(100));
         master.own_bell().unwrap().ring().unwrap();
         for sleeper in sleepers {
