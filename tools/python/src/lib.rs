@@ -667,6 +667,13 @@ fn metric_names() -> Vec<&'static str> {
     teleop::metrics::NAMES.to_vec()
 }
 
+/// How many sweep cases run at once on `threads`: `cosim sweep`'s rule (half as many when
+/// components are isolated).
+#[pyfunction]
+fn cases_at_once(threads: usize, isolated: bool) -> usize {
+    teleop::sweep::cases_at_once(threads, isolated)
+}
+
 /// Stops every run of this process at its next check (`uncancel` = true lets them run again).
 #[pyfunction]
 #[pyo3(signature = (uncancel=false))]
@@ -685,6 +692,7 @@ fn _teleop_fmi(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(info_text, m)?)?;
     m.add_function(wrap_pyfunction!(describe, m)?)?;
     m.add_function(wrap_pyfunction!(metric_names, m)?)?;
+    m.add_function(wrap_pyfunction!(cases_at_once, m)?)?;
     m.add_function(wrap_pyfunction!(cancel, m)?)?;
     m.add_function(wrap_pyfunction!(_serve_worker, m)?)?;
     Ok(())

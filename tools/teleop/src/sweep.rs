@@ -360,9 +360,9 @@ fn case_parameters(
     parameters
 }
 
-/// Runs every case (grid point and seed) on all cores; `done()` is called as each finishes.
-/// A case that `journal` holds is not run again, and each that finishes is recorded in it; a
-/// case still to run when `interrupt` is set is not run (its result is
+/// Runs every case (grid point and seed) on all cores ([`cases_at_once`]); `done()` is called
+/// as each finishes. A case that `journal` holds is not run again, and each that finishes is
+/// recorded in it; a case still to run when `interrupt` is set is not run (its result is
 /// [`Error::Interrupted`]).
 pub fn sweep(
     prepared: &Prepared,
@@ -389,28 +389,35 @@ pub fn sweep(
     let cases: Vec<(usize, Option<i32>)> = (0..points.len())
         .flat_map(|p| seeds.iter().map(move |&s| (p, s)))
         .collect();
-    let runs: Vec<Result<Vec<f64>>> = cases
-        .par_iter()
-        .map(|&(p, seed)| {
-            if let Some(metrics) = journal.and_then(|j| j.finished((p, seed))) {
-                done();
-                return Ok(metrics);
-            }
-            let parameters = case_parameters(prepared, design, &points[p], seed);
-            let metrics = run_case(prepared, &design.measure, &parameters, interrupt);
-            match &metrics {
-                Err(Error::Interrupted(_)) => return metrics,
-                Ok(m) => {
-                    if let Some(j) = journal {
-                        j.record((p, seed), m)?;
-                    }
+    let at_once = cases_at_once(rayon::current_num_threads(), prepared.isolation.isolates_any());
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(at_once)
+        .build()
+        .map_err(|e| Error::Invalid(format!("cannot start the sweep's threads: {e}")))?;
+    let runs: Vec<Result<Vec<f64>>> = pool.install(|| {
+        cases
+            .par_iter()
+            .map(|&(p, seed)| {
+                if let Some(metrics) = journal.and_then(|j| j.finished((p, seed))) {
+                    done();
+                    return Ok(metrics);
                 }
-                Err(_) => {}
-            }
-            done();
-            metrics
-        })
-        .collect();
+                let parameters = case_parameters(prepared, design, &points[p], seed);
+                let metrics = run_case(prepared, &design.measure, &parameters, interrupt);
+                match &metrics {
+                    Err(Error::Interrupted(_)) => return metrics,
+                    Ok(m) => {
+                        if let Some(j) = journal {
+                            j.record((p, seed), m)?;
+                        }
+                    }
+                    Err(_) => {}
+                }
+                done();
+                metrics
+            })
+            .collect()
+    });
     let mut runs = runs.into_iter();
     Ok(points
         .into_iter()
@@ -419,6 +426,17 @@ pub fn sweep(
             runs: runs.by_ref().take(seeds.len()).collect(),
         })
         .collect())
+}
+
+/// How many cases run at once on `threads`: one each, but half as many when components are
+/// isolated. An isolated case keeps two cores busy (its master and the worker it waits on spin
+/// in turn), and two such cases on the same cores make each other's waits sleep: on two cores,
+/// eight isolated cases took three times as long two at a time as one at a time.
+pub fn cases_at_once(threads: usize, isolated: bool) -> usize {
+    match isolated {
+        true => (threads / 2).max(1),
+        false => threads.max(1),
+    }
 }
 
 /// The error cell of a case an interruption kept from running.
@@ -649,6 +667,16 @@ pub fn failures<'a>(design: &Design, points: &'a [Point]) -> Vec<(String, &'a Er
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn isolated_cases_run_half_as_many_at_once_and_never_none() {
+        assert_eq!(cases_at_once(8, false), 8);
+        assert_eq!(cases_at_once(8, true), 4);
+        assert_eq!(cases_at_once(2, true), 1);
+        assert_eq!(cases_at_once(3, true), 1);
+        assert_eq!(cases_at_once(1, true), 1);
+        assert_eq!(cases_at_once(0, false), 1);
+    }
 
     #[test]
     fn a_range_steps_in_decimal_and_ends_where_it_is_written_to() {

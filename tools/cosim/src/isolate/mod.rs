@@ -165,6 +165,11 @@ impl Isolation {
         flags
     }
 
+    /// Whether any component runs in a worker.
+    pub fn isolates_any(&self) -> bool {
+        !self.components.is_empty() || !self.groups.is_empty()
+    }
+
     /// Whether component `name` runs in a worker.
     pub fn applies_to(&self, name: &str) -> bool {
         self.group_of(name).is_some() || self.components.iter().any(|c| c == "all" || c == name)

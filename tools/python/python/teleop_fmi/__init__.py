@@ -23,6 +23,7 @@ import numpy as np
 from ._teleop_fmi import Error, __version__, describe, info_text
 from ._teleop_fmi import __file__ as _native_file
 from ._teleop_fmi import cancel as _cancel
+from ._teleop_fmi import cases_at_once as _cases_at_once
 from ._teleop_fmi import metric_names as _metric_names
 from ._teleop_fmi import PreparedSystem as _PreparedSystem
 from ._teleop_fmi import metrics as _metrics
@@ -269,7 +270,8 @@ def sweep(filename, cases, metrics=None, executor=None, **simulate_args):
 
     cases: a list of {"component.variable": value} dicts.
     metrics: the metric names to keep (default all).
-    executor: None for all local cores (threads; the GIL is released while stepping), any
+    executor: None for all local cores (threads, half as many with isolation, as in `cosim
+        sweep`; the GIL is released while stepping), any
         concurrent.futures.Executor, or a dask.distributed Client (anything with `submit`
         returning futures with `result()`). On threads (None, or a ThreadPoolExecutor) the
         system is prepared once and its FMUs shared by the cases; elsewhere each case prepares
@@ -303,7 +305,9 @@ def sweep(filename, cases, metrics=None, executor=None, **simulate_args):
     except Error as e:
         return [{"parameters": dict(c), "metrics": None, "error": str(e)} for c in cases]
     own = executor is None
-    pool = ThreadPoolExecutor(max_workers=os.cpu_count() or 1) if own else executor
+    # Fewer at once when FMUs are isolated: an isolated case keeps two cores busy.
+    isolated = bool(isolation["isolate"] or isolation["isolate_groups"])
+    pool = ThreadPoolExecutor(max_workers=_cases_at_once(os.cpu_count() or 1, isolated)) if own else executor
     futures = []
     try:
         futures = [pool.submit(_run_prepared_case, system, c, metrics) for c in cases]
