@@ -16,7 +16,6 @@ use std::sync::atomic::{AtomicU32, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
-use rustix::fs::{MemfdFlags, fstat, ftruncate, memfd_create};
 use rustix::thread::futex;
 
 use crate::mapping::Mapping;
@@ -41,27 +40,36 @@ pub(crate) struct Bell {
 /// A mapping of the bells' region.
 pub(crate) struct Bells {
     mapping: Mapping,
-    /// The region's file, kept by the master to hand to each new worker.
-    pub(crate) fd: OwnedFd,
+    /// The region's file (the master hands it to each new worker).
+    fd: OwnedFd,
 }
 
 impl Bells {
     fn create() -> io::Result<Bells> {
-        let fd = memfd_create("cosim-bells", MemfdFlags::CLOEXEC)?;
-        ftruncate(&fd, SIZE as u64)?;
-        Bells::map(fd)
+        let (fd, mapping) = Mapping::create("cosim-bells", SIZE)?;
+        Ok(Bells { mapping, fd })
     }
 
     /// The bells whose file the master sent (a worker's end).
-    pub(crate) fn map(fd: OwnedFd) -> io::Result<Bells> {
-        if fstat(&fd)?.st_size != SIZE as i64 {
-            return Err(io::Error::new(
-                io::ErrorKind::InvalidData,
-                "the bells' region has the wrong size",
-            ));
-        }
-        let mapping = Mapping::of(&fd, SIZE)?;
+    pub(crate) fn received(fd: OwnedFd) -> io::Result<Bells> {
+        let mapping = Mapping::received(&fd, SIZE, "the bells' region")?;
         Ok(Bells { mapping, fd })
+    }
+
+    /// The region's file, to hand to a new worker.
+    pub(crate) fn fd(&self) -> &OwnedFd {
+        &self.fd
+    }
+
+    /// Nudges the worker the master called after `slot`'s last time (the answering worker's
+    /// end), unless that is `slot` itself.
+    pub(crate) fn nudge_after(&self, slot: u32) {
+        if let Some(next) = self.bell(slot).map(Bell::next)
+            && next != slot
+            && let Some(bell) = self.bell(next)
+        {
+            bell.nudge();
+        }
     }
 
     /// The bell of `slot`, if there is one (a slot read from shared memory may be anything).
@@ -100,21 +108,13 @@ impl Bell {
 
     /// Sleeps until rung, nudged or `timeout`, unless the bell rang since `seen` was read.
     pub(crate) fn sleep(&self, seen: u32, timeout: Duration) -> io::Result<()> {
-        let timeout = rustix::time::Timespec {
-            tv_sec: timeout.as_secs() as _,
-            tv_nsec: timeout.subsec_nanos() as _,
-        };
         self.asleep.store(1, Ordering::Relaxed);
-        let slept = futex::wait(&self.ring, futex::Flags::empty(), seen, Some(&timeout));
+        let slept = crate::sleep_on(&self.ring, seen, timeout);
         self.asleep.store(0, Ordering::Relaxed);
-        match slept {
-            Ok(())
-            | Err(rustix::io::Errno::AGAIN | rustix::io::Errno::INTR | rustix::io::Errno::TIMEDOUT) => Ok(()),
-            Err(e) => Err(e.into()),
-        }
+        slept
     }
 
-    /// The slot to nudge after answering.
+    /// The slot of the worker to nudge after answering.
     pub(crate) fn next(&self) -> u32 {
         self.next.load(Ordering::Relaxed)
     }

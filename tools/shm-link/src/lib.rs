@@ -28,7 +28,6 @@ use std::time::{Duration, Instant};
 use bells::{Bells, NONE};
 use mapping::Mapping;
 
-use rustix::fs::{MemfdFlags, fstat, ftruncate, memfd_create};
 use rustix::net::{
     RecvAncillaryBuffer, RecvAncillaryMessage, RecvFlags, SendAncillaryBuffer, SendAncillaryMessage,
     SendFlags, recvmsg, sendmsg,
@@ -152,20 +151,14 @@ pub struct Link {
 impl Link {
     /// The master's end: a new region, whose file `socket` carries to the worker.
     pub fn create(socket: UnixStream) -> io::Result<Link> {
-        let fd = memfd_create("cosim-link", MemfdFlags::CLOEXEC)?;
-        ftruncate(&fd, SIZE as u64)?;
-        let mut link = Link::map(&fd, End::Master, socket)?;
+        let (fd, mapping) = Mapping::create("cosim-link", SIZE)?;
+        let mut link = Link::new(mapping, End::Master, socket);
         link.bells = bells::take_slot();
-        let header = link.header();
+        let slot = link.bells.as_ref().map_or(NONE, |(_, slot)| *slot);
+        link.header().bell.store(slot, Ordering::Relaxed);
         match &link.bells {
-            Some((bells, slot)) => {
-                header.bell.store(*slot, Ordering::Relaxed);
-                send_fds(&link.socket, &[&fd, &bells.fd])?;
-            }
-            None => {
-                header.bell.store(NONE, Ordering::Relaxed);
-                send_fds(&link.socket, &[&fd])?;
-            }
+            Some((bells, _)) => send_fds(&link.socket, &[&fd, bells.fd()])?,
+            None => send_fds(&link.socket, &[&fd])?,
         }
         link.header().magic.store(MAGIC, Ordering::Release);
         Ok(link)
@@ -178,13 +171,8 @@ impl Link {
         let fd = fds.next().ok_or_else(|| {
             io::Error::new(io::ErrorKind::InvalidData, "no shared region came on the socket")
         })?;
-        if fstat(&fd)?.st_size != SIZE as i64 {
-            return Err(io::Error::new(
-                io::ErrorKind::InvalidData,
-                "the shared region has the wrong size",
-            ));
-        }
-        let mut link = Link::map(&fd, End::Worker, socket)?;
+        let mapping = Mapping::received(&fd, SIZE, "the shared region")?;
+        let mut link = Link::new(mapping, End::Worker, socket);
         if link.header().magic.load(Ordering::Acquire) != MAGIC {
             return Err(io::Error::new(
                 io::ErrorKind::InvalidData,
@@ -194,7 +182,7 @@ impl Link {
         let slot = link.header().bell.load(Ordering::Relaxed);
         link.bells = match (fds.next(), slot) {
             (None, NONE) => None,
-            (Some(fd), slot) if slot < bells::SLOTS => Some((Arc::new(Bells::map(fd)?), slot)),
+            (Some(fd), slot) if slot < bells::SLOTS => Some((Arc::new(Bells::received(fd)?), slot)),
             _ => {
                 return Err(io::Error::new(
                     io::ErrorKind::InvalidData,
@@ -205,9 +193,8 @@ impl Link {
         Ok(link)
     }
 
-    fn map(fd: &OwnedFd, end: End, socket: UnixStream) -> io::Result<Link> {
-        let mapping = Mapping::of(fd, SIZE)?;
-        Ok(Link {
+    fn new(mapping: Mapping, end: End, socket: UnixStream) -> Link {
+        Link {
             mapping,
             end,
             socket,
@@ -215,7 +202,7 @@ impl Link {
             spin: end.max_spin(),
             unspun: 0,
             bells: None,
-        })
+        }
     }
 
     /// The socket beside the region.
@@ -286,13 +273,8 @@ impl Link {
                 }
             }
         }
-        if self.end == End::Worker
-            && let Some((bells, slot)) = &self.bells
-            && let Some(next) = bells.bell(*slot).map(|bell| bell.next())
-            && next != *slot
-            && let Some(bell) = bells.bell(next)
-        {
-            bell.nudge();
+        if let (End::Worker, Some((bells, slot))) = (self.end, &self.bells) {
+            bells.nudge_after(*slot);
         }
         if on_the_socket {
             let mut socket = &self.socket;
@@ -302,8 +284,9 @@ impl Link {
         Ok(())
     }
 
-    /// Waits up to `slice` for the other side's next batch: spinning first, as long as the
-    /// other side recently answered that fast, then asleep on the futex.
+    /// Waits up to `slice` for the other side's next batch: spinning first while spinning
+    /// pays (see [`End::spins_after`]), then asleep: the master on its lane, a worker on its
+    /// bell.
     pub fn wait(&mut self, slice: Duration) -> io::Result<Waited> {
         let direction = self.end.inbox();
         let header = self.header();
@@ -351,14 +334,8 @@ impl Link {
                 header.lanes[direction].sleeping.store(1, Ordering::SeqCst);
                 continue;
             }
-            let timeout = rustix::time::Timespec {
-                tv_sec: left.as_secs() as _,
-                tv_nsec: left.subsec_nanos() as _,
-            };
-            match futex::wait(published, futex::Flags::empty(), self.taken, Some(&timeout)) {
-                Ok(()) => {}
-                Err(rustix::io::Errno::AGAIN | rustix::io::Errno::INTR | rustix::io::Errno::TIMEDOUT) => {}
-                Err(e) => break Err(e.into()),
+            if let Err(e) = sleep_on(published, self.taken, left) {
+                break Err(e);
             }
         };
         header.lanes[direction].sleeping.store(0, Ordering::SeqCst);
@@ -457,6 +434,21 @@ impl Spinner {
 impl Drop for Spinner {
     fn drop(&mut self) {
         self.0.fetch_sub(1, Ordering::AcqRel);
+    }
+}
+
+/// Sleeps on the futex `word` while it holds `seen`, for at most `timeout`. A wake-up, a word
+/// changed before the sleep, a signal and the timeout all return: the caller looks again.
+fn sleep_on(word: &AtomicU32, seen: u32, timeout: Duration) -> io::Result<()> {
+    let timeout = rustix::time::Timespec {
+        tv_sec: timeout.as_secs() as _,
+        tv_nsec: timeout.subsec_nanos() as _,
+    };
+    match futex::wait(word, futex::Flags::empty(), seen, Some(&timeout)) {
+        Ok(()) | Err(rustix::io::Errno::AGAIN | rustix::io::Errno::INTR | rustix::io::Errno::TIMEDOUT) => {
+            Ok(())
+        }
+        Err(e) => Err(e.into()),
     }
 }
 

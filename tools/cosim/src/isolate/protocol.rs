@@ -67,8 +67,10 @@ impl Request<'_> {
     /// The [`Request::code`] of `fmi2GetReal`, which a worker also notes for the reads a
     /// linked setter makes.
     pub const GET_REAL: u8 = 4;
+    /// The [`Request::code`] of `fmi2DoStep`.
+    const DO_STEP_CODE: u8 = 12;
     /// The name of `fmi2DoStep`, the one request whose reply brings frames after it.
-    pub const DO_STEP: &'static str = FUNCTIONS[12];
+    pub const DO_STEP: &'static str = FUNCTIONS[Request::DO_STEP_CODE as usize];
 
     /// Whether it sets, steps or reads values (not an instance's making, setting up, mode
     /// changes, status or freeing).
@@ -119,7 +121,7 @@ impl Request<'_> {
             Request::SetInteger(..) => 9,
             Request::SetBoolean(..) => 10,
             Request::SetString(..) => 11,
-            Request::DoStep { .. } => 12,
+            Request::DoStep { .. } => Request::DO_STEP_CODE,
             Request::GetRealStatus(_) => 13,
             Request::GetBooleanStatus(_) => 14,
             Request::Free => 15,

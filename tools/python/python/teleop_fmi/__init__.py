@@ -230,6 +230,11 @@ def _base_settings(simulate_args):
     return args.pop("stop_time", None), args.pop("step_size", None), sets, settings, isolation
 
 
+def _isolates_any(isolation):
+    """Whether the native calls' isolation keywords isolate any component."""
+    return bool(isolation["isolate"] or isolation["isolate_groups"])
+
+
 def _case_settings(case):
     return [f"{name}={_text(value)}" for name, value in case.items()]
 
@@ -251,7 +256,7 @@ def _run_case(filename, case, simulate_args, names=None):
     stop, step, sets, settings, isolation = _base_settings(simulate_args)
 
     def metrics_of():
-        with _signals_seen(isolation["isolate"] or isolation["isolate_groups"]) as signal_fd:
+        with _signals_seen(_isolates_any(isolation)) as signal_fd:
             return _metrics(os.fspath(filename), stop, step, sets, settings + _case_settings(case),
                             signal_fd=signal_fd, **isolation)
 
@@ -306,8 +311,8 @@ def sweep(filename, cases, metrics=None, executor=None, **simulate_args):
         return [{"parameters": dict(c), "metrics": None, "error": str(e)} for c in cases]
     own = executor is None
     # Fewer at once when FMUs are isolated: an isolated case keeps two cores busy.
-    isolated = bool(isolation["isolate"] or isolation["isolate_groups"])
-    pool = ThreadPoolExecutor(max_workers=_cases_at_once(os.cpu_count() or 1, isolated)) if own else executor
+    at_once = _cases_at_once(os.cpu_count() or 1, _isolates_any(isolation))
+    pool = ThreadPoolExecutor(max_workers=at_once) if own else executor
     futures = []
     try:
         futures = [pool.submit(_run_prepared_case, system, c, metrics) for c in cases]
