@@ -91,6 +91,9 @@ fn not_isolated(call: &str) -> Error {
 pub type CustomFactory = Arc<dyn Fn(&str) -> Box<dyn CustomSlave> + Send + Sync>;
 
 /// One instance, wherever it runs.
+// A plain tag, tested in one comparison on every call (a niche in the variants' fields took
+// arithmetic to decode: with `fmi_import::Instance`'s, 2 % of the paper case's instructions).
+#[repr(u8)]
 pub enum Slave {
     /// Loaded in the master's process: the fast path.
     Local(Instance),

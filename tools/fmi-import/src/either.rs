@@ -13,6 +13,8 @@ use crate::me::InstanceMe;
 /// A Co-Simulation instance of an FMI 2.0 or FMI 3.0 FMU; freed on drop.
 pub struct Instance(Inner);
 
+// A plain tag, compared once per call (a niche in the variants' fields costs arithmetic).
+#[repr(u8)]
 enum Inner {
     Fmi2(Instance2),
     Fmi3(Box<Instance3>),
