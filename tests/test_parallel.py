@@ -106,6 +106,14 @@ def test_auto_takes_threads_for_costly_components_only(fmus, tmp_path):
     # About 400 us a step each against the 40 us threshold: two threads after the 50-step trial.
     costly = run(burners(tmp_path / "costly.ssp", fmus, 200_000), tmp_path / "costly")
     assert f"stepped on {min(CORES, 3)} threads" in costly.stdout, costly.stdout
+    # Isolated, each keeps two cores busy (its worker's and the thread waiting for it): a thread
+    # per two cores, so one on two cores.
+    isolated = run(tmp_path / "costly.ssp", tmp_path / "isolated", "--isolate", "all")
+    threads = min(3, CORES // 2)
+    if threads >= 2:
+        assert f"stepped on {threads} threads" in isolated.stdout, isolated.stdout
+    else:
+        assert "stepped on" not in isolated.stdout, isolated.stdout
     # A microsecond a step: not worth a thread.
     cheap = run(burners(tmp_path / "cheap.ssp", fmus, 10), tmp_path / "cheap")
     assert "stepped on" not in cheap.stdout, cheap.stdout

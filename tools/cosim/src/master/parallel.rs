@@ -11,6 +11,7 @@
 
 use std::num::NonZeroUsize;
 use std::ops::Range;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 /// How many threads step a run's independent components.
@@ -59,6 +60,10 @@ pub(super) fn segments(fresh_sources: &[Vec<usize>]) -> Vec<Range<usize>> {
     segments
 }
 
+/// How long the run's thread spins for the other threads' shares of a segment before it
+/// sleeps until they are done.
+const SPIN_FOR_SHARES: Duration = Duration::from_micros(200);
+
 /// The threads a segment's members step on: the run's own thread and `threads - 1` others.
 pub(super) struct Pool {
     pool: rayon::ThreadPool,
@@ -91,12 +96,23 @@ impl Pool {
         let mut shares = items.chunks_mut(share);
         let mine = shares.next();
         let work = &work;
+        let pending = AtomicUsize::new(shares.len());
+        let pending = &pending;
         self.pool.in_place_scope(|scope| {
             for others in shares {
-                scope.spawn(move |_| others.iter_mut().for_each(work));
+                scope.spawn(move |_| {
+                    others.iter_mut().for_each(work);
+                    pending.fetch_sub(1, Ordering::Release);
+                });
             }
             if let Some(mine) = mine {
                 mine.iter_mut().for_each(work);
+            }
+            // The scope's own wait puts this thread to sleep, and waking it takes longer than
+            // most shares take to finish: spin for them instead, a while.
+            let start = Instant::now();
+            while pending.load(Ordering::Acquire) != 0 && start.elapsed() < SPIN_FOR_SHARES {
+                std::hint::spin_loop();
             }
         });
     }
@@ -145,32 +161,37 @@ impl Trial {
 
     /// The threads worth having: the cores, capped at the most members of one segment worth a
     /// thread, if that is at least two. Members that share a worker process (`workers[m]`,
-    /// `None` in this process) count once: their calls take turns in it anyway.
+    /// `None` in this process) count once: their calls take turns in it anyway. A member in
+    /// another process keeps two cores busy, its worker's and the thread that waits for it
+    /// (spinning, while the answers come quickly), so such members get a thread per two cores.
     pub(super) fn threads(
         &self,
         segments: &[Range<usize>],
         workers: &[Option<usize>],
         cores: usize,
     ) -> usize {
-        let worth = segments
+        segments
             .iter()
             .map(|s| {
-                let mut seen = Vec::new();
-                s.clone()
-                    .filter(|&m| self.typical(m) > WORTH_A_THREAD)
-                    .filter(|&m| match workers.get(m).copied().flatten() {
-                        None => true,
-                        Some(w) if seen.contains(&w) => false,
-                        Some(w) => {
-                            seen.push(w);
-                            true
-                        }
-                    })
-                    .count()
+                let (mut here, mut seen) = (0, Vec::new());
+                for m in s.clone().filter(|&m| self.typical(m) > WORTH_A_THREAD) {
+                    match workers.get(m).copied().flatten() {
+                        None => here += 1,
+                        Some(w) if !seen.contains(&w) => seen.push(w),
+                        Some(_) => {}
+                    }
+                }
+                let worth = here + seen.len();
+                // The cores these members keep busy: one each here, two each isolated.
+                let busy = here + 2 * seen.len();
+                if worth < 2 {
+                    1
+                } else {
+                    worth.min(cores * worth / busy).max(1)
+                }
             })
             .max()
-            .unwrap_or(0);
-        if worth >= 2 { cores.min(worth) } else { 1 }
+            .unwrap_or(1)
     }
 }
 
@@ -206,6 +227,14 @@ mod tests {
         let workers = [Some(7), Some(7), None, Some(9)];
         assert_eq!(trial.threads(&one_segment, &workers, 8), 2);
         assert_eq!(trial.threads(&[0..2, 2..4], &workers, 8), 1);
+        // Isolated members need a core for their worker besides the thread that waits.
+        let all_isolated = [Some(1), Some(2), Some(3), Some(4)];
+        assert_eq!(trial.threads(&one_segment, &all_isolated, 2), 1);
+        assert_eq!(trial.threads(&one_segment, &all_isolated, 4), 2);
+        assert_eq!(trial.threads(&one_segment, &all_isolated, 8), 3);
+        let one_isolated = [None, None, None, Some(4)];
+        assert_eq!(trial.threads(&one_segment, &one_isolated, 2), 1);
+        assert_eq!(trial.threads(&one_segment, &one_isolated, 4), 3);
     }
 
     #[test]
