@@ -99,7 +99,7 @@ fn step_member(member: &mut Member, banks: &mut Banks, t: f64, h: f64, first: bo
 }
 
 impl Member {
-    #[inline]
+    #[inline(always)]
     fn set_inputs(&mut self, banks: &Banks, first: bool) -> fmi_import::Result<()> {
         self.real.set_inputs(&mut self.instance, &banks.real, first)?;
         self.set_other_inputs(banks, first)
