@@ -387,6 +387,11 @@ fn target(met: bool, what: &str) -> String {
     format!("| {what} | {} |\n", if met { "met" } else { "not met" })
 }
 
+/// Alternated pairs of the paper case with the default threads and with one.
+const DEFAULT_PAIRS: usize = 15;
+/// Alternated pairs of the burners on one thread and with the default.
+const BURNER_PAIRS: usize = 5;
+
 /// Runs everything and prints (and writes) the table.
 pub fn bench() -> Result<(), String> {
     package::package_all()?;
@@ -396,8 +401,9 @@ pub fn bench() -> Result<(), String> {
     python::install_teleop_fmi(&python)?;
     let pairs = paired(&python)?;
     let whole = whole_process(5, &[])?;
-    let (whole_default, whole_one_thread, default_over_one) = default_threads(7)?;
-    let (burners_one, burners_auto, burners_ratio) = parallel_stepping(3)?;
+    // More pairs where a pair is cheap: a whole run of 45 ms swings by 10 % on this machine.
+    let (whole_default, whole_one_thread, default_over_one) = default_threads(DEFAULT_PAIRS)?;
+    let (burners_one, burners_auto, burners_ratio) = parallel_stepping(BURNER_PAIRS)?;
     let one_isolated = beside_in_process(5, &["--isolate", "slave_arm"])?;
     let all_isolated = beside_in_process(3, &["--isolate", "all"])?;
     let grouped = beside_in_process(5, &["--isolate-group", "all"])?;
@@ -473,9 +479,9 @@ pub fn bench() -> Result<(), String> {
          workers, {floor_one:.1} us with one.\n\n\
          parallel stepping (whole process, four fixture FMUs of about 100 us a step each, 5 s at \
          1 ms): {burners_one:.2} s on one thread, {burners_auto:.2} s with the default `--threads \
-         auto` ({burners_ratio:.2}x, the median of 3 pairs); the paper case with the default \
-         {whole_default:.3} s against {whole_one_thread:.3} s with `--threads 1` (best of 7 each; \
-         {default_over_one:.2}x, the median of the 7 pairs).\n\n\
+         auto` ({burners_ratio:.2}x, the median of {BURNER_PAIRS} pairs); the paper case with the \
+         default {whole_default:.3} s against {whole_one_thread:.3} s with `--threads 1` (best of \
+         {DEFAULT_PAIRS} each; {default_over_one:.2}x, the median of the {DEFAULT_PAIRS} pairs).\n\n\
          the packet channel (whole process, both directions a packet every 1 ms with 0.05 s of \
          jitter): {:.3} s, {packet_ratio:.2}x the constant delay's run (the median of 7 alternated \
          pairs).\n\n\
