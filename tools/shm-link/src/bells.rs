@@ -171,11 +171,17 @@ thread_local! {
 
 /// Notes that this thread publishes to `slot` now: the worker it last published to will ring
 /// this one's bell after its next answer (the master's calls repeat from step to step).
-pub(crate) fn calling(bells: &Bells, slot: u32) {
+/// Whether that worker was to nudge this one after the answer it has just given (the bells are
+/// shared with every worker: a wrong answer only delays a ring).
+pub(crate) fn calling(bells: &Bells, slot: u32) -> bool {
     let last = LAST_CALLED.replace(slot);
-    if last != slot
-        && let Some(bell) = bells.bell(last)
-    {
-        bell.next.store(slot, Ordering::Relaxed);
+    if last == slot {
+        return false;
     }
+    let Some(bell) = bells.bell(last) else {
+        return false;
+    };
+    let expected = bell.next() == slot;
+    bell.next.store(slot, Ordering::Relaxed);
+    expected
 }

@@ -124,6 +124,12 @@ const PROBE_EVERY: u32 = 64;
 /// about to publish (a microsecond or two after the answer that rang it).
 const NUDGED_SPIN: Duration = Duration::from_micros(20);
 
+/// How long the master waits for a worker that the worker before it is about to nudge to wake
+/// up before it rings the worker's bell itself. Ringing at once, while the nudged worker is still
+/// waking up, cost a round trip about 3 us more on a virtual machine (measured with seven echo
+/// processes: 8.6 us against 5.7); the nudged worker is awake well within this.
+const NUDGE_GRACE: Duration = Duration::from_micros(15);
+
 /// What a wait for the other side's batch found.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Waited {
@@ -146,6 +152,9 @@ pub struct Link {
     unspun: u32,
     /// The master's bells and the worker's slot among them, if it has one.
     bells: Option<(Arc<Bells>, u32)>,
+    /// The master's end: the worker slept when its batch was published, but the worker before
+    /// it was about to nudge it, so the ring is left to the wait, should it still sleep then.
+    ring_due: bool,
 }
 
 impl Link {
@@ -202,6 +211,7 @@ impl Link {
             spin: end.max_spin(),
             unspun: 0,
             bells: None,
+            ring_due: false,
         }
     }
 
@@ -237,9 +247,10 @@ impl Link {
             ));
         }
         let on_the_socket = batch.len() > CAPACITY;
-        if let (End::Master, Some((bells, slot))) = (self.end, &self.bells) {
-            bells::calling(bells, *slot);
-        }
+        let nudge_coming = match (self.end, &self.bells) {
+            (End::Master, Some((bells, slot))) => bells::calling(bells, *slot),
+            _ => false,
+        };
         let header = self.header();
         if on_the_socket {
             header.lanes[direction]
@@ -265,8 +276,10 @@ impl Link {
                 .store(batch.len() as u32, Ordering::Relaxed);
         }
         header.lanes[direction].published.fetch_add(1, Ordering::SeqCst);
+        let mut ring_due = false;
         if header.lanes[direction].sleeping.load(Ordering::SeqCst) != 0 {
             match self.own_bell() {
+                Some(_) if self.end == End::Master && nudge_coming => ring_due = true,
                 Some(bell) if self.end == End::Master => bell.ring()?,
                 _ => {
                     futex::wake(&header.lanes[direction].published, futex::Flags::empty(), 1)?;
@@ -276,6 +289,7 @@ impl Link {
         if let (End::Worker, Some((bells, slot))) = (self.end, &self.bells) {
             bells.nudge_after(*slot);
         }
+        self.ring_due |= ring_due;
         if on_the_socket {
             let mut socket = &self.socket;
             socket.write_all(&(batch.len() as u32).to_le_bytes())?;
@@ -288,6 +302,7 @@ impl Link {
     /// pays (see [`End::spins_after`]), then asleep: the master on its lane, a worker on its
     /// bell.
     pub fn wait(&mut self, slice: Duration) -> io::Result<Waited> {
+        let ring_due = std::mem::take(&mut self.ring_due);
         let direction = self.end.inbox();
         let header = self.header();
         let published = &header.lanes[direction].published;
@@ -301,7 +316,20 @@ impl Link {
             Some(_) => self.spin.min(slice),
             None => Duration::ZERO,
         };
-        if spin_until(|| arrived(self.taken), spin) {
+        let mut spun = Duration::ZERO;
+        if ring_due {
+            // The other side's lane is this end's outbox.
+            spun = NUDGE_GRACE.min(spin);
+            if spin_until(|| arrived(self.taken), spun) {
+                return Ok(Waited::Arrived);
+            }
+            if header.lanes[1 - direction].sleeping.load(Ordering::SeqCst) != 0
+                && let Some(bell) = self.own_bell()
+            {
+                bell.ring()?;
+            }
+        }
+        if spin_until(|| arrived(self.taken), spin - spun) {
             return Ok(Waited::Arrived);
         }
         drop(spinner);
@@ -564,6 +592,49 @@ mod tests {
         master.take(&mut out).unwrap();
         assert_eq!(out, b"ping");
         replier.join().unwrap();
+    }
+
+    #[test]
+    fn the_master_rings_a_worker_whose_nudge_never_came() {
+        let ((mut master_a, mut worker_a), (mut master_b, mut worker_b)) = (pair(), pair());
+        let (slot_a, slot_b) = (
+            master_a.bells.as_ref().unwrap().1,
+            master_b.bells.as_ref().unwrap().1,
+        );
+        let mut out = Vec::new();
+        // A first step, a then b: a learns to nudge b after its answers.
+        master_a.publish(b"a").unwrap();
+        master_b.publish(b"b").unwrap();
+        for worker in [&mut worker_a, &mut worker_b] {
+            assert_eq!(worker.wait(Duration::from_secs(10)).unwrap(), Waited::Arrived);
+            worker.take(&mut out).unwrap();
+        }
+        let sleeper = std::thread::spawn(move || {
+            let waited = worker_b.wait(Duration::from_secs(10)).unwrap();
+            worker_b.take(&mut out).unwrap();
+            worker_b.publish(b"done").unwrap();
+            (waited, out)
+        });
+        std::thread::sleep(Duration::from_millis(50));
+        // The second step: a answers without nudging b (as a hostile worker might), then says
+        // it would have, so that the master leaves the ring to its wait.
+        master_a.publish(b"a2").unwrap();
+        let bells = Arc::clone(&worker_a.bells.as_ref().unwrap().0);
+        assert_eq!(worker_a.wait(Duration::from_secs(10)).unwrap(), Waited::Arrived);
+        bells.bell(slot_a).unwrap().next.store(NONE, Ordering::Relaxed);
+        worker_a.publish(b"answer").unwrap();
+        assert_eq!(master_a.wait(Duration::from_secs(10)).unwrap(), Waited::Arrived);
+        bells.bell(slot_a).unwrap().next.store(slot_b, Ordering::Relaxed);
+        master_b.publish(b"b2").unwrap();
+        assert!(master_b.ring_due, "the ring was left to the wait");
+        let start = Instant::now();
+        assert_eq!(master_b.wait(Duration::from_secs(10)).unwrap(), Waited::Arrived);
+        assert!(
+            start.elapsed() < Duration::from_secs(5),
+            "b slept until the wait ran out"
+        );
+        let (waited, out) = sleeper.join().unwrap();
+        assert_eq!((waited, out.as_slice()), (Waited::Arrived, &b"b2"[..]));
     }
 
     #[test]
