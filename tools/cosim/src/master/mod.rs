@@ -513,7 +513,8 @@ impl Master {
                 continue;
             }
             let banks = &self.banks;
-            pool.each(members, |m| m.step_staged(banks, t, h, first));
+            let in_process = members.iter().all(|m| m.instance.worker().is_none());
+            pool.each(members, in_process, |m| m.step_staged(banks, t, h, first));
             if let Some(ended) = commit_in_order(members, &mut self.banks, segment.start)? {
                 return Ok(Some(ended));
             }

@@ -90,8 +90,9 @@ impl Pool {
     }
 
     /// Runs `work` on every item, the items split into one contiguous share per thread, the
-    /// first share on this thread; returns when all are done.
-    pub(super) fn each<T: Send>(&self, items: &mut [T], work: impl Fn(&mut T) + Sync) {
+    /// first share on this thread; returns when all are done. This thread spins for the other
+    /// shares a while if `spin` (not while they wait on other processes, which need the core).
+    pub(super) fn each<T: Send>(&self, items: &mut [T], spin: bool, work: impl Fn(&mut T) + Sync) {
         let share = items.len().div_ceil(self.threads).max(1);
         let mut shares = items.chunks_mut(share);
         let mine = shares.next();
@@ -111,7 +112,7 @@ impl Pool {
             // The scope's own wait puts this thread to sleep, and waking it takes longer than
             // most shares take to finish: spin for them instead, a while.
             let start = Instant::now();
-            while pending.load(Ordering::Acquire) != 0 && start.elapsed() < SPIN_FOR_SHARES {
+            while spin && pending.load(Ordering::Acquire) != 0 && start.elapsed() < SPIN_FOR_SHARES {
                 std::hint::spin_loop();
             }
         });
@@ -241,8 +242,9 @@ mod tests {
     fn the_pool_visits_every_item_once() {
         let pool = Pool::new(3).expect("a pool");
         let mut items = vec![0u32; 10];
-        pool.each(&mut items, |x| *x += 1);
-        assert!(items.iter().all(|&x| x == 1));
+        pool.each(&mut items, true, |x| *x += 1);
+        pool.each(&mut items, false, |x| *x += 1);
+        assert!(items.iter().all(|&x| x == 2));
         assert!(Pool::new(1).is_none());
     }
 }
