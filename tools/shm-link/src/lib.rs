@@ -237,7 +237,9 @@ impl Link {
     }
 
     /// Publishes `batch` to the other side, waking it if it sleeps (a batch over the buffer's
-    /// capacity follows on the socket, which the other side reads as this one writes).
+    /// capacity follows on the socket, which the other side reads as this one writes). A worker
+    /// that the one before is about to nudge is rung by the master's next [`Link::wait`], if
+    /// it still sleeps then.
     pub fn publish(&mut self, batch: &[u8]) -> io::Result<()> {
         let direction = 1 - self.end.inbox();
         if batch.len() > MAX_OVER_SOCKET {
@@ -279,7 +281,8 @@ impl Link {
         let mut ring_due = false;
         if header.lanes[direction].sleeping.load(Ordering::SeqCst) != 0 {
             match self.own_bell() {
-                Some(_) if self.end == End::Master && nudge_coming => ring_due = true,
+                // (A nudge comes only to a master's worker.)
+                Some(_) if nudge_coming => ring_due = true,
                 Some(bell) if self.end == End::Master => bell.ring()?,
                 _ => {
                     futex::wake(&header.lanes[direction].published, futex::Flags::empty(), 1)?;
@@ -594,21 +597,30 @@ mod tests {
         replier.join().unwrap();
     }
 
-    #[test]
-    fn the_master_rings_a_worker_whose_nudge_never_came() {
+    /// A link's slot among the bells.
+    fn slot(link: &Link) -> u32 {
+        link.bells.as_ref().unwrap().1
+    }
+
+    /// A first step over two links, a then b, each worker having taken its batch: a has learned
+    /// to nudge b after its answers. `(master_a, worker_a, master_b, worker_b)`.
+    fn called_a_then_b() -> (Link, Link, Link, Link) {
         let ((mut master_a, mut worker_a), (mut master_b, mut worker_b)) = (pair(), pair());
-        let (slot_a, slot_b) = (
-            master_a.bells.as_ref().unwrap().1,
-            master_b.bells.as_ref().unwrap().1,
-        );
         let mut out = Vec::new();
-        // A first step, a then b: a learns to nudge b after its answers.
         master_a.publish(b"a").unwrap();
         master_b.publish(b"b").unwrap();
         for worker in [&mut worker_a, &mut worker_b] {
             assert_eq!(worker.wait(Duration::from_secs(10)).unwrap(), Waited::Arrived);
             worker.take(&mut out).unwrap();
         }
+        (master_a, worker_a, master_b, worker_b)
+    }
+
+    #[test]
+    fn the_master_rings_a_worker_whose_nudge_never_came() {
+        let (mut master_a, mut worker_a, mut master_b, mut worker_b) = called_a_then_b();
+        let (slot_a, slot_b) = (slot(&master_a), slot(&master_b));
+        let mut out = Vec::new();
         let sleeper = std::thread::spawn(move || {
             let waited = worker_b.wait(Duration::from_secs(10)).unwrap();
             worker_b.take(&mut out).unwrap();
@@ -639,26 +651,13 @@ mod tests {
 
     #[test]
     fn a_worker_learns_whom_to_nudge_and_a_nudge_is_not_a_batch() {
-        let ((mut master_a, mut worker_a), (mut master_b, mut worker_b)) = (pair(), pair());
-        let (slot_a, slot_b) = (
-            master_a.bells.as_ref().unwrap().1,
-            master_b.bells.as_ref().unwrap().1,
-        );
-        assert_eq!(
-            worker_b.bells.as_ref().unwrap().1,
-            slot_b,
-            "the worker knows its slot"
-        );
-        master_a.publish(b"a").unwrap();
-        master_b.publish(b"b").unwrap();
+        let (mut master_a, mut worker_a, mut master_b, mut worker_b) = called_a_then_b();
+        let (slot_a, slot_b) = (slot(&master_a), slot(&master_b));
+        assert_eq!(slot(&worker_b), slot_b, "the worker knows its slot");
         let (bells, _) = worker_a.bells.as_ref().unwrap();
         assert_eq!(bells.bell(slot_a).unwrap().next(), slot_b, "b was called after a");
         // Both workers have taken their batch; b now sleeps until its next one.
         let mut out = Vec::new();
-        for worker in [&mut worker_a, &mut worker_b] {
-            assert_eq!(worker.wait(Duration::from_secs(10)).unwrap(), Waited::Arrived);
-            worker.take(&mut out).unwrap();
-        }
         let sleeper = std::thread::spawn(move || {
             let start = Instant::now();
             let waited = worker_b.wait(Duration::from_secs(10)).unwrap();
